@@ -1,0 +1,191 @@
+"""Robot parameters (the paper's Table 1) as a frozen value, with TOML I/O and validation.
+
+Import-light on purpose: the controllers' side uses it, and it must not pull in MuJoCo.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tensegrity_sim.errors import ConfigError
+
+__all__ = ["Params", "load_params", "params_from_mapping", "params_to_toml"]
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the manipulator, SI units; defaults are Table 1 of the paper.
+
+    Attributes:
+        L: Length of the cable-actuated cross's two fixed bars [m].
+        K: Stiffness of each (equivalent) spring [N/m] (Table 1: 0.25 N/mm).
+        l0b: Free length of the bar-actuated cross's springs [m].
+        delta_eb: Maximal elongation of the bar-actuated cross's springs [m].
+        l0c: Free length of the cable-actuated cross's springs [m].
+        delta_ec: Maximal elongation of the cable-actuated cross's springs [m].
+        lp: Half thickness of the intermediate component [m] (O_c = O_b + (0, 2 lp)).
+        mb: Mass of each bar [kg].
+        mp: Mass of the intermediate component and of the end-effector platform [kg].
+        rho_b_min: Lower stroke limit of the actuated bars [m].
+        rho_b_max: Upper stroke limit of the actuated bars [m].
+        rho_c_min: Lower stroke limit of the actuated cables [m].
+        rho_c_max: Upper stroke limit of the actuated cables [m].
+        damping: Dampers parallel to the springs and in the prismatic joints [N·s/m].
+    """
+
+    L: float = 0.200
+    K: float = 250.0
+    l0b: float = 0.140
+    delta_eb: float = 0.140
+    l0c: float = 0.100
+    delta_ec: float = 0.100
+    lp: float = 0.020
+    mb: float = 0.25
+    mp: float = 0.25
+    rho_b_min: float = 0.200
+    rho_b_max: float = 0.500
+    rho_c_min: float = 0.020
+    rho_c_max: float = 0.170
+    damping: float = 20.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ConfigError(
+                    f"params.{f.name} = {v!r}: expected a number, got {type(v).__name__}"
+                )
+            object.__setattr__(self, f.name, float(v))
+        _validate(self)
+
+    @property
+    def q_min(self) -> tuple[float, float, float, float]:
+        """Lower actuator limits [m], order [rho_b1, rho_b2, rho_c1, rho_c2]."""
+        return (self.rho_b_min, self.rho_b_min, self.rho_c_min, self.rho_c_min)
+
+    @property
+    def q_max(self) -> tuple[float, float, float, float]:
+        """Upper actuator limits [m], order [rho_b1, rho_b2, rho_c1, rho_c2]."""
+        return (self.rho_b_max, self.rho_b_max, self.rho_c_max, self.rho_c_max)
+
+    def replace(self, **changes: float) -> Params:
+        """Return a copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        """Fields as a plain dict, SI units."""
+        return dataclasses.asdict(self)
+
+
+_POSITIVE = ("L", "K", "l0b", "delta_eb", "l0c", "delta_ec", "lp", "mb", "mp")
+
+
+def _fail(key: str, value: float, allowed: str, where: str = "") -> ConfigError:
+    return ConfigError(f"{where}params.{key} = {value!r} is out of range: allowed {allowed}")
+
+
+def _validate(p: Params, where: str = "") -> None:
+    """Raise ConfigError naming key, value and allowed range for a non-physical set."""
+    for k in _POSITIVE:
+        v = getattr(p, k)
+        if not (math.isfinite(v) and v > 0):
+            raise _fail(k, v, "a finite value > 0", where)
+    if not (math.isfinite(p.damping) and p.damping >= 0):
+        raise _fail("damping", p.damping, "a finite value >= 0", where)
+    for k in ("rho_b_min", "rho_b_max", "rho_c_min", "rho_c_max"):
+        v = getattr(p, k)
+        if not (math.isfinite(v) and v > 0):
+            raise _fail(k, v, "a finite length > 0 [m]", where)
+    if p.rho_b_min >= p.rho_b_max:
+        raise _fail("rho_b_min", p.rho_b_min, f"< rho_b_max = {p.rho_b_max} m", where)
+    if p.rho_c_min >= p.rho_c_max:
+        raise _fail("rho_c_min", p.rho_c_min, f"< rho_c_max = {p.rho_c_max} m", where)
+    # Bar cross: side s = |q_b| / 2 (Eq. 1) is smallest at the lower corner of the box. Springs
+    # shorter than l0b would go slack, so rho_b_min must keep s >= l0b; the box's upper corner
+    # may exceed l0b + delta_eb (Table 1 does), which is then a configuration-level limit.
+    rb_lo = 2.0 * p.l0b / math.sqrt(2.0)
+    if p.rho_b_min < rb_lo - 1e-12:
+        raise _fail(
+            "rho_b_min",
+            p.rho_b_min,
+            f">= sqrt(2)*l0b = {rb_lo:.6g} m (bar-cross springs must not go below l0b)",
+            where,
+        )
+    rb_hi = 2.0 * (p.l0b + p.delta_eb) / math.sqrt(2.0)
+    if p.rho_b_min > rb_hi:
+        raise _fail(
+            "rho_b_min",
+            p.rho_b_min,
+            f"<= sqrt(2)*(l0b + delta_eb) = {rb_hi:.6g} m (no admissible bar configuration)",
+            where,
+        )
+    # Cable cross: a = sqrt(L^2 - rho_c1 rho_c2) (Eq. 2) must exist and stay in
+    # [l0c, l0c + delta_ec] over the whole box, and the cross must close: rho_c1 + rho_c2 < 2L.
+    rc_hi = math.sqrt(max(p.L**2 - p.l0c**2, 0.0))
+    if p.rho_c_max > rc_hi + 1e-12:
+        raise _fail(
+            "rho_c_max",
+            p.rho_c_max,
+            f"<= sqrt(L^2 - l0c^2) = {rc_hi:.6g} m (cable-cross springs must not go below l0c)",
+            where,
+        )
+    a_max = math.sqrt(p.L**2 - p.rho_c_min**2)
+    if a_max > p.l0c + p.delta_ec + 1e-12:
+        lo = math.sqrt(max(p.L**2 - (p.l0c + p.delta_ec) ** 2, 0.0))
+        raise _fail(
+            "rho_c_min",
+            p.rho_c_min,
+            f">= sqrt(L^2 - (l0c + delta_ec)^2) = {lo:.6g} m "
+            "(cable-cross springs must not exceed l0c + delta_ec)",
+            where,
+        )
+
+
+def params_from_mapping(data: Mapping[str, Any], where: str = "") -> Params:
+    """Build Params from a mapping (e.g. a TOML table), rejecting unknown keys.
+
+    Args:
+        data: Keys are Params field names, values in SI units.
+        where: Prefix for error messages, e.g. ``"robot.toml: "``.
+    """
+    names = [f.name for f in dataclasses.fields(Params)]
+    for k in data:
+        if k not in names:
+            raise ConfigError(f"{where}params.{k}: unknown key; valid keys: {', '.join(names)}")
+    try:
+        return Params(**dict(data))
+    except ConfigError as e:
+        raise ConfigError(f"{where}{e}") from None
+
+
+def load_params(path: str | Path) -> Params:
+    """Read Params from a TOML file: a ``[params]`` table, or top-level keys.
+
+    Raises:
+        ConfigError: naming the file, key, value and allowed range.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such parameter file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    table = data.get("params", data) if isinstance(data.get("params", data), dict) else data
+    if "params" in data and len(data) > 1:
+        extra = ", ".join(k for k in data if k != "params")
+        raise ConfigError(f"{path}: unknown top-level key(s) {extra}; only [params] is allowed")
+    return params_from_mapping(table, where=f"{path}: ")
+
+
+def params_to_toml(p: Params) -> str:
+    """Serialise Params as a ``[params]`` TOML table (exact float round trip)."""
+    lines = ["[params]"]
+    lines += [f"{k} = {v!r}" for k, v in p.to_dict().items()]
+    return "\n".join(lines) + "\n"
