@@ -1,0 +1,252 @@
+"""The MuJoCo plant: the generated model with a small interface that scripts drive.
+
+The plant uses the analytic geometry only to assemble the mechanism at rest in ``reset``; its
+equilibria and dynamics come from MuJoCo alone.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from controllers import kinematics
+from tensegrity_sim.errors import InadmissibleError, SimulationError
+from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
+from tensegrity_sim.params import Params
+
+__all__ = ["Plant", "PlantTensions"]
+
+_ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
+_HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
+_WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
+# State saved for replay and restarts: time, positions, velocities, controls, warm start.
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+class PlantTensions(NamedTuple):
+    """Axial forces read from the simulation [N], tension positive.
+
+    Attributes:
+        springs: Elastic force of the six equivalent springs, order of
+            ``kinematics.spring_lengths`` (b_bottom, b_top, b_left, b_right, c_bottom, c_top).
+        cables: Pulling force of cables c1, c2 (0 when slack).
+        bars: Force of the bar servos b1, b2 (negative: the bars are in compression).
+    """
+
+    springs: np.ndarray
+    cables: np.ndarray
+    bars: np.ndarray
+
+
+class Plant:
+    """The simulated manipulator.
+
+    Args:
+        params: Robot parameters (Table 1 by default).
+        options: Numerical settings of the model (time step, servo gains, gravity).
+        gravity: Shortcut for ``options.gravity`` (off by default, as in the paper).
+        check_every_step: Check warnings and the equilibrium branch after every ``step`` call
+            (cheap); when False, call ``check()`` yourself.
+    """
+
+    def __init__(
+        self,
+        params: Params | None = None,
+        options: ModelOptions | None = None,
+        *,
+        gravity: bool | None = None,
+        check_every_step: bool = True,
+    ) -> None:
+        self.params = params or Params()
+        o = options or ModelOptions()
+        if gravity is not None and gravity != o.gravity:
+            o = ModelOptions(**{**o.__dict__, "gravity": gravity})
+        self.options = o
+        self.xml = robot_xml(self.params, o)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self.check_every_step = check_every_step
+        m = self.model
+        self._qadr = {
+            m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)
+        }
+        self._bar_qadr = [self._qadr["bar_b1"], self._qadr["bar_b2"]]
+        self._cable_tid = [m.tendon("cable_c1").id, m.tendon("cable_c2").id]
+        self._act = [m.actuator(a).id for a in _ACTUATORS]
+        self._om = m.site("om").id
+        self._oc = m.site("oc").id
+        self._platform = m.body("platform").id
+        self._mid = m.body("intermediate").id
+        t = {m.tendon(i).name: i for i in range(m.ntendon)}
+        self._half_tid = [(t[f"spring_{n}_left"], t[f"spring_{n}_right"]) for n in _HALF_SPRINGS]
+        self._side_tid = [t["spring_b_left"], t["spring_b_right"]]
+        self._warn_base = np.zeros(len(_WARNINGS), dtype=int)
+        self.reset(reference_q(self.params))
+
+    # --- set-up -----------------------------------------------------------------------
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Assemble the mechanism at rest in the analytic equilibrium of q, commands = q.
+
+        Args:
+            q: Actuator lengths [m], shape (4,); the model's assembly configuration if None.
+
+        Raises:
+            InadmissibleError: if q violates a joint limit, spring range or taut-cable condition.
+        """
+        mujoco.mj_resetData(self.model, self.data)
+        if q is None:
+            q = self.measured_q()
+        q = np.asarray(q, dtype=float)
+        problems = kinematics.admissibility(q, self.params)
+        if problems:
+            raise InadmissibleError("reset(q): " + "; ".join(problems))
+        for name, value in self._assembly(q).items():
+            self.data.qpos[self._qadr[name]] = value
+        self.data.ctrl[:] = q
+        mujoco.mj_forward(self.model, self.data)
+        self._warn_base = self._warning_counts()
+
+    def _assembly(self, q: np.ndarray) -> dict[str, float]:
+        """Joint values that place every body at the analytic equilibrium of q."""
+        n = kinematics.nodes(q, self.params)
+        s = 0.5 * math.hypot(q[0], q[1])
+        a = math.sqrt(self.params.L**2 - q[2] * q[3])
+
+        def ang(v):
+            return math.atan2(float(v[1]), float(v[0]))
+
+        th1, th2 = ang(n.B2 - n.A1), ang(n.A2 - n.B1)
+        g1, g2 = ang(n.B4 - n.A3), ang(n.A4 - n.B3)
+        phi = ang(n.B4 - n.A4)
+        return {
+            "rail_a1": -s / 2, "rail_b1": s / 2,
+            "hinge_b1": th1, "hinge_b2": th2, "bar_b1": q[0], "bar_b2": q[1],
+            "hinge_mid": -th1, "rail_b2": s / 2, "rail_a2": -s / 2,
+            "rail_a3": -a / 2, "rail_b3": a / 2,
+            "hinge_bar_c1": g1, "hinge_bar_c2": g2,
+            "hinge_platform": phi - g1, "rail_b4": a / 2, "rail_a4": -a / 2,
+        }  # fmt: skip
+
+    # --- driving ------------------------------------------------------------------------
+    def command(self, q: np.ndarray) -> None:
+        """Set the four actuator set-points [rho_b1, rho_b2, rho_c1, rho_c2] [m]."""
+        self.data.ctrl[:] = q
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by n time steps (checked, unless check_every_step is False).
+
+        Raises:
+            SimulationError: on a MuJoCo warning, a non-finite state or a branch flip.
+        """
+        mujoco.mj_step(self.model, self.data, n)
+        if self.check_every_step:
+            self.check()
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Physics time step [s]."""
+        return float(self.model.opt.timestep)
+
+    # --- measuring ----------------------------------------------------------------------
+    def measured_q(self) -> np.ndarray:
+        """Actual actuator lengths [rho_b1, rho_b2, rho_c1, rho_c2] [m], shape (4,)."""
+        d = self.data
+        return np.array(
+            [
+                d.qpos[self._bar_qadr[0]],
+                d.qpos[self._bar_qadr[1]],
+                d.ten_length[self._cable_tid[0]],
+                d.ten_length[self._cable_tid[1]],
+            ]
+        )
+
+    def pose(self) -> np.ndarray:
+        """True end-effector pose [x, y, phi] ([m], [m], [rad]) in the frame of ``forward``."""
+        d = self.data
+        p = d.site_xpos[self._om]
+        R = d.xmat[self._platform]  # row-major 3x3: column 0 is the platform's x axis
+        return np.array([p[0], p[2], math.atan2(R[6], R[0])])
+
+    def spring_lengths(self) -> np.ndarray:
+        """Lengths of the six equivalent springs [m], order of ``kinematics.spring_lengths``."""
+        L = self.data.ten_length
+        half = [L[i] + L[j] for i, j in self._half_tid]
+        return np.array([half[0], half[1], L[self._side_tid[0]], L[self._side_tid[1]],
+                         half[2], half[3]])  # fmt: skip
+
+    def tensions(self) -> PlantTensions:
+        """Elastic spring forces, cable pulls and bar servo forces [N]."""
+        p = self.params
+        ell = self.spring_lengths()
+        l0 = np.array([p.l0b] * 4 + [p.l0c] * 2)
+        f = self.data.actuator_force
+        return PlantTensions(
+            springs=p.K * (ell - l0),
+            cables=-np.array([f[self._act[2]], f[self._act[3]]]),
+            bars=np.array([f[self._act[0]], f[self._act[1]]]),
+        )
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy [J]."""
+        mujoco.mj_energyVel(self.model, self.data)
+        return float(self.data.energy[1])
+
+    def spring_energy(self) -> float:
+        """Elastic energy stored in the spring tendons [J]."""
+        m, d = self.model, self.data
+        dl = d.ten_length - m.tendon_lengthspring[:, 0]
+        return float(0.5 * np.sum(m.tendon_stiffness * dl * dl))
+
+    # --- state --------------------------------------------------------------------------
+    def get_state(self) -> np.ndarray:
+        """Full integration state (time, qpos, qvel, act, ctrl, warm start...) for replay."""
+        out = np.empty(mujoco.mj_stateSize(self.model, STATE_SPEC))
+        mujoco.mj_getState(self.model, self.data, out, STATE_SPEC)
+        return out
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a state from ``get_state`` and recompute derived quantities."""
+        mujoco.mj_setState(self.model, self.data, np.asarray(state, dtype=float), STATE_SPEC)
+        mujoco.mj_forward(self.model, self.data)
+
+    def qpos_slice(self) -> np.ndarray:
+        """A copy of qpos (enough to redraw a frame)."""
+        return self.data.qpos.copy()
+
+    # --- checks -------------------------------------------------------------------------
+    def _warning_counts(self) -> np.ndarray:
+        return np.array([self.data.warning[i].number for i in range(len(_WARNINGS))])
+
+    def branch_ok(self) -> bool:
+        """True while both crosses are on the analytic branch (tops above bottoms)."""
+        d = self.data
+        rmid = d.xmat[self._mid]
+        up_mid = np.array([rmid[2], rmid[5], rmid[8]])  # intermediate's local z in world
+        return bool(
+            d.xpos[self._mid][2] > 0.0
+            and up_mid[2] > 0.0
+            and float(np.dot(d.site_xpos[self._om] - d.site_xpos[self._oc], up_mid)) > 0.0
+        )
+
+    def check(self) -> None:
+        """Raise SimulationError on a new MuJoCo warning, a non-finite state or a flip."""
+        counts = self._warning_counts()
+        if np.any(counts > self._warn_base):
+            new = [w for w, c, b in zip(_WARNINGS, counts, self._warn_base, strict=True) if c > b]
+            self._warn_base = counts
+            raise SimulationError(f"MuJoCo warning at t = {self.time:.4f} s: {', '.join(new)}")
+        if not np.all(np.isfinite(self.data.qpos[:3])):
+            raise SimulationError(f"non-finite state at t = {self.time:.4f} s")
+        if not self.branch_ok():
+            raise SimulationError(
+                f"branch flip at t = {self.time:.4f} s: a cross left the analytic equilibrium "
+                "branch (mirror configuration); ramp commands more slowly"
+            )

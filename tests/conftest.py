@@ -1,0 +1,184 @@
+"""Shared fixtures: parameter sets, seeded sampling, and an independent node construction.
+
+The geometry helpers here are written from the paper's description (circle intersections of the
+rhombus and of the isosceles trapezoid), not from ``controllers.kinematics``, so that tests can
+compare the package against a second, independent construction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from controllers import kinematics
+from tensegrity_sim.params import Params
+
+SEED = 20210601  # every random draw in the suite derives from this
+
+# Two alternative parameter sets that pass Params validation but differ from Table 1 in every
+# geometric and elastic value (L, K, free lengths, elongations, strokes, lp).
+ALT_A = Params(
+    L=0.220,
+    K=400.0,
+    l0b=0.120,
+    delta_eb=0.160,
+    l0c=0.080,
+    delta_ec=0.140,
+    lp=0.015,
+    mb=0.20,
+    mp=0.30,
+    rho_b_min=0.180,
+    rho_b_max=0.450,
+    rho_c_min=0.030,
+    rho_c_max=0.190,
+    damping=10.0,
+)
+ALT_B = Params(
+    L=0.180,
+    K=100.0,
+    l0b=0.160,
+    delta_eb=0.100,
+    l0c=0.120,
+    delta_ec=0.050,
+    lp=0.025,
+    mb=0.30,
+    mp=0.20,
+    rho_b_min=0.230,
+    rho_b_max=0.400,
+    rho_c_min=0.060,
+    rho_c_max=0.130,
+    damping=5.0,
+)
+PARAM_SETS = {"table1": Params(), "alt_a": ALT_A, "alt_b": ALT_B}
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--slow", action="store_true", default=False, help="also run tests marked slow"
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--slow"):
+        return
+    skip = pytest.mark.skip(reason="slow test: run with --slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def params() -> Params:
+    """Table 1 of the paper."""
+    return Params()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator (fresh for every test, so tests do not depend on their order)."""
+    return np.random.default_rng(SEED)
+
+
+@pytest.fixture
+def param_sets() -> list[Params]:
+    """The two alternative valid parameter sets (not Table 1)."""
+    return [ALT_A, ALT_B]
+
+
+@pytest.fixture(params=list(PARAM_SETS), ids=list(PARAM_SETS))
+def any_params(request: pytest.FixtureRequest) -> Params:
+    """Table 1 and each alternative set in turn."""
+    return PARAM_SETS[request.param]
+
+
+def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
+    """n admissible configurations, uniform in the joint box, by rejection sampling [m]."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
+    out: list[np.ndarray] = []
+    count = 0
+    while count < n:
+        q = lo + (hi - lo) * rng.random((4 * n, 4))
+        q = q[kinematics.is_admissible(q, params)]
+        out.append(q)
+        count += len(q)
+    return np.concatenate(out)[:n]
+
+
+@pytest.fixture
+def sample_q() -> Callable[..., np.ndarray]:
+    """``sample_q(params, n, seed=SEED)`` -> (n, 4) seeded admissible configurations."""
+    return draw_admissible
+
+
+def circle_intersection(P, r1: float, Q, r2: float) -> np.ndarray:
+    """The intersection of circles (P, r1) and (Q, r2) on the left of the directed line P -> Q."""
+    P, Q = np.asarray(P, dtype=float), np.asarray(Q, dtype=float)
+    d = math.dist(P, Q)
+    ex = (Q - P) / d
+    ey = np.array([-ex[1], ex[0]])
+    x = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
+    y = math.sqrt(r1 * r1 - x * x)
+    return P + x * ex + y * ey
+
+
+def independent_nodes(q, params: Params) -> dict[str, np.ndarray]:
+    """Node positions of one configuration from first principles (paper Section 2, NOTES §1).
+
+    Bar cross: A1 = (-s/2, 0), B1 = (s/2, 0) with s from Eq. 1; A2 is where the side A1A2 = s
+    meets the bar B1A2 = rho_b2, B2 where the bar A1B2 = rho_b1 meets the side B1B2 = s.
+    Intermediate component: rigid, O_c = O_b + 2 lp along the normal of A2B2, A3B3 parallel to
+    A2B2 and centred on O_c, |A3B3| = a from Eq. 2. Cable cross: A4 is where the cable
+    A3A4 = rho_c1 meets the bar B3A4 = L, B4 where the bar A3B4 = L meets the cable B3B4 = rho_c2.
+    """
+    rb1, rb2, rc1, rc2 = (float(v) for v in q)
+    L = params.L
+    s = 0.5 * math.hypot(rb1, rb2)  # Eq. 1
+    A1, B1 = np.array([-s / 2, 0.0]), np.array([s / 2, 0.0])
+    A2 = circle_intersection(A1, s, B1, rb2)
+    B2 = circle_intersection(A1, rb1, B1, s)
+    Ob = 0.5 * (A2 + B2)
+    ex = (B2 - A2) / math.dist(A2, B2)
+    ey = np.array([-ex[1], ex[0]])
+    Oc = Ob + 2.0 * params.lp * ey
+    a = math.sqrt(L * L - rc1 * rc2)  # Eq. 2
+    A3, B3 = Oc - 0.5 * a * ex, Oc + 0.5 * a * ex
+    A4 = circle_intersection(A3, rc1, B3, L)
+    B4 = circle_intersection(A3, L, B3, rc2)
+    Om = 0.5 * (A4 + B4)
+    return {
+        "A1": A1,
+        "B1": B1,
+        "A2": A2,
+        "B2": B2,
+        "A3": A3,
+        "B3": B3,
+        "A4": A4,
+        "B4": B4,
+        "O0": 0.5 * (A1 + B1),
+        "Ob": Ob,
+        "Oc": Oc,
+        "Om": Om,
+    }
+
+
+def independent_pose(q, params: Params) -> np.ndarray:
+    """[x, y, phi] of O_m from independent_nodes: midpoint of A4B4 and atan2 of A4 -> B4."""
+    n = independent_nodes(q, params)
+    d = n["B4"] - n["A4"]
+    return np.array([n["Om"][0], n["Om"][1], math.atan2(d[1], d[0])])
+
+
+@pytest.fixture
+def build_nodes() -> Callable[[np.ndarray, Params], dict[str, np.ndarray]]:
+    """``build_nodes(q, params)`` -> dict of node positions by independent construction."""
+    return independent_nodes
+
+
+@pytest.fixture
+def build_pose() -> Callable[[np.ndarray, Params], np.ndarray]:
+    """``build_pose(q, params)`` -> [x, y, phi] by independent construction."""
+    return independent_pose
