@@ -178,11 +178,11 @@
     <connect name="close_a4" class="/" solref="0.001 1" solimp="0.999 0.9999 0.001 0.5 2" site1="a4_tip" site2="a4"/>
   </equality>
   <actuator>
-    <!-- kp 100000 N/m: bar compression is at most ~60 N, i.e. < 0.6 mm servo compliance; the controllers feed back measured lengths, not commands -->
-    <position name="act_b1" class="/" ctrlrange="0.2 0.5" joint="bar_b1" kp="100000"/>
-    <position name="act_b2" class="/" ctrlrange="0.2 0.5" joint="bar_b2" kp="100000"/>
-    <!-- kp 100000 N/m: stiff length servo; forcerange [-2000, 0] N makes the cable pull only (a slack cable exerts no force) -->
-    <position name="act_c1" class="/" ctrlrange="0.02 0.17" forcerange="-2000 0" tendon="cable_c1" kp="100000"/>
-    <position name="act_c2" class="/" ctrlrange="0.02 0.17" forcerange="-2000 0" tendon="cable_c2" kp="100000"/>
+    <!-- kp 100000 N/m: bar compression is at most ~60 N, i.e. < 0.6 mm servo compliance; the controllers feed back measured lengths, not commands. kv 200 N s/m (about critical for the 0.125 kg rod) and a 200 N force limit (4x the static loads): without them a 10 mm set-point step threw the cable cross onto its mirror branch -->
+    <position name="act_b1" class="/" ctrlrange="0.2 0.5" forcerange="-200 200" joint="bar_b1" kp="100000" kv="200"/>
+    <position name="act_b2" class="/" ctrlrange="0.2 0.5" forcerange="-200 200" joint="bar_b2" kp="100000" kv="200"/>
+    <!-- kp 100000 N/m: stiff length servo; forcerange [-200, 0] N makes the cable pull only (a slack cable exerts no force) and bounds the pull of a set-point step; kv 200 N s/m damps the servo while it pulls -->
+    <position name="act_c1" class="/" ctrlrange="0.02 0.17" forcerange="-200 0" tendon="cable_c1" kp="100000" kv="200"/>
+    <position name="act_c2" class="/" ctrlrange="0.02 0.17" forcerange="-200 0" tendon="cable_c2" kp="100000" kv="200"/>
   </actuator>
 </mujoco>

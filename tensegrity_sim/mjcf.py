@@ -63,8 +63,11 @@ class ModelOptions:
     gravity: bool = False
     kp_bar: float = 1e5
     kp_cable: float = 1e5
-    cable_force_max: float = 2000.0
+    cable_force_max: float = 200.0
     node_mass: float = 0.01
+    bar_force_max: float = 200.0
+    kv_bar: float = 200.0
+    kv_cable: float = 200.0
 
 
 GREEN = (0.20, 0.65, 0.25, 1.0)
@@ -286,12 +289,18 @@ def build_robot(
     root.equality.add("connect", name="close_a4", site1=sites["a4_tip"], site2=sites["a4"],
                       solref=solref, solimp=solimp)
     for i in (1, 2):
-        root.actuator.add("position", name=f"act_b{i}", joint=f"bar_b{i}", kp=o.kp_bar,
+        act = root.actuator.add("position", name=f"act_b{i}", joint=f"bar_b{i}", kp=o.kp_bar,
                           ctrlrange=[p.rho_b_min, p.rho_b_max])
+        if o.kv_bar:
+            act.kv = o.kv_bar
+        if o.bar_force_max:
+            act.forcerange = [-o.bar_force_max, o.bar_force_max]
     for i in (1, 2):
-        root.actuator.add("position", name=f"act_c{i}", tendon=f"cable_c{i}", kp=o.kp_cable,
+        act = root.actuator.add("position", name=f"act_c{i}", tendon=f"cable_c{i}", kp=o.kp_cable,
                           ctrlrange=[p.rho_c_min, p.rho_c_max],
                           forcerange=[-o.cable_force_max, 0.0])
+        if o.kv_cable:
+            act.kv = o.kv_cable
     return root
 
 
@@ -311,11 +320,15 @@ def _comments(p: Params, o: ModelOptions) -> dict[tuple[str, str | None], str]:
         ),
         ("position", "act_b1"): (
             f" kp {o.kp_bar:g} N/m: bar compression is at most ~60 N, i.e. < 0.6 mm servo "
-            "compliance; the controllers feed back measured lengths, not commands "
+            "compliance; the controllers feed back measured lengths, not commands. "
+            f"kv {o.kv_bar:g} N s/m (about critical for the 0.125 kg rod) and a "
+            f"{o.bar_force_max:g} N force limit (4x the static loads): without them a 10 mm "
+            "set-point step threw the cable cross onto its mirror branch "
         ),
         ("position", "act_c1"): (
             f" kp {o.kp_cable:g} N/m: stiff length servo; forcerange [-{o.cable_force_max:g}, 0] "
-            "N makes the cable pull only (a slack cable exerts no force) "
+            "N makes the cable pull only (a slack cable exerts no force) and bounds the pull "
+            f"of a set-point step; kv {o.kv_cable:g} N s/m damps the servo while it pulls "
         ),
         ("default", "node_body"): (
             f" node bodies: {o.node_mass:g} kg each (small, stated; the paper's nodes are "

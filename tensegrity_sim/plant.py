@@ -191,7 +191,7 @@ class Plant:
         return PlantTensions(
             springs=p.K * (ell - l0),
             cables=-np.array([f[self._act[2]], f[self._act[3]]]),
-            bars=np.array([f[self._act[0]], f[self._act[1]]]),
+            bars=-np.array([f[self._act[0]], f[self._act[1]]]),  # a pushing servo: compression
         )
 
     def kinetic_energy(self) -> float:

@@ -1,0 +1,285 @@
+"""Secondary objectives h(q) for the gradient projection method (Eq. 14).
+
+Each cost is a small frozen dataclass with
+
+* ``value(q)`` -> h [unit], q [m] of shape (4,) (a float) or (n, 4) (an array of shape (n,));
+* ``gradient(q)`` -> dh/dq [unit/m], shape (4,) or (n, 4);
+* ``gradient_list(q)`` -> the same gradient for one configuration as a list of 4 Python floats,
+  from a list of 4 floats: the control loop's fast path (no numpy per tick);
+* class attributes ``name`` (the registry key), ``unit`` (unit of h) and ``gradient_unit``.
+
+q = [rho_b1, rho_b2, rho_c1, rho_c2] [m] throughout. ``COSTS`` maps names to classes and
+``make_cost(name, params, **settings)`` builds one, raising ConfigError on unknown names or
+settings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+from controllers import statics
+from controllers.kinematics import _as_q
+from tensegrity_sim.errors import ConfigError
+from tensegrity_sim.params import Params
+
+__all__ = [
+    "COSTS",
+    "Cost",
+    "DistanceToLimitsCost",
+    "JointLimitCost",
+    "SpringEnergyCost",
+    "make_cost",
+]
+
+
+@runtime_checkable
+class Cost(Protocol):
+    """What the controllers and ``ik`` need from a secondary objective h(q)."""
+
+    name: ClassVar[str]
+    unit: ClassVar[str]
+
+    def value(self, q: np.ndarray) -> float | np.ndarray:
+        """h(q) [unit]."""
+        ...
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """dh/dq [unit/m], shape of q."""
+        ...
+
+    def gradient_list(self, q: list[float]) -> list[float]:
+        """dh/dq [unit/m] as 4 Python floats, from 4 Python floats [m]."""
+        ...
+
+
+def _check_weight(name: str, v: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v >= 0):
+        raise ConfigError(f"{name} = {v!r}: expected a finite number >= 0")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class JointLimitCost:
+    """Distance to the middle of the actuator strokes, Eq. 15 (Liegeois 1977) [dimensionless].
+
+    h_a = 1/4 sum_{i=1,2} [ p1 ((rho_bi - alpha_b) / (rho_bmax - alpha_b))^2
+                          + p2 ((rho_ci - alpha_c) / (rho_cmax - alpha_c))^2 ],
+    alpha_b = (rho_bmax + rho_bmin)/2, alpha_c = (rho_cmax + rho_cmin)/2.
+
+    h_a = 0 at the centre of the joint box and p1/4 (resp. p2/4) per actuator at its limit.
+
+    Attributes:
+        params: Robot parameters (the strokes are read from it).
+        p1: Weight of the bar actuators [dimensionless].
+        p2: Weight of the cable actuators [dimensionless].
+    """
+
+    params: Params
+    p1: float = 1.0
+    p2: float = 1.0
+    name: ClassVar[str] = "joint_limits"
+    unit: ClassVar[str] = "1"
+    gradient_unit: ClassVar[str] = "1/m"
+    _centre: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    _coef: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        p1 = _check_weight("p1", self.p1)
+        p2 = _check_weight("p2", self.p2)
+        object.__setattr__(self, "p1", p1)
+        object.__setattr__(self, "p2", p2)
+        lo, hi = self.params.q_min, self.params.q_max
+        centre = tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True))
+        w = (p1, p1, p2, p2)
+        # h_a = sum_i c_i (q_i - alpha_i)^2 with c_i = w_i / (4 (max_i - alpha_i)^2)
+        coef = tuple(wi / (4.0 * (b - c) ** 2) for wi, b, c in zip(w, hi, centre, strict=True))
+        object.__setattr__(self, "_centre", centre)
+        object.__setattr__(self, "_coef", coef)
+
+    def value(self, q: np.ndarray) -> float | np.ndarray:
+        """h_a(q), Eq. 15 [dimensionless].
+
+        Args:
+            q: Actuator lengths [m], shape (4,) or (n, 4).
+
+        Returns:
+            A float, or an array of shape (n,).
+        """
+        q = _as_q(q)
+        h = np.sum(np.asarray(self._coef) * (q - np.asarray(self._centre)) ** 2, axis=-1)
+        return float(h) if q.ndim == 1 else h
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """dh_a/dq_i = 2 c_i (q_i - alpha_i), c_i = p_i / (4 (max_i - alpha_i)^2) [1/m].
+
+        Args:
+            q: Actuator lengths [m], shape (4,) or (n, 4).
+
+        Returns:
+            Shape of q.
+        """
+        q = _as_q(q)
+        return 2.0 * np.asarray(self._coef) * (q - np.asarray(self._centre))
+
+    def gradient_list(self, q: list[float]) -> list[float]:
+        """Fast path of ``gradient`` for one configuration: 4 floats [m] -> 4 floats [1/m]."""
+        c0, c1, c2, c3 = self._coef
+        a0, a1, a2, a3 = self._centre
+        q0, q1, q2, q3 = q
+        return [
+            2.0 * c0 * (q0 - a0),
+            2.0 * c1 * (q1 - a1),
+            2.0 * c2 * (q2 - a2),
+            2.0 * c3 * (q3 - a3),
+        ]
+
+
+@dataclass(frozen=True)
+class SpringEnergyCost:
+    """Elastic energy U1 + U2 stored at the analytic equilibrium (Eqs. 1, 2, 4) [J].
+
+    U = 2 K (s - l0b)^2 + K (a - l0c)^2 with s = |q_b|/2 (Eq. 1), a = sqrt(L^2 - rho_c1 rho_c2)
+    (Eq. 2); see ``statics.potential_energy``. Minimising it lowers the spring tensions.
+
+    Attributes:
+        params: Robot parameters.
+    """
+
+    params: Params
+    name: ClassVar[str] = "spring_energy"
+    unit: ClassVar[str] = "J"
+    gradient_unit: ClassVar[str] = "N"
+
+    def value(self, q: np.ndarray) -> float | np.ndarray:
+        """U1 + U2 [J] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
+        u = statics.potential_energy(q, self.params)
+        return float(u) if np.ndim(u) == 0 else u
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """d(U1 + U2)/dq [N], shape of q; see ``statics.potential_energy_gradient``."""
+        return statics.potential_energy_gradient(q, self.params)
+
+    def gradient_list(self, q: list[float]) -> list[float]:
+        """Fast path of ``gradient``: 4 floats [m] -> 4 floats [N].
+
+        dU/drho_bi = K (s - l0b) rho_bi / s;  dU/drho_c1 = -K (a - l0c) rho_c2 / a (1 <-> 2).
+        """
+        p = self.params
+        rb1, rb2, rc1, rc2 = q
+        s = 0.5 * math.sqrt(rb1 * rb1 + rb2 * rb2)
+        a = math.sqrt(p.L * p.L - rc1 * rc2)
+        tb = p.K * (s - p.l0b) / s
+        tc = -p.K * (a - p.l0c) / a
+        return [tb * rb1, tb * rb2, tc * rc2, tc * rc1]
+
+
+@dataclass(frozen=True)
+class DistanceToLimitsCost:
+    """Barrier on the actuator strokes, normalised to 1 at the centre of the box [dimensionless].
+
+    h_d = 1/4 sum_i (d_i / 4) (1 / (q_i - q_min,i) + 1 / (q_max,i - q_i)),  d_i = q_max,i - q_min,i.
+
+    Each term is 1 at the centre of its stroke and tends to infinity at the limits, so, unlike
+    h_a (Eq. 15), it barely acts in the middle of the box and strongly near a limit. The
+    distances are clamped below at ``eps * d_i`` so that value and gradient stay finite when
+    a saturated servo reports a length on (or slightly past) a limit; inside the clamped box
+    the formula is exact.
+
+    Attributes:
+        params: Robot parameters.
+        eps: Clamp of the distances to the limits, as a fraction of each stroke [dimensionless].
+    """
+
+    params: Params
+    eps: float = 1e-3
+    name: ClassVar[str] = "distance_to_limits"
+    unit: ClassVar[str] = "1"
+    gradient_unit: ClassVar[str] = "1/m"
+
+    def __post_init__(self) -> None:
+        eps = _check_weight("eps", self.eps)
+        if not 0 < eps < 0.5:
+            raise ConfigError(f"eps = {self.eps!r}: expected 0 < eps < 0.5")
+        object.__setattr__(self, "eps", eps)
+
+    def _dist(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        lo, hi = np.asarray(self.params.q_min), np.asarray(self.params.q_max)
+        d = hi - lo
+        m = self.eps * d
+        return np.maximum(q - lo, m), np.maximum(hi - q, m), d
+
+    def value(self, q: np.ndarray) -> float | np.ndarray:
+        """h_d(q) [dimensionless] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
+        q = _as_q(q)
+        dl, du, d = self._dist(q)
+        h = np.sum(d * (1.0 / dl + 1.0 / du), axis=-1) / 16.0
+        return float(h) if q.ndim == 1 else h
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """dh_d/dq_i = d_i / 16 (1 / (q_max,i - q_i)^2 - 1 / (q_i - q_min,i)^2) [1/m], shape of q.
+
+        In the clamped region the clamped distance has zero derivative.
+        """
+        q = _as_q(q)
+        lo, hi = np.asarray(self.params.q_min), np.asarray(self.params.q_max)
+        dl, du, d = self._dist(q)
+        gl = np.where(q - lo > self.eps * d, -1.0 / dl**2, 0.0)
+        gu = np.where(hi - q > self.eps * d, 1.0 / du**2, 0.0)
+        return d * (gl + gu) / 16.0
+
+    def gradient_list(self, q: list[float]) -> list[float]:
+        """Fast path of ``gradient``: 4 floats [m] -> 4 floats [1/m]."""
+        out = []
+        for qi, lo, hi in zip(q, self.params.q_min, self.params.q_max, strict=True):
+            d = hi - lo
+            m = self.eps * d
+            g = 0.0
+            if qi - lo > m:
+                g -= 1.0 / (qi - lo) ** 2
+            if hi - qi > m:
+                g += 1.0 / (hi - qi) ** 2
+            out.append(d * g / 16.0)
+        return out
+
+
+COSTS: dict[str, type] = {
+    JointLimitCost.name: JointLimitCost,
+    SpringEnergyCost.name: SpringEnergyCost,
+    DistanceToLimitsCost.name: DistanceToLimitsCost,
+}
+
+
+def _settings_of(cls: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls) if f.init and f.name != "params"]
+
+
+def make_cost(name: str, params: Params, **settings: Any) -> Cost:
+    """Build a secondary objective by registry name.
+
+    Args:
+        name: One of ``COSTS`` ("joint_limits", "spring_energy", "distance_to_limits").
+        params: Robot parameters.
+        **settings: The cost's own settings, e.g. ``p1``, ``p2`` for "joint_limits".
+
+    Raises:
+        ConfigError: unknown name (the message lists the valid names) or unknown setting (the
+            message lists the valid settings of that cost).
+    """
+    if name not in COSTS:
+        raise ConfigError(f"unknown cost {name!r}; valid costs: {', '.join(sorted(COSTS))}")
+    cls = COSTS[name]
+    valid = _settings_of(cls)
+    unknown = [k for k in settings if k not in valid]
+    if unknown:
+        listed = ", ".join(valid) if valid else "(none)"
+        raise ConfigError(
+            f"cost {name!r}: unknown setting(s) {', '.join(map(repr, unknown))}; "
+            f"valid settings: {listed}"
+        )
+    return cls(params, **settings)
+
