@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from tensegrity_sim.errors import InadmissibleError
 from tensegrity_sim.params import Params
 
 __all__ = [
@@ -69,7 +70,13 @@ def forward(q: np.ndarray, params: Params) -> np.ndarray:
     q = _as_q(q)
     if q.ndim == 1:
         rb1, rb2, rc1, rc2 = q.tolist()
-        return np.array(_forward_terms(rb1, rb2, rc1, rc2, params.L, params.lp, math))
+        try:
+            return np.array(_forward_terms(rb1, rb2, rc1, rc2, params.L, params.lp, math))
+        except (ValueError, ZeroDivisionError):
+            raise InadmissibleError(
+                f"forward(q = {q.tolist()} m): the cable cross cannot close "
+                "(needs rho_c1 rho_c2 < L^2 and |rho_c1 - rho_c2| < 2 L_A3B3)"
+            ) from None
     x, y, phi = _forward_terms(q[:, 0], q[:, 1], q[:, 2], q[:, 3], params.L, params.lp, np)
     return np.stack([x, y, phi], axis=-1)
 
@@ -228,7 +235,9 @@ def admissibility(q: np.ndarray, params: Params, tol: float = 0.0) -> list[str]:
     out = []
     for n, v, lo, hi in zip(names, q, params.q_min, params.q_max, strict=True):
         if not (lo - tol <= v <= hi + tol):
-            out.append(f"{n} = {v * 1e3:.3f} mm outside joint limits [{lo * 1e3:g}, {hi * 1e3:g}] mm")
+            out.append(
+                f"{n} = {v * 1e3:.3f} mm outside joint limits [{lo * 1e3:g}, {hi * 1e3:g}] mm"
+            )
     if q[2] * q[3] >= params.L**2:
         out.append("cable cross cannot close: rho_c1 * rho_c2 >= L^2")
         return out
@@ -238,9 +247,7 @@ def admissibility(q: np.ndarray, params: Params, tol: float = 0.0) -> list[str]:
     lengths = spring_lengths(q, params)
     for n, ell, (lo, hi) in zip(SPRING_NAMES, lengths, spring_ranges(params), strict=True):
         if not (lo - tol <= ell <= hi + tol):
-            out.append(
-                f"spring {n} = {ell * 1e3:.3f} mm outside [{lo * 1e3:g}, {hi * 1e3:g}] mm"
-            )
+            out.append(f"spring {n} = {ell * 1e3:.3f} mm outside [{lo * 1e3:g}, {hi * 1e3:g}] mm")
     return out
 
 

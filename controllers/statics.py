@@ -111,7 +111,9 @@ def energy_hessian(cross: int, qi: np.ndarray, qu: np.ndarray, params: Params) -
     for j in range(qu.size):
         e = np.zeros(qu.size)
         e[j] = h
-        H[:, j] = (energy_gradient(cross, qi, qu + e, params) - energy_gradient(cross, qi, qu - e, params)) / (2 * h)
+        g_plus = energy_gradient(cross, qi, qu + e, params)
+        g_minus = energy_gradient(cross, qi, qu - e, params)
+        H[:, j] = (g_plus - g_minus) / (2 * h)
     return 0.5 * (H + H.T)
 
 

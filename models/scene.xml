@@ -17,7 +17,7 @@
     <light name="fill" pos="-0.6 -0.8 0.8" dir="0.5 0.6 -0.4" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="1 1 0.01" pos="0 0.15 -0.03" material="grid"
       contype="0" conaffinity="0"/>
-    <!-- the remote centre of motion O_RCM = O_p = (0, 500) mm (Table 1) -->
+    <!-- the remote centre of motion O_RCM (Table 1: O_p = (0, 500) mm) -->
     <site name="rcm" pos="0 0 0.5" size="0.008" rgba="0.85 0.1 0.1 1"/>
     <camera name="front" pos="0 -1.55 0.27" xyaxes="1 0 0 0 0 1" fovy="35"/>
     <camera name="close" pos="0 -0.9 0.35" xyaxes="1 0 0 0 0 1" fovy="30"/>

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -32,18 +31,26 @@ def cmd_validate(args: argparse.Namespace) -> int:
     p = _params(args.params)
     r = validate(p, samples=args.samples, seed=args.seed, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
-    print(f"static validation: {len(r.q)} samples, seed {args.seed}, "
-          f"params {args.params or 'Table 1'}")
+    print(
+        f"static validation: {len(r.q)} samples, seed {args.seed}, "
+        f"params {args.params or 'Table 1'}"
+    )
     if ok.any():
-        print(f"  position error  max {r.position_error[ok].max() * 1e3:.6f} mm   "
-              f"mean {r.position_error[ok].mean() * 1e3:.6f} mm   "
-              f"(bound {BOUNDS['position_m'] * 1e3:g} mm)")
-        print(f"  angle error     max {np.degrees(r.angle_error[ok].max()):.7f} deg  "
-              f"mean {np.degrees(r.angle_error[ok].mean()):.7f} deg  "
-              f"(bound {np.degrees(BOUNDS['angle_rad']):g} deg)")
-        print(f"  actuator tracking |measured - commanded|  max "
-              f"{r.tracking_error[ok].max() * 1e3:.4f} mm  mean "
-              f"{r.tracking_error[ok].mean() * 1e3:.4f} mm (servo compliance)")
+        print(
+            f"  position error  max {r.position_error[ok].max() * 1e3:.6f} mm   "
+            f"mean {r.position_error[ok].mean() * 1e3:.6f} mm   "
+            f"(bound {BOUNDS['position_m'] * 1e3:g} mm)"
+        )
+        print(
+            f"  angle error     max {np.degrees(r.angle_error[ok].max()):.7f} deg  "
+            f"mean {np.degrees(r.angle_error[ok].mean()):.7f} deg  "
+            f"(bound {np.degrees(BOUNDS['angle_rad']):g} deg)"
+        )
+        print(
+            f"  actuator tracking |measured - commanded|  max "
+            f"{r.tracking_error[ok].max() * 1e3:.4f} mm  mean "
+            f"{r.tracking_error[ok].mean() * 1e3:.4f} mm (servo compliance)"
+        )
         print(f"  min cable tension {r.min_cable_tension.min():.4f} N (must be > 0)")
     print(f"  failures (warnings, flips): {len(r.failures)}")
     for f in r.failures[:10]:

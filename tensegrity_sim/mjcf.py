@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless by default; dm_control probes GL on import
-from dm_control import mjcf  # noqa: E402
-from lxml import etree  # noqa: E402
+from dm_control import mjcf
+from lxml import etree
 
 from controllers import kinematics
 from tensegrity_sim.params import Params
@@ -171,8 +171,9 @@ def build_robot(
     wb = root.worldbody
     rail_half = 0.5 * math.sqrt(2) * p.rho_b_max * 0.5 + 0.03
     wb.add("geom", name="rail_base", dclass="rail", fromto=[-rail_half, 0, 0, rail_half, 0, 0])
-    wb.add("geom", name="base", type="box", size=[rail_half, 0.02, 0.01], pos=[0, 0, -0.012],
-           rgba=GREY)
+    wb.add(
+        "geom", name="base", type="box", size=[rail_half, 0.02, 0.01], pos=[0, 0, -0.012], rgba=GREY
+    )
     site_o0 = wb.add("site", name="o0", pos=[0, 0, 0], rgba=GREY)
 
     # --- bar-actuated cross -------------------------------------------------------------
@@ -190,13 +191,24 @@ def build_robot(
         rho = float(np.linalg.norm(end - start))
         sleeve = node_body.add("body", name=f"bar_b{idx}_sleeve", quat=_quat_ccw(theta))
         sleeve.add("joint", name=f"hinge_b{idx}", type="hinge", axis=_AXIS_CCW, ref=theta)
-        sleeve.add("geom", name=f"bar_b{idx}_sleeve", dclass="bar_b", mass=p.mb / 2,
-                   fromto=[0, 0, 0, 0.8 * p.rho_b_min, 0, 0])
+        sleeve.add(
+            "geom",
+            name=f"bar_b{idx}_sleeve",
+            dclass="bar_b",
+            mass=p.mb / 2,
+            fromto=[0, 0, 0, 0.8 * p.rho_b_min, 0, 0],
+        )
         rod = sleeve.add("body", name=f"bar_b{idx}_rod")
-        rod.add("joint", name=f"bar_b{idx}", type="slide", axis=[1, 0, 0], ref=rho,
-                damping=p.damping)
-        rod.add("geom", name=f"bar_b{idx}_rod", dclass="rod_b", mass=p.mb / 2,
-                fromto=[rho - 0.8 * p.rho_b_min, 0, 0, rho, 0, 0])
+        rod.add(
+            "joint", name=f"bar_b{idx}", type="slide", axis=[1, 0, 0], ref=rho, damping=p.damping
+        )
+        rod.add(
+            "geom",
+            name=f"bar_b{idx}_rod",
+            dclass="rod_b",
+            mass=p.mb / 2,
+            fromto=[rho - 0.8 * p.rho_b_min, 0, 0, rho, 0, 0],
+        )
         sites[tip_name] = rod.add("site", name=tip_name, pos=[rho, 0, 0])
         return rod, theta
 
@@ -208,17 +220,30 @@ def build_robot(
     # The intermediate component: frame at O_b (centre of its lower rail), horizontal at rest.
     rho1 = float(q_ref[0])
     off = _in_frame(n.Ob - n.B2, th1)
-    mid = rod1.add("body", name="intermediate", pos=[rho1 + off[0], 0, off[2]],
-                   quat=_quat_ccw(-th1))
+    mid = rod1.add(
+        "body", name="intermediate", pos=[rho1 + off[0], 0, off[2]], quat=_quat_ccw(-th1)
+    )
     # Hinge at B2 first, then the slide along the rotated rail: B2 stays on the rail's line.
-    mid.add("joint", name="hinge_mid", type="hinge", axis=_AXIS_CCW, pos=[s / 2, 0, 0],
-                ref=-th1)
+    mid.add("joint", name="hinge_mid", type="hinge", axis=_AXIS_CCW, pos=[s / 2, 0, 0], ref=-th1)
     mid.add("joint", name="rail_b2", type="slide", axis=[-1, 0, 0], ref=s / 2)
-    mid.add("geom", name="intermediate", type="box", size=[rail_half, 0.015, p.lp],
-            pos=[0, 0, p.lp], mass=p.mp, rgba=(0.35, 0.75, 0.80, 0.55))
-    mid.add("geom", name="rail_mid_lower", dclass="rail", fromto=[-rail_half, 0, 0, rail_half, 0, 0])
-    mid.add("geom", name="rail_mid_upper", dclass="rail",
-            fromto=[-rail_half, 0, 2 * p.lp, rail_half, 0, 2 * p.lp])
+    mid.add(
+        "geom",
+        name="intermediate",
+        type="box",
+        size=[rail_half, 0.015, p.lp],
+        pos=[0, 0, p.lp],
+        mass=p.mp,
+        rgba=(0.35, 0.75, 0.80, 0.55),
+    )
+    mid.add(
+        "geom", name="rail_mid_lower", dclass="rail", fromto=[-rail_half, 0, 0, rail_half, 0, 0]
+    )
+    mid.add(
+        "geom",
+        name="rail_mid_upper",
+        dclass="rail",
+        fromto=[-rail_half, 0, 2 * p.lp, rail_half, 0, 2 * p.lp],
+    )
     sites["ob"] = mid.add("site", name="ob", pos=[0, 0, 0], rgba=GREY)
     sites["oc"] = mid.add("site", name="oc", pos=[0, 0, 2 * p.lp], rgba=GREY)
     slide_node(mid, "a2", -s / 2)
@@ -241,27 +266,48 @@ def build_robot(
 
     plat_half = 0.5 * p.L + 0.02
     off = _in_frame(n.Om - n.B4, g1)
-    plat = bar_c1.add("body", name="platform", pos=[p.L + off[0], 0, off[2]],
-                      quat=_quat_ccw(-g1))
-    plat.add("joint", name="hinge_platform", type="hinge", axis=_AXIS_CCW,
-                pos=[a / 2, 0, 0], ref=-g1)
+    plat = bar_c1.add("body", name="platform", pos=[p.L + off[0], 0, off[2]], quat=_quat_ccw(-g1))
+    plat.add(
+        "joint", name="hinge_platform", type="hinge", axis=_AXIS_CCW, pos=[a / 2, 0, 0], ref=-g1
+    )
     plat.add("joint", name="rail_b4", type="slide", axis=[-1, 0, 0], ref=a / 2)
-    plat.add("geom", name="platform", type="box", size=[plat_half, 0.015, 0.006],
-             pos=[0, 0, 0.006], mass=p.mp, rgba=(0.30, 0.45, 0.95, 0.6))
-    plat.add("geom", name="rail_platform", dclass="rail",
-             fromto=[-plat_half, 0, 0, plat_half, 0, 0])
+    plat.add(
+        "geom",
+        name="platform",
+        type="box",
+        size=[plat_half, 0.015, 0.006],
+        pos=[0, 0, 0.006],
+        mass=p.mp,
+        rgba=(0.30, 0.45, 0.95, 0.6),
+    )
+    plat.add(
+        "geom", name="rail_platform", dclass="rail", fromto=[-plat_half, 0, 0, plat_half, 0, 0]
+    )
     sites["om"] = plat.add("site", name="om", pos=[0, 0, 0], rgba=(0.9, 0.1, 0.1, 1), size=[0.006])
     plat.add("site", name="tool_tip", pos=[0, 0, 0.3], rgba=(0.9, 0.1, 0.1, 1))
-    plat.add("geom", name="tool", type="capsule", size=[0.002], fromto=[0, 0, 0, 0, 0, 0.3],
-             mass=0, rgba=(0.9, 0.1, 0.1, 0.5))
+    plat.add(
+        "geom",
+        name="tool",
+        type="capsule",
+        size=[0.002],
+        fromto=[0, 0, 0, 0, 0, 0.3],
+        mass=0,
+        rgba=(0.9, 0.1, 0.1, 0.5),
+    )
     slide_node(plat, "a4", -a / 2)
 
     # --- springs and cables -------------------------------------------------------------
     K, c = p.K, p.damping
 
     def tendon(name, ends, stiffness, length, damping, dclass):
-        t = root.tendon.add("spatial", name=name, dclass=dclass, stiffness=stiffness,
-                            springlength=length, damping=damping)
+        t = root.tendon.add(
+            "spatial",
+            name=name,
+            dclass=dclass,
+            stiffness=stiffness,
+            springlength=length,
+            damping=damping,
+        )
         for e in ends:
             t.add("site", site=sites[e])
         return t
@@ -284,21 +330,43 @@ def build_robot(
     # --- loop closures and actuators ----------------------------------------------------
     solref = [2 * o.timestep, 1.0]
     solimp = [0.999, 0.9999, 0.001, 0.5, 2]
-    root.equality.add("connect", name="close_a2", site1=sites["a2_tip"], site2=sites["a2"],
-                      solref=solref, solimp=solimp)
-    root.equality.add("connect", name="close_a4", site1=sites["a4_tip"], site2=sites["a4"],
-                      solref=solref, solimp=solimp)
+    root.equality.add(
+        "connect",
+        name="close_a2",
+        site1=sites["a2_tip"],
+        site2=sites["a2"],
+        solref=solref,
+        solimp=solimp,
+    )
+    root.equality.add(
+        "connect",
+        name="close_a4",
+        site1=sites["a4_tip"],
+        site2=sites["a4"],
+        solref=solref,
+        solimp=solimp,
+    )
     for i in (1, 2):
-        act = root.actuator.add("position", name=f"act_b{i}", joint=f"bar_b{i}", kp=o.kp_bar,
-                          ctrlrange=[p.rho_b_min, p.rho_b_max])
+        act = root.actuator.add(
+            "position",
+            name=f"act_b{i}",
+            joint=f"bar_b{i}",
+            kp=o.kp_bar,
+            ctrlrange=[p.rho_b_min, p.rho_b_max],
+        )
         if o.kv_bar:
             act.kv = o.kv_bar
         if o.bar_force_max:
             act.forcerange = [-o.bar_force_max, o.bar_force_max]
     for i in (1, 2):
-        act = root.actuator.add("position", name=f"act_c{i}", tendon=f"cable_c{i}", kp=o.kp_cable,
-                          ctrlrange=[p.rho_c_min, p.rho_c_max],
-                          forcerange=[-o.cable_force_max, 0.0])
+        act = root.actuator.add(
+            "position",
+            name=f"act_c{i}",
+            tendon=f"cable_c{i}",
+            kp=o.kp_cable,
+            ctrlrange=[p.rho_c_min, p.rho_c_max],
+            forcerange=[-o.cable_force_max, 0.0],
+        )
         if o.kv_cable:
             act.kv = o.kv_cable
     return root
@@ -375,13 +443,15 @@ def robot_xml(params: Params | None = None, options: ModelOptions | None = None)
     return _annotate(xml, _comments(p, o))
 
 
-def scene_xml(robot_file: str = ROBOT_FILE, params: Params | None = None) -> str:
+def scene_xml(robot_file: str = ROBOT_FILE, rcm: tuple[float, float] = (0.0, 0.5)) -> str:
     """A scene around the robot: lights, floor, RCM marker and named cameras.
 
     Cameras: ``front`` frames the whole mechanism and the RCM, ``close`` the upper cross.
+
+    Args:
+        robot_file: The robot MJCF to include.
+        rcm: O_RCM [m] in the paper's plane (Table 1: O_p = (0, 500) mm).
     """
-    p = params or Params()
-    rcm_z = 0.5
     return f"""<!-- Generated by tensegrity_sim.mjcf. Do not edit: run `tensegrity-sim model`. -->
 <mujoco model="tensegrity scene">
   <include file="{robot_file}"/>
@@ -401,8 +471,8 @@ def scene_xml(robot_file: str = ROBOT_FILE, params: Params | None = None) -> str
     <light name="fill" pos="-0.6 -0.8 0.8" dir="0.5 0.6 -0.4" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="1 1 0.01" pos="0 0.15 -0.03" material="grid"
       contype="0" conaffinity="0"/>
-    <!-- the remote centre of motion O_RCM = O_p = (0, 500) mm (Table 1) -->
-    <site name="rcm" pos="0 0 {rcm_z}" size="0.008" rgba="0.85 0.1 0.1 1"/>
+    <!-- the remote centre of motion O_RCM (Table 1: O_p = (0, 500) mm) -->
+    <site name="rcm" pos="{rcm[0]:.12g} 0 {rcm[1]:.12g}" size="0.008" rgba="0.85 0.1 0.1 1"/>
     <camera name="front" pos="0 -1.55 0.27" xyaxes="1 0 0 0 0 1" fovy="35"/>
     <camera name="close" pos="0 -0.9 0.35" xyaxes="1 0 0 0 0 1" fovy="30"/>
   </worldbody>
@@ -416,7 +486,10 @@ def write_models(out_dir: str | Path, params: Params | None = None) -> list[Path
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    files = [(out / ROBOT_FILE, robot_xml(params)), (out / SCENE_FILE, scene_xml(ROBOT_FILE, params))]
+    files = [
+        (out / ROBOT_FILE, robot_xml(params)),
+        (out / SCENE_FILE, scene_xml(ROBOT_FILE)),
+    ]
     for path, text in files:
         atomic_write_text(path, text)
     return [f for f, _ in files]

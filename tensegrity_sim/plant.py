@@ -70,9 +70,7 @@ class Plant:
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
         m = self.model
-        self._qadr = {
-            m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)
-        }
+        self._qadr = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)}
         self._bar_qadr = [self._qadr["bar_b1"], self._qadr["bar_b2"]]
         self._cable_tid = [m.tendon("cable_c1").id, m.tendon("cable_c2").id]
         self._act = [m.actuator(a).id for a in _ACTUATORS]
