@@ -12,7 +12,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from controllers import kinematics
+from controllers import kinematics, statics
 from tensegrity_sim.errors import InadmissibleError, SimulationError
 from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.params import Params
@@ -86,7 +86,11 @@ class Plant:
 
     # --- set-up -----------------------------------------------------------------------
     def reset(self, q: np.ndarray | None = None) -> None:
-        """Assemble the mechanism at rest in the analytic equilibrium of q, commands = q.
+        """Assemble the mechanism at rest in the analytic equilibrium of q.
+
+        The commands are preloaded (``preloaded_command``) so that the servos already carry
+        the static loads: the state is an equilibrium of the simulation up to the closures'
+        micrometre compliance.
 
         Args:
             q: Actuator lengths [m], shape (4,); the model's assembly configuration if None.
@@ -103,9 +107,22 @@ class Plant:
             raise InadmissibleError("reset(q): " + "; ".join(problems))
         for name, value in self._assembly(q).items():
             self.data.qpos[self._qadr[name]] = value
-        self.data.ctrl[:] = q
+        self.data.ctrl[:] = self.preloaded_command(q)
         mujoco.mj_forward(self.model, self.data)
         self._warn_base = self._warning_counts()
+
+    def preloaded_command(self, q: np.ndarray) -> np.ndarray:
+        """Set-points whose servo forces carry the static loads at q [m], shape (4,).
+
+        A position servo exerts kp (ctrl - length): to hold the analytic equilibrium of q at
+        rest, the bar servos are commanded C_i / kp beyond q (they push with the compression
+        C_i) and the cables T_i / kp short of it (they pull with T_i). Without the preload
+        the servos would first have to deflect, a start-up transient of ~1 mm.
+        """
+        t = statics.tensions(np.asarray(q, dtype=float), self.params)
+        kp = self.model.actuator_gainprm[self._act, 0]
+        loads = np.array([-t.bars[0], -t.bars[1], -t.cables[0], -t.cables[1]])
+        return np.asarray(q, dtype=float) + loads / kp
 
     def _assembly(self, q: np.ndarray) -> dict[str, float]:
         """Joint values that place every body at the analytic equilibrium of q."""

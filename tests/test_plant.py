@@ -10,6 +10,7 @@ import pytest
 
 from controllers import kinematics, statics
 from tensegrity_sim import InadmissibleError, Params, Plant, SimulationError
+from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.validate import ramp_and_settle, sample_admissible, validate
 
 SITE_NODE = {"a1": "A1", "b1": "B1", "a2": "A2", "a2_tip": "A2", "b2": "B2", "a3": "A3",
@@ -96,7 +97,9 @@ def test_cable_tensions_match_statics(plant):
 def _mechanical_energy(plant: Plant) -> float:
     m, d = plant.model, plant.data
     mujoco.mj_forward(m, d)  # after mj_step, lengths and qM still belong to the previous step
-    servo = 0.5 * np.sum(m.actuator_gainprm[:, 0] * (d.ctrl - d.actuator_length) ** 2)
+    stretch = d.actuator_length - d.ctrl
+    stretch[2:] = np.maximum(stretch[2:], 0.0)  # a cable stores energy only while taut
+    servo = 0.5 * np.sum(m.actuator_gainprm[:, 0] * stretch**2)
     return plant.kinetic_energy() + plant.spring_energy() + float(servo)
 
 
@@ -113,20 +116,30 @@ def _loop_consistent(plant: Plant, v: np.ndarray) -> np.ndarray:
     return v - np.linalg.pinv(C) @ (C @ v)
 
 
-def test_energy_only_decreases_with_actuators_held(plant):
-    """With set-points held, kinetic + spring + servo energy never grows (dampers dissipate)."""
+def _held_energy_trace(plant: Plant, rng, q, steps: int) -> np.ndarray:
+    plant.reset(q)
+    plant.data.qvel[:] = _loop_consistent(plant, rng.normal(scale=0.05, size=plant.model.nv))
+    E = [_mechanical_energy(plant)]
+    for _ in range(steps):
+        plant.step()
+        E.append(_mechanical_energy(plant))
+    return np.array(E)
+
+
+def test_energy_only_decreases_with_actuators_held():
+    """With set-points held, kinetic + spring + servo energy never grows, step after step.
+
+    At the default 0.5 ms step, semi-implicit Euler on the explicit servo stiffness lets the
+    energy rise by up to ~0.3 % of what was dissipated over single steps (a discretisation
+    effect, docs/paper-notes.md); at 0.25 ms the trace is monotone, which is what this checks.
+    """
+    plant = Plant(options=ModelOptions(timestep=2.5e-4))
     rng = np.random.default_rng(3)
     for q in sample_admissible(plant.params, 3, rng, margin=0.01):
-        plant.reset(q)
-        plant.data.qvel[:] = _loop_consistent(plant, rng.normal(scale=0.05, size=plant.model.nv))
-        E = [_mechanical_energy(plant)]
-        for _ in range(3000):
-            plant.step()
-            E.append(_mechanical_energy(plant))
+        E = _held_energy_trace(plant, rng, q, 6000)
         dE = np.diff(E)
-        dissipated = E[0] - E[-1]
-        assert dissipated > 0
-        assert dE.max() <= 1e-6 * dissipated, (dE.max(), dissipated, int(np.argmax(dE)))
+        assert E[0] - E[-1] > 0
+        assert dE.max() <= 1e-9 * (E[0] - E[-1]), (dE.max(), int(np.argmax(dE)))
 
 
 def test_step_of_setpoints_settles_without_flipping(plant):

@@ -1,0 +1,209 @@
+"""The closed loop: measure, compute qdot, integrate and clip the commands, step, log.
+
+This is the only place where the controllers' world and the plant's world meet. It knows no
+controller's internals: a controller is anything with ``velocity_list(q, x, x_ref, xdot_ref)``.
+The loop logs raw arrays only; every derived column is computed afterwards, vectorised.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from controllers import costs, ik, kinematics, redundancy
+from tensegrity_sim.errors import SimulationError
+from tensegrity_sim.mjcf import ModelOptions
+from tensegrity_sim.path import pose_from_rcm
+from tensegrity_sim.plant import Plant
+from tensegrity_sim.progress import Progress
+from tensegrity_sim.scenario import Scenario
+
+__all__ = [
+    "COLUMNS",
+    "RunLog",
+    "build_controller",
+    "build_cost",
+    "initial_configuration",
+    "simulate",
+]
+
+ACT = ("b1", "b2", "c1", "c2")
+SPRINGS = kinematics.SPRING_NAMES
+# Columns of timeseries.csv, SI units (see docs in README).
+COLUMNS = (
+    ("t", "x", "y", "phi", "x_ref", "y_ref", "phi_ref", "R0_ref", "x_fb", "y_fb", "phi_fb")
+    + tuple(f"rho_{a}" for a in ACT)
+    + tuple(f"cmd_{a}" for a in ACT)
+    + tuple(f"qdot_{a}" for a in ACT)
+    + tuple(f"sat_{a}" for a in ACT)
+    + ("tension_c1", "tension_c2", "tension_b1", "tension_b2")
+    + tuple(f"spring_{s}" for s in SPRINGS)
+    + ("h", "radius_error", "angle_error", "axis_error")
+)
+_N_RAW = 11 + 16  # t .. phi_fb, rho, cmd, qdot, sat
+
+
+class RunLog(NamedTuple):
+    """What a run produced.
+
+    Attributes:
+        data: Time series at the control rate, shape (n, len(COLUMNS)), SI units.
+        states: Replay states [t, qpos...] at the control rate, shape (n, 1 + nq).
+        status: ``"ok"``, ``"failed"`` (diverged: warning, NaN, flip) or ``"interrupted"``.
+        error: The failure message, or None.
+        wall_time: Wall time of the loop [s].
+        q0: Initial configuration [m], shape (4,).
+    """
+
+    data: np.ndarray
+    states: np.ndarray
+    status: str
+    error: str | None
+    wall_time: float
+    q0: np.ndarray
+
+
+def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
+    """The scenario's secondary cost (h_a takes the controller's p1, p2)."""
+    c = scenario.controller
+    name = name or c.cost
+    kw = {"p1": c.p1, "p2": c.p2} if name == "joint_limits" else {}
+    return costs.make_cost(name, scenario.params, **kw)
+
+
+def build_controller(scenario: Scenario) -> redundancy.PseudoInverseController:
+    """The controller object of the scenario, with gains converted to SI once."""
+    c = scenario.controller
+    settings: dict[str, Any] = {
+        "gains": c.gains_si(),
+        "feedforward": c.feedforward,
+        "damping": c.damping,
+        "speed_limit": c.speed_limit or None,
+    }
+    if c.law == "gradient_projection":
+        settings |= {"k": c.k_si(), "cost": build_cost(scenario)}
+    return redundancy.make_controller(c.law, scenario.params, **settings)
+
+
+def initial_configuration(scenario: Scenario) -> np.ndarray:
+    """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,)."""
+    if scenario.initial.rule == "given":
+        return np.asarray(scenario.initial.q, dtype=float)
+    w = scenario.path.waypoints[0]
+    x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
+    return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
+
+
+def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
+    """Run the scenario's closed loop.
+
+    Per control tick: measure q and the pose, feed back x (joint: forward(q_m); pose: the
+    simulation's pose + seeded noise), qdot = controller(q_m, x, x*, xdot*), cmd += qdot dt
+    clipped to the joint limits (a clipped tick is saturation), command, step the physics.
+
+    Returns:
+        The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
+        far, marked ``failed`` or ``interrupted``.
+    """
+    p = scenario.params
+    sim = scenario.sim
+    plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
+                  check_every_step=False)  # fmt: skip
+    q0 = initial_configuration(scenario)
+    plant.reset(q0)
+    controller = build_controller(scenario)
+    path = scenario.path
+    rng = np.random.default_rng(scenario.seed)
+    fb_pose = scenario.feedback.kind == "pose"
+    sig_p, sig_a = scenario.feedback.noise_position, scenario.feedback.noise_angle
+
+    nsub = sim.substeps
+    dtc = nsub * plant.timestep
+    n = int(math.floor(scenario.duration / dtc + 1e-9)) + 1
+    raw = np.zeros((n, _N_RAW))
+    ten = np.zeros((n, plant.model.ntendon))
+    frc = np.zeros((n, plant.model.nu))
+    states = np.zeros((n, 1 + plant.model.nq))
+
+    import mujoco  # the plant's world; imported here to keep the fast path explicit
+
+    m, d = plant.model, plant.data
+    qa1, qa2 = plant._bar_qadr
+    tc1, tc2 = plant._cable_tid
+    om, plat = plant._om, plant._platform
+    lo, hi = list(p.q_min), list(p.q_max)
+    L, lp = p.L, p.lp
+    fwd = kinematics._forward_terms
+    cmd = d.ctrl.tolist()  # reset() preloads the servos
+    velocity = controller.velocity_list
+    status, error, i = "ok", None, 0
+    t_wall = time.perf_counter()
+    with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
+        try:
+            for i in range(n):
+                t = d.time
+                qpos = d.qpos
+                q = [qpos.item(qa1), qpos.item(qa2), d.ten_length.item(tc1),
+                     d.ten_length.item(tc2)]  # fmt: skip
+                sx = d.site_xpos
+                R = d.xmat
+                pose = (sx.item(om, 0), sx.item(om, 2), math.atan2(R.item(plat, 6), R.item(plat, 0)))
+                if fb_pose:
+                    e = rng.normal(size=3) if (sig_p or sig_a) else (0.0, 0.0, 0.0)
+                    fb = (pose[0] + sig_p * e[0], pose[1] + sig_p * e[1], pose[2] + sig_a * e[2])
+                else:
+                    fb = fwd(q[0], q[1], q[2], q[3], L, lp, math)
+                ref = path.reference(t)
+                qd = velocity(q, fb, ref.x, ref.xdot)
+                sat = [0.0, 0.0, 0.0, 0.0]
+                for j in range(4):
+                    c = cmd[j] + qd[j] * dtc
+                    if c < lo[j]:
+                        c, sat[j] = lo[j], 1.0
+                    elif c > hi[j]:
+                        c, sat[j] = hi[j], 1.0
+                    cmd[j] = c
+                raw[i] = (t, *pose, *ref.x, ref.R0, *fb, *q, *cmd, *qd, *sat)
+                ten[i] = d.ten_length
+                frc[i] = d.actuator_force
+                states[i, 0] = t
+                states[i, 1:] = qpos
+                if not all(map(math.isfinite, cmd)):
+                    raise SimulationError(f"non-finite command at t = {t:.4f} s: {cmd}")
+                d.ctrl[:] = cmd
+                mujoco.mj_step(m, d, nsub)
+                plant.check()
+                if bar.enabled:
+                    wall = time.perf_counter() - t_wall
+                    bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
+            i = n
+        except SimulationError as e:
+            status, error, i = "failed", str(e), i + 1
+        except KeyboardInterrupt:
+            status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+    wall = time.perf_counter() - t_wall
+    data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
+    return RunLog(data, states[:i], status, error, wall, q0)
+
+
+def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:
+    """Compute tensions, spring lengths, h and the RCM errors from the raw log."""
+    from tensegrity_sim.metrics import rcm_errors
+
+    p = scenario.params
+    half = plant._half_tid
+    springs = np.stack(
+        [ten[:, half[0][0]] + ten[:, half[0][1]], ten[:, half[1][0]] + ten[:, half[1][1]],
+         ten[:, plant._side_tid[0]], ten[:, plant._side_tid[1]],
+         ten[:, half[2][0]] + ten[:, half[2][1]], ten[:, half[3][0]] + ten[:, half[3][1]]],
+        axis=1,
+    )  # fmt: skip
+    a = plant._act
+    tensions = np.stack([-frc[:, a[2]], -frc[:, a[3]], -frc[:, a[0]], -frc[:, a[1]]], axis=1)
+    q = raw[:, 11:15]
+    h = build_cost(scenario).value(q) if len(q) else np.zeros(0)
+    e = rcm_errors(raw[:, 1:4], raw[:, 7], raw[:, 6], scenario.path.rcm, scenario.path.convention)
+    return np.column_stack([raw, tensions, springs, h, e.radius, e.angle, e.axis])

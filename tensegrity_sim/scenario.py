@@ -1,0 +1,498 @@
+"""Scenarios: TOML files loaded into frozen dataclasses, validated before any simulation.
+
+A scenario file has the sections below (all SI, angles in rad; only the controller's gains
+may be given in the paper's units, converted once by ``controllers.units``)::
+
+    name, description, seed
+    [robot]            Params fields (Table 1 unless overridden)
+    [rcm]              point = [x, y] [m]; convention = "paper" | "normal"
+    [path]             speed [m/s]; [[path.waypoint]] name, R0 [m], phi [rad]
+    [sim]              timestep [s], control_rate [Hz], settle_time [s], hold_time [s],
+                       duration = "path" | seconds, gravity
+    [initial]          rule = "optimal" | "given"; cost; q = [4 lengths] for "given"
+    [controller]       law, units = "paper" | "si", P = [3 gains], k, cost, p1, p2,
+                       feedforward, damping, speed_limit
+    [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad]
+    [[compare.variant]] name, set = { "dotted.key" = value, ... }
+    [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
+
+Every problem is a ConfigError naming the file, the dotted key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tensegrity_sim import tomlio
+from tensegrity_sim.errors import ConfigError
+from tensegrity_sim.params import Params, params_from_mapping
+from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
+
+__all__ = [
+    "ControllerSettings",
+    "FeedbackSettings",
+    "InitialSettings",
+    "Scenario",
+    "SimSettings",
+    "Variant",
+    "apply_overrides",
+    "load_scenario",
+    "parse_override",
+    "scenario_from_dict",
+]
+
+LAWS = ("pinv", "gradient_projection")
+COST_NAMES = ("joint_limits", "spring_energy")
+FEEDBACK = ("joint", "pose")
+INITIAL_RULES = ("optimal", "given")
+UNITS = ("paper", "si")
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """How the physics and the control loop run.
+
+    Attributes:
+        timestep: Physics time step [s].
+        control_rate: Controller frequency [Hz]; must divide 1/timestep.
+        settle_time: Time the reference is held at the first waypoint before moving [s].
+        hold_time: Time the reference is held at the last waypoint after the path [s].
+        duration: ``"path"`` (settle + path + hold) or a fixed duration [s].
+        gravity: Gravity on (the paper neglects it).
+    """
+
+    timestep: float = 5e-4
+    control_rate: float = 500.0
+    settle_time: float = 0.0
+    hold_time: float = 0.0
+    duration: float | str = "path"
+    gravity: bool = False
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return round(1.0 / (self.control_rate * self.timestep))
+
+
+@dataclass(frozen=True)
+class InitialSettings:
+    """Initial configuration rule.
+
+    Attributes:
+        rule: ``"optimal"``: the q at the first waypoint minimising ``cost`` subject to
+            forward(q) = x*; ``"given"``: ``q`` as written.
+        cost: Secondary cost minimised by the ``optimal`` rule.
+        q: Initial actuator lengths [m] for the ``given`` rule.
+    """
+
+    rule: str = "optimal"
+    cost: str = "joint_limits"
+    q: tuple[float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """The redundancy-resolution law and its settings.
+
+    Attributes:
+        law: ``"pinv"`` (Eq. 13) or ``"gradient_projection"`` (Eq. 14).
+        units: ``"paper"`` (P acts on errors in mm and deg, k in the paper's units) or ``"si"``.
+        P: Magnitudes of the diagonal of -P (x, y, phi).
+        k: Null-space gain (0 gives Eq. 13).
+        cost: Secondary cost h for Eq. 14.
+        p1: Weight of the bar actuators in h_a (Eq. 15).
+        p2: Weight of the cable actuators in h_a (Eq. 15).
+        feedforward: Add J^+ xdot* (off in the paper).
+        damping: Damped-least-squares factor lambda (0: plain pseudo-inverse).
+        speed_limit: Largest actuator speed [m/s] (0: none).
+    """
+
+    law: str = "gradient_projection"
+    units: str = "paper"
+    P: tuple[float, float, float] = (2.0, 2.0, 0.1)
+    k: float = 1e6
+    cost: str = "joint_limits"
+    p1: float = 1.0
+    p2: float = 1.0
+    feedforward: bool = False
+    damping: float = 0.0
+    speed_limit: float = 0.0
+
+    def gains_si(self) -> tuple[float, float, float]:
+        """Diagonal of -P in SI [1/s] (conversion in controllers.units)."""
+        from controllers import units
+
+        return tuple(units.gains_from_paper(self.P)) if self.units == "paper" else self.P
+
+    def k_si(self) -> float:
+        """k in SI (m^2/s for h_a; m/(N s) for the spring energy)."""
+        from controllers import units
+
+        return units.k_from_paper(self.k, self.cost) if self.units == "paper" else self.k
+
+
+@dataclass(frozen=True)
+class FeedbackSettings:
+    """Pose feedback.
+
+    Attributes:
+        kind: ``"joint"``: forward(measured lengths); ``"pose"``: the simulation's pose.
+        noise_position: Std of Gaussian noise added to x, y of ``pose`` feedback [m].
+        noise_angle: Std of Gaussian noise added to phi of ``pose`` feedback [rad].
+    """
+
+    kind: str = "joint"
+    noise_position: float = 0.0
+    noise_angle: float = 0.0
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A named set of overrides for ``compare`` (dotted keys -> values)."""
+
+    name: str
+    set: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated scenario (every setting as used)."""
+
+    name: str
+    description: str
+    seed: int
+    params: Params
+    path: RcmPath
+    sim: SimSettings
+    initial: InitialSettings
+    controller: ControllerSettings
+    feedback: FeedbackSettings
+    variants: tuple[Variant, ...]
+    published: Mapping[str, Mapping[str, float]]
+    source: str = "<dict>"
+
+    @property
+    def duration(self) -> float:
+        """Simulated time of the run [s]."""
+        if self.sim.duration == "path":
+            return self.path.end_time + self.sim.hold_time
+        return float(self.sim.duration)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as plain data (what scenario.toml holds)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "robot": self.params.to_dict(),
+            "rcm": {"point": list(self.path.rcm), "convention": self.path.convention},
+            "path": {
+                "speed": self.path.speed,
+                "waypoint": [
+                    {"name": w.name, "R0": w.R0, "phi": w.phi} for w in self.path.waypoints
+                ],
+            },
+            "sim": _asdict(self.sim),
+            "initial": {k: v for k, v in _asdict(self.initial).items() if v is not None},
+            "controller": _asdict(self.controller),
+            "feedback": _asdict(self.feedback),
+            "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
+            "published": {k: dict(v) for k, v in self.published.items()},
+        }
+
+    def to_toml(self) -> str:
+        """The resolved scenario as TOML; loading it gives back an equal scenario."""
+        head = f"# resolved scenario {self.name!r} (hash {self.hash()[:12]})\n"
+        return head + tomlio.dumps(self.to_dict())
+
+    def hash(self) -> str:
+        """SHA-256 of the resolved settings that determine the numbers (not name/description)."""
+        d = self.to_dict()
+        for k in ("name", "description", "compare", "published"):
+            d.pop(k)
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
+        """A new scenario with dotted-key overrides applied and validated again."""
+        return scenario_from_dict(apply_overrides(self.to_dict(), overrides, self.source),
+                                  self.source)  # fmt: skip
+
+
+def _asdict(obj: Any) -> dict[str, Any]:
+    return {
+        k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()
+    }
+
+
+# --- parsing ---------------------------------------------------------------------------
+_TOP = {"name", "description", "seed", "robot", "rcm", "path", "sim", "initial", "controller",
+        "feedback", "compare", "published"}  # fmt: skip
+
+
+class _Reader:
+    """Reads one table with typed getters that name file, key and allowed values."""
+
+    def __init__(self, data: Mapping[str, Any], section: str, where: str) -> None:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: [{section}] must be a table, got {data!r}")
+        self.data, self.section, self.where = dict(data), section, where
+        self.used: set[str] = set()
+
+    def _key(self, k: str) -> str:
+        return f"{self.section}.{k}" if self.section else k
+
+    def fail(self, k: str, v: Any, allowed: str) -> ConfigError:
+        return ConfigError(f"{self.where}: {self._key(k)} = {v!r}: allowed {allowed}")
+
+    def get(self, k: str, default: Any) -> Any:
+        self.used.add(k)
+        return self.data.get(k, default)
+
+    def number(self, k: str, default: float, lo: float = -math.inf, hi: float = math.inf,
+               lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
+        v = self.get(k, default)
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(k, v, f"a number in {rng}")
+        v = float(v)
+        if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
+            raise self.fail(k, v, f"a number in {rng}")
+        return v
+
+    def boolean(self, k: str, default: bool) -> bool:
+        v = self.get(k, default)
+        if not isinstance(v, bool):
+            raise self.fail(k, v, "true or false")
+        return v
+
+    def choice(self, k: str, default: str, choices: tuple[str, ...]) -> str:
+        v = self.get(k, default)
+        if v not in choices:
+            raise self.fail(k, v, "one of " + ", ".join(repr(c) for c in choices))
+        return v
+
+    def string(self, k: str, default: str) -> str:
+        v = self.get(k, default)
+        if not isinstance(v, str):
+            raise self.fail(k, v, "a string")
+        return v
+
+    def vector(self, k: str, default: Any, n: int, unit: str = "") -> tuple[float, ...] | None:
+        v = self.get(k, default)
+        if v is None:
+            return None
+        ok = isinstance(v, list | tuple) and len(v) == n
+        ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+        if not ok or not all(math.isfinite(x) for x in v):
+            raise self.fail(k, v, f"an array of {n} finite numbers{' [' + unit + ']' if unit else ''}")
+        return tuple(float(x) for x in v)
+
+    def done(self) -> None:
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            raise ConfigError(
+                f"{self.where}: unknown key {self._key(extra[0])!s}; valid keys in "
+                f"[{self.section}]: {', '.join(sorted(self.used))}"
+            )
+
+
+def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenario:
+    """Build and validate a Scenario from parsed TOML data.
+
+    Raises:
+        ConfigError: naming file, key, value and the allowed range, before any simulation.
+    """
+    extra = sorted(set(data) - _TOP)
+    if extra:
+        raise ConfigError(
+            f"{where}: unknown key {extra[0]}; valid top-level keys: {', '.join(sorted(_TOP))}"
+        )
+    top = _Reader({k: data[k] for k in ("name", "description", "seed") if k in data}, "", where)
+    name = top.string("name", Path(where).stem if where != "<dict>" else "scenario")
+    description = top.string("description", "")
+    seed = top.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise top.fail("seed", seed, "an integer >= 0")
+
+    robot = data.get("robot", {})
+    if not isinstance(robot, Mapping):
+        raise ConfigError(f"{where}: [robot] must be a table of Params fields")
+    params = _params(robot, where)
+
+    r = _Reader(data.get("rcm", {}), "rcm", where)
+    rcm = r.vector("point", [0.0, 0.5], 2, "m")
+    convention = r.choice("convention", "paper", CONVENTIONS)
+    r.done()
+
+    s = _Reader(data.get("sim", {}), "sim", where)
+    timestep = s.number("timestep", 5e-4, 1e-5, 5e-3, unit="s")
+    rate = s.number("control_rate", 500.0, 1.0, 1.0 / timestep, unit="Hz")
+    ratio = 1.0 / (rate * timestep)
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise s.fail("control_rate", rate, f"a divisor of 1/timestep = {1 / timestep:g} Hz")
+    settle = s.number("settle_time", 0.0, 0.0, 600.0, unit="s")
+    hold = s.number("hold_time", 0.0, 0.0, 600.0, unit="s")
+    duration = s.get("duration", "path")
+    if duration != "path" and (
+        isinstance(duration, bool) or not isinstance(duration, int | float) or not duration > 0
+    ):
+        raise s.fail("duration", duration, '"path" or a duration > 0 [s]')
+    sim = SimSettings(timestep, rate, settle, hold, duration if duration == "path" else
+                      float(duration), s.boolean("gravity", False))  # fmt: skip
+    s.done()
+
+    pr = _Reader(data.get("path", {}), "path", where)
+    speed = pr.number("speed", 0.005, 0.0, 1.0, lo_open=True, unit="m/s")
+    wps = pr.get("waypoint", None)
+    if not isinstance(wps, list) or len(wps) < 2:
+        raise pr.fail("waypoint", wps, "an array of at least two [[path.waypoint]] tables")
+    waypoints = []
+    for i, w in enumerate(wps):
+        wr = _Reader(w, f"path.waypoint[{i}]", where)
+        wname = wr.string("name", f"W{i}")
+        R0 = wr.number("R0", math.nan if "R0" not in w else w["R0"], 0.0, 10.0, lo_open=True,
+                       unit="m")  # fmt: skip
+        phi = wr.number("phi", math.nan if "phi" not in w else w["phi"], -math.pi, math.pi,
+                        unit="rad")  # fmt: skip
+        wr.done()
+        waypoints.append(Waypoint(R0, phi, wname))
+    pr.done()
+    path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle)
+
+    ir = _Reader(data.get("initial", {}), "initial", where)
+    rule = ir.choice("rule", "optimal", INITIAL_RULES)
+    icost = ir.choice("cost", "joint_limits", COST_NAMES)
+    q0 = ir.vector("q", None, 4, "m")
+    if rule == "given" and q0 is None:
+        raise ir.fail("q", None, 'an array of 4 lengths [m] when rule = "given"')
+    ir.done()
+    initial = InitialSettings(rule, icost, q0)
+
+    cr = _Reader(data.get("controller", {}), "controller", where)
+    controller = ControllerSettings(
+        law=cr.choice("law", "gradient_projection", LAWS),
+        units=cr.choice("units", "paper", UNITS),
+        P=cr.vector("P", [2.0, 2.0, 0.1], 3),
+        k=cr.number("k", 1e6, 0.0),
+        cost=cr.choice("cost", "joint_limits", COST_NAMES),
+        p1=cr.number("p1", 1.0, 0.0),
+        p2=cr.number("p2", 1.0, 0.0),
+        feedforward=cr.boolean("feedforward", False),
+        damping=cr.number("damping", 0.0, 0.0, 1.0),
+        speed_limit=cr.number("speed_limit", 0.0, 0.0, unit="m/s"),
+    )
+    if any(g <= 0 for g in controller.P):
+        raise cr.fail("P", list(controller.P), "three gains > 0 (P = -diag(P) is negative)")
+    cr.done()
+
+    fr = _Reader(data.get("feedback", {}), "feedback", where)
+    feedback = FeedbackSettings(
+        fr.choice("kind", "joint", FEEDBACK),
+        fr.number("noise_position", 0.0, 0.0, 0.01, unit="m"),
+        fr.number("noise_angle", 0.0, 0.0, 0.1, unit="rad"),
+    )
+    if feedback.kind == "joint" and (feedback.noise_position or feedback.noise_angle):
+        raise fr.fail("kind", "joint", '"pose" when noise is set (joint feedback is exact)')
+    fr.done()
+
+    variants = _variants(data.get("compare", {}), controller, where)
+    published = data.get("published", {})
+    if not isinstance(published, Mapping) or not all(
+        isinstance(v, Mapping) and all(isinstance(x, int | float) for x in v.values())
+        for v in published.values()
+    ):
+        raise ConfigError(f"{where}: [published.<variant>] tables must hold numbers")
+    names = {v.name for v in variants}
+    for k in published:
+        if k not in names:
+            raise ConfigError(
+                f"{where}: published.{k}: no such variant; variants: {', '.join(sorted(names))}"
+            )
+    return Scenario(name, description, seed, params, path, sim, initial, controller, feedback,
+                    variants, {k: dict(v) for k, v in published.items()}, where)  # fmt: skip
+
+
+def _params(robot: Mapping[str, Any], where: str) -> Params:
+    try:
+        return params_from_mapping(robot, where=f"{where}: ")
+    except ConfigError as e:
+        raise ConfigError(str(e).replace("params.", "robot.")) from None
+
+
+def _variants(data: Any, controller: ControllerSettings, where: str) -> tuple[Variant, ...]:
+    r = _Reader(data, "compare", where)
+    items = r.get("variant", None)
+    r.done()
+    if items is None:
+        return (Variant("k0", {"controller.k": 0.0}), Variant(f"k{controller.k:g}", {}))
+    if not isinstance(items, list) or not items:
+        raise r.fail("variant", items, "an array of [[compare.variant]] tables")
+    out = []
+    for i, it in enumerate(items):
+        vr = _Reader(it, f"compare.variant[{i}]", where)
+        name = vr.string("name", "")
+        if not name or not all(c.isalnum() or c in "_-." for c in name):
+            raise vr.fail("name", name, "a non-empty name of letters, digits, _ - .")
+        sets = vr.get("set", {})
+        if not isinstance(sets, Mapping):
+            raise vr.fail("set", sets, 'a table of "dotted.key" = value')
+        vr.done()
+        out.append(Variant(name, dict(sets)))
+    if len({v.name for v in out}) != len(out):
+        raise ConfigError(f"{where}: compare.variant names must be unique")
+    return tuple(out)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"section.key=value"`` -> (dotted key, TOML value; bare words are strings)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected section.key=value, e.g. controller.k=0")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any], where: str) -> dict:
+    """Deep copy of data with dotted keys set (unknown sections/keys are caught by validation)."""
+    out = copy.deepcopy(dict(data))
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = out
+        for p in parts[:-1]:
+            nxt = node.setdefault(p, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"{where}: override {key}: {p} is not a table")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Read, override and validate a scenario file.
+
+    Args:
+        path: The TOML file.
+        overrides: Dotted keys -> values (``--set``), applied before validation.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such scenario file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    if overrides:
+        data = apply_overrides(data, overrides, str(path))
+    return scenario_from_dict(data, str(path))
