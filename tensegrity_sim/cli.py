@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -60,6 +61,93 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0 if passed else 1
 
 
+def _default_scenario() -> str:
+    local = Path("scenarios/paper_fig3.toml")
+    if local.exists():
+        return str(local)
+    return str(Path(__file__).resolve().parents[1] / "scenarios" / "paper_fig3.toml")
+
+
+def _scenario_path(arg: str) -> Path:
+    p = Path(arg)
+    return p / "scenario.toml" if p.is_dir() else p
+
+
+def _overrides(items: list[str] | None) -> dict:
+    from tensegrity_sim.scenario import parse_override
+
+    return dict(parse_override(s) for s in items or [])
+
+
+def _print_summary(s: dict) -> None:
+    sat = ", ".join(f"{100 * v:.2f} %" for v in s.get("saturation_fraction", []))
+    print(f"  status            {s['status']}" + (f": {s['error']}" if s.get("error") else ""))
+    if "mean_radius_error_mm" not in s:
+        return
+    print(
+        f"  radius error      mean {s['mean_radius_error_mm']:.4f} mm   "
+        f"max {s['max_radius_error_mm']:.4f} mm"
+    )
+    print(
+        f"  angle error       mean {s['mean_angle_error_deg']:.4f} deg  "
+        f"max {s['max_angle_error_deg']:.4f} deg"
+    )
+    print(f"  tool-axis error   mean {s['mean_axis_error_deg']:.4f} deg")
+    print(f"  saturation        b1, b2, c1, c2: {sat}")
+    print(
+        f"  min cable tension {s['min_cable_tension_N']:.3f} N;  spring-range violations "
+        f"{100 * s['spring_range_violations']['any_fraction']:.2f} % of ticks"
+    )
+    print(
+        f"  time              {s['sim_time_s']:.2f} s simulated in {s['wall_time_s']:.2f} s "
+        f"(x{s['real_time_factor']:.1f} real time)"
+    )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.results import write_run
+    from tensegrity_sim.scenario import load_scenario
+
+    scenario = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
+    log = simulate(scenario, progress=not args.quiet)
+    summary = write_run(out, scenario, log)
+    _print_summary(summary)
+    print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
+    return {"ok": 0, "failed": 1, "interrupted": 130}[log.status]
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from tensegrity_sim.bench import bench_closed_loop
+    from tensegrity_sim.scenario import load_scenario
+
+    scenario = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
+    r = bench_closed_loop(scenario, repeat=args.repeat)
+    sim = scenario.sim
+    print(
+        f"bench {scenario.name}: {r.sim_time:.2f} s simulated, {r.physics_steps} physics "
+        f"steps of {sim.timestep * 1e3:g} ms, control at {sim.control_rate:g} Hz "
+        f"(best of {args.repeat})"
+    )
+    print(
+        f"  bare mj_step        {r.bare_physics:8.3f} s  "
+        f"({1e6 * r.bare_physics / r.physics_steps:.2f} us/step, "
+        f"x{r.sim_time / r.bare_physics:.1f} real time)"
+    )
+    print(
+        f"  closed loop         {r.closed_loop:8.3f} s  (x{r.sim_time / r.closed_loop:.1f} "
+        "real time)"
+    )
+    print(
+        f"  closed loop + setup {r.closed_loop_total:8.3f} s  (IK for q0, model, derived columns)"
+    )
+    print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.5)")
+    print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     ap = argparse.ArgumentParser(
@@ -79,6 +167,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE", help="robot parameters (TOML); Table 1 if omitted")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="run a scenario's closed loop and write a run folder")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML (or a run folder)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a dotted scenario key, e.g. --set controller.k=0 (repeatable)",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("bench", help="closed loop vs bare physics wall time")
+    p.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        nargs="?",
+        default=_default_scenario(),
+        help="scenario TOML (default scenarios/paper_fig3.toml)",
+    )
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    p.add_argument("--repeat", type=int, default=3, help="repeats, best kept (default 3)")
+    p.set_defaults(func=cmd_bench)
     return ap
 
 

@@ -150,7 +150,11 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                      d.ten_length.item(tc2)]  # fmt: skip
                 sx = d.site_xpos
                 R = d.xmat
-                pose = (sx.item(om, 0), sx.item(om, 2), math.atan2(R.item(plat, 6), R.item(plat, 0)))
+                pose = (
+                    sx.item(om, 0),
+                    sx.item(om, 2),
+                    math.atan2(R.item(plat, 6), R.item(plat, 0)),
+                )
                 if fb_pose:
                     e = rng.normal(size=3) if (sig_p or sig_a) else (0.0, 0.0, 0.0)
                     fb = (pose[0] + sig_p * e[0], pose[1] + sig_p * e[1], pose[2] + sig_a * e[2])
@@ -184,6 +188,9 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
             status, error, i = "failed", str(e), i + 1
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        wall = time.perf_counter() - t_wall
+        bar.update(d.time, f"t = {d.time:7.2f} s  real-time x{d.time / max(wall, 1e-9):6.1f}",
+                   force=True)  # fmt: skip
     wall = time.perf_counter() - t_wall
     data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
     return RunLog(data, states[:i], status, error, wall, q0)

@@ -238,27 +238,29 @@ class Plant:
 
     # --- checks -------------------------------------------------------------------------
     def _warning_counts(self) -> np.ndarray:
-        return np.array([self.data.warning[i].number for i in range(len(_WARNINGS))])
+        return self.data.warning.number.copy()
 
     def branch_ok(self) -> bool:
-        """True while both crosses are on the analytic branch (tops above bottoms)."""
+        """True while both crosses are on the analytic branch (tops above bottoms).
+
+        The intermediate's frame must be above the base and upright, and O_m must lie above
+        O_c along the intermediate's up axis (the cable cross's mirror branch has it below).
+        """
         d = self.data
-        rmid = d.xmat[self._mid]
-        up_mid = np.array([rmid[2], rmid[5], rmid[8]])  # intermediate's local z in world
-        return bool(
-            d.xpos[self._mid][2] > 0.0
-            and up_mid[2] > 0.0
-            and float(np.dot(d.site_xpos[self._om] - d.site_xpos[self._oc], up_mid)) > 0.0
-        )
+        R, mid = d.xmat, self._mid
+        ux, uz = R.item(mid, 2), R.item(mid, 8)  # intermediate's local z axis in world x, z
+        sx, om, oc = d.site_xpos, self._om, self._oc
+        h = (sx.item(om, 0) - sx.item(oc, 0)) * ux + (sx.item(om, 2) - sx.item(oc, 2)) * uz
+        return d.xpos.item(mid, 2) > 0.0 and uz > 0.0 and h > 0.0
 
     def check(self) -> None:
         """Raise SimulationError on a new MuJoCo warning, a non-finite state or a flip."""
-        counts = self._warning_counts()
-        if np.any(counts > self._warn_base):
+        counts = self.data.warning.number
+        if (counts > self._warn_base).any():
             new = [w for w, c, b in zip(_WARNINGS, counts, self._warn_base, strict=True) if c > b]
-            self._warn_base = counts
+            self._warn_base = counts.copy()
             raise SimulationError(f"MuJoCo warning at t = {self.time:.4f} s: {', '.join(new)}")
-        if not np.all(np.isfinite(self.data.qpos[:3])):
+        if not math.isfinite(self.data.qpos.sum()):
             raise SimulationError(f"non-finite state at t = {self.time:.4f} s")
         if not self.branch_ok():
             raise SimulationError(

@@ -228,9 +228,7 @@ class Scenario:
 
 
 def _asdict(obj: Any) -> dict[str, Any]:
-    return {
-        k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()
-    }
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
 
 
 # --- parsing ---------------------------------------------------------------------------
@@ -293,7 +291,9 @@ class _Reader:
         ok = isinstance(v, list | tuple) and len(v) == n
         ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
         if not ok or not all(math.isfinite(x) for x in v):
-            raise self.fail(k, v, f"an array of {n} finite numbers{' [' + unit + ']' if unit else ''}")
+            raise self.fail(
+                k, v, f"an array of {n} finite numbers{' [' + unit + ']' if unit else ''}"
+            )
         return tuple(float(x) for x in v)
 
     def done(self) -> None:
