@@ -22,6 +22,7 @@ __all__ = [
     "Nodes",
     "admissibility",
     "forward",
+    "inverse",
     "is_admissible",
     "jacobian",
     "nodes",
@@ -142,6 +143,43 @@ def jacobian(q: np.ndarray, params: Params) -> np.ndarray:
     J[:, 1, 0], J[:, 1, 1], J[:, 1, 2], J[:, 1, 3] = e[4], e[5], e[6], e[7]
     J[:, 2, 2], J[:, 2, 3] = e[8], e[9]
     return J
+
+
+def inverse(x: np.ndarray, a: np.ndarray, params: Params) -> np.ndarray:
+    """The self-motion manifold in closed form: the q reaching pose x with L_A3B3 = a.
+
+    Inverts Eqs. 5-7: phi fixes the cable direction u = (cos b, sin b), b = (phi + pi)/2; with
+    the cable-cross spring length a, rho_c1 - rho_c2 = 2 a cos b and rho_c1 rho_c2 = L^2 - a^2
+    (Eq. 2); then O_b = O_m - (0, 2 l_p) - (rho_c1 + rho_c2)/2 u, and the rhombus gives
+    rho_b1^2 = 2 s^2 (1 + cos t), rho_b2^2 = 2 s^2 (1 - cos t) with O_b = s (cos t, sin t).
+    Admissibility is not checked (see ``is_admissible``).
+
+    Args:
+        x: Pose [x, y, phi] ([m], [m], [rad]), shape (3,).
+        a: Cable-cross spring length(s) L_A3B3 [m], scalar or shape (n,).
+        params: Robot parameters.
+
+    Returns:
+        q [m], shape (4,) for a scalar a, else (n, 4); NaN where no cross closes.
+    """
+    x = np.asarray(x, dtype=float)
+    a_arr = np.atleast_1d(np.asarray(a, dtype=float))
+    b = 0.5 * (x[2] + np.pi)
+    cb, sb = np.cos(b), np.sin(b)
+    with np.errstate(invalid="ignore"):
+        d = 2.0 * a_arr * cb
+        rc1 = 0.5 * (d + np.sqrt(d * d + 4.0 * (params.L**2 - a_arr**2)))
+        rc2 = rc1 - d
+        half = 0.5 * (rc1 + rc2)
+        xb = x[0] - half * cb
+        yb = x[1] - 2.0 * params.lp - half * sb
+        s2 = xb * xb + yb * yb
+        cth = xb / np.sqrt(s2)
+        rb1 = np.sqrt(2.0 * s2 * (1.0 + cth))
+        rb2 = np.sqrt(2.0 * s2 * (1.0 - cth))
+    q = np.stack([rb1, rb2, rc1, rc2], axis=-1)
+    q[~(yb > 0)] = np.nan  # the bar cross's top must be above its base
+    return q[0] if np.ndim(a) == 0 else q
 
 
 class Nodes(NamedTuple):

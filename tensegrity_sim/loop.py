@@ -34,14 +34,14 @@ ACT = ("b1", "b2", "c1", "c2")
 SPRINGS = kinematics.SPRING_NAMES
 # Columns of timeseries.csv, SI units (see docs in README).
 COLUMNS = (
-    ("t", "x", "y", "phi", "x_ref", "y_ref", "phi_ref", "R0_ref", "x_fb", "y_fb", "phi_fb")
-    + tuple(f"rho_{a}" for a in ACT)
-    + tuple(f"cmd_{a}" for a in ACT)
-    + tuple(f"qdot_{a}" for a in ACT)
-    + tuple(f"sat_{a}" for a in ACT)
-    + ("tension_c1", "tension_c2", "tension_b1", "tension_b2")
-    + tuple(f"spring_{s}" for s in SPRINGS)
-    + ("h", "radius_error", "angle_error", "axis_error")
+    *("t", "x", "y", "phi", "x_ref", "y_ref", "phi_ref", "R0_ref", "x_fb", "y_fb", "phi_fb"),
+    *(f"rho_{a}" for a in ACT),
+    *(f"cmd_{a}" for a in ACT),
+    *(f"qdot_{a}" for a in ACT),
+    *(f"sat_{a}" for a in ACT),
+    *("tension_c1", "tension_c2", "tension_b1", "tension_b2"),
+    *(f"spring_{s}" for s in SPRINGS),
+    *("h", "radius_error", "angle_error", "axis_error"),
 )
 _N_RAW = 11 + 16  # t .. phi_fb, rho, cmd, qdot, sat
 
@@ -122,7 +122,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
 
     nsub = sim.substeps
     dtc = nsub * plant.timestep
-    n = int(math.floor(scenario.duration / dtc + 1e-9)) + 1
+    n = math.floor(scenario.duration / dtc + 1e-9) + 1
     raw = np.zeros((n, _N_RAW))
     ten = np.zeros((n, plant.model.ntendon))
     frc = np.zeros((n, plant.model.nu))
@@ -200,7 +200,6 @@ def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:
     """Compute tensions, spring lengths, h and the RCM errors from the raw log."""
     from tensegrity_sim.metrics import rcm_errors
 
-    p = scenario.params
     half = plant._half_tid
     springs = np.stack(
         [ten[:, half[0][0]] + ten[:, half[0][1]], ten[:, half[1][0]] + ten[:, half[1][1]],

@@ -45,6 +45,7 @@ __all__ = [
     "SimSettings",
     "Variant",
     "apply_overrides",
+    "check_scenario",
     "load_scenario",
     "parse_override",
     "scenario_from_dict",
@@ -255,10 +256,13 @@ class _Reader:
         self.used.add(k)
         return self.data.get(k, default)
 
-    def number(self, k: str, default: float, lo: float = -math.inf, hi: float = math.inf,
-               lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
+    def number(self, k: str, default: float | None, lo: float = -math.inf,
+               hi: float = math.inf, lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
+        """A number in [lo, hi] (or (lo, hi]); default None makes the key required."""
         v = self.get(k, default)
         rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+        if v is None:
+            raise ConfigError(f"{self.where}: {self._key(k)} is missing: give a number in {rng}")
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(k, v, f"a number in {rng}")
         v = float(v)
@@ -359,10 +363,8 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     for i, w in enumerate(wps):
         wr = _Reader(w, f"path.waypoint[{i}]", where)
         wname = wr.string("name", f"W{i}")
-        R0 = wr.number("R0", math.nan if "R0" not in w else w["R0"], 0.0, 10.0, lo_open=True,
-                       unit="m")  # fmt: skip
-        phi = wr.number("phi", math.nan if "phi" not in w else w["phi"], -math.pi, math.pi,
-                        unit="rad")  # fmt: skip
+        R0 = wr.number("R0", None, 0.0, 10.0, lo_open=True, unit="m")
+        phi = wr.number("phi", None, -math.pi, math.pi, unit="rad")
         wr.done()
         waypoints.append(Waypoint(R0, phi, wname))
     pr.done()
@@ -417,8 +419,10 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
             raise ConfigError(
                 f"{where}: published.{k}: no such variant; variants: {', '.join(sorted(names))}"
             )
-    return Scenario(name, description, seed, params, path, sim, initial, controller, feedback,
-                    variants, {k: dict(v) for k, v in published.items()}, where)  # fmt: skip
+    scenario = Scenario(name, description, seed, params, path, sim, initial, controller,
+                        feedback, variants, {k: dict(v) for k, v in published.items()}, where)  # fmt: skip
+    check_scenario(scenario)
+    return scenario
 
 
 def _params(robot: Mapping[str, Any], where: str) -> Params:
@@ -496,3 +500,18 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     if overrides:
         data = apply_overrides(data, overrides, str(path))
     return scenario_from_dict(data, str(path))
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Checks that need the kinematics: the path is reachable and a given q0 is admissible."""
+    from controllers import kinematics
+    from tensegrity_sim.workspace import check_path_reachable
+
+    check_path_reachable(scenario.path, scenario.params, scenario.source)
+    if scenario.initial.rule == "given":
+        problems = kinematics.admissibility(scenario.initial.q, scenario.params)
+        if problems:
+            raise ConfigError(
+                f"{scenario.source}: initial.q = {list(scenario.initial.q)} is not admissible: "
+                + "; ".join(problems)
+            )
