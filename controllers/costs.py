@@ -182,17 +182,19 @@ class SpringEnergyCost:
 class DistanceToLimitsCost:
     """Barrier on the actuator strokes, normalised to 1 at the centre of the box [dimensionless].
 
-    h_d = 1/4 sum_i (d_i / 4) (1 / (q_i - q_min,i) + 1 / (q_max,i - q_i)),  d_i = q_max,i - q_min,i.
+    h_d = 1/4 sum_i (d_i / 4) (f(q_i - q_min,i) + f(q_max,i - q_i)),  d_i = q_max,i - q_min,i,
 
-    Each term is 1 at the centre of its stroke and tends to infinity at the limits, so, unlike
-    h_a (Eq. 15), it barely acts in the middle of the box and strongly near a limit. The
-    distances are clamped below at ``eps * d_i`` so that value and gradient stay finite when
-    a saturated servo reports a length on (or slightly past) a limit; inside the clamped box
-    the formula is exact.
+    with f(r) = 1/r. Each term is 1 at the centre of its stroke and grows like 1/r towards the
+    limits, so, unlike h_a (Eq. 15), it barely acts in the middle of the box and strongly near
+    a limit. Closer than m_i = eps d_i to a limit (and past it), f is continued by its
+    second-order Taylor polynomial at m_i, f(r) = 1/m - (r - m)/m^2 + (r - m)^2/m^3: h_d and
+    its gradient stay finite when a saturated servo reports a length on (or past) a limit,
+    f stays C2 and keeps pushing inwards.
 
     Attributes:
         params: Robot parameters.
-        eps: Clamp of the distances to the limits, as a fraction of each stroke [dimensionless].
+        eps: Where the barrier switches to its quadratic continuation, as a fraction of each
+            stroke [dimensionless].
     """
 
     params: Params
@@ -207,30 +209,37 @@ class DistanceToLimitsCost:
             raise ConfigError(f"eps = {self.eps!r}: expected 0 < eps < 0.5")
         object.__setattr__(self, "eps", eps)
 
-    def _dist(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _terms(self, q: np.ndarray, deriv: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """f (or f') at the distances to the lower and upper limits, and the strokes d."""
         lo, hi = np.asarray(self.params.q_min), np.asarray(self.params.q_max)
         d = hi - lo
         m = self.eps * d
-        return np.maximum(q - lo, m), np.maximum(hi - q, m), d
+        out = []
+        for r in (q - lo, hi - q):
+            far = r >= m
+            rs = np.where(far, r, m)  # no division by ~0 in the branch not taken
+            u = r - m
+            if deriv:
+                out.append(np.where(far, -1.0 / rs**2, -1.0 / m**2 + 2.0 * u / m**3))
+            else:
+                out.append(np.where(far, 1.0 / rs, 1.0 / m - u / m**2 + u * u / m**3))
+        return out[0], out[1], d
 
     def value(self, q: np.ndarray) -> float | np.ndarray:
         """h_d(q) [dimensionless] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
         q = _as_q(q)
-        dl, du, d = self._dist(q)
-        h = np.sum(d * (1.0 / dl + 1.0 / du), axis=-1) / 16.0
+        fl, fu, d = self._terms(q, deriv=False)
+        h = np.sum(d * (fl + fu), axis=-1) / 16.0
         return float(h) if q.ndim == 1 else h
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
-        """dh_d/dq_i = d_i / 16 (1 / (q_max,i - q_i)^2 - 1 / (q_i - q_min,i)^2) [1/m], shape of q.
+        """dh_d/dq_i = d_i / 16 (f'(q_i - q_min,i) - f'(q_max,i - q_i)) [1/m], shape of q.
 
-        In the clamped region the clamped distance has zero derivative.
+        f'(r) = -1/r^2 (r >= m), -1/m^2 + 2 (r - m)/m^3 (r < m).
         """
         q = _as_q(q)
-        lo, hi = np.asarray(self.params.q_min), np.asarray(self.params.q_max)
-        dl, du, d = self._dist(q)
-        gl = np.where(q - lo > self.eps * d, -1.0 / dl**2, 0.0)
-        gu = np.where(hi - q > self.eps * d, 1.0 / du**2, 0.0)
-        return d * (gl + gu) / 16.0
+        gl, gu, d = self._terms(q, deriv=True)
+        return d * (gl - gu) / 16.0
 
     def gradient_list(self, q: list[float]) -> list[float]:
         """Fast path of ``gradient``: 4 floats [m] -> 4 floats [1/m]."""
@@ -239,10 +248,9 @@ class DistanceToLimitsCost:
             d = hi - lo
             m = self.eps * d
             g = 0.0
-            if qi - lo > m:
-                g -= 1.0 / (qi - lo) ** 2
-            if hi - qi > m:
-                g += 1.0 / (hi - qi) ** 2
+            for r, sign in ((qi - lo, 1.0), (hi - qi, -1.0)):
+                fp = -1.0 / (r * r) if r >= m else -1.0 / (m * m) + 2.0 * (r - m) / (m * m * m)
+                g += sign * fp
             out.append(d * g / 16.0)
         return out
 
@@ -282,4 +290,3 @@ def make_cost(name: str, params: Params, **settings: Any) -> Cost:
             f"valid settings: {listed}"
         )
     return cls(params, **settings)
-

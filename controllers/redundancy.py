@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -36,7 +37,7 @@ import numpy as np
 from controllers.costs import Cost, JointLimitCost, make_cost
 from controllers.kinematics import _jacobian_terms
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError
+from tensegrity_sim.errors import ConfigError, InadmissibleError
 from tensegrity_sim.params import Params
 
 __all__ = [
@@ -126,15 +127,20 @@ def _null_terms(j, sqrt):
     return n0 * r, n1 * r, n2 * r, n3 * r
 
 
-def _entries(J: np.ndarray) -> tuple[np.ndarray, ...]:
+def _as_j(J: np.ndarray) -> np.ndarray:
     J = np.asarray(J, dtype=float)
-    if J.shape[-2:] != (3, 4):
+    if J.shape[-2:] != (3, 4) or J.ndim > 3:
         raise ValueError(f"J must have shape (3, 4) or (n, 3, 4), got {J.shape}")
+    return J
+
+
+def _entries(J: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The 12 entries of a batch (n, 3, 4), row-major, each of shape (n,)."""
     return tuple(J[..., r, c] for r in range(3) for c in range(4))
 
 
 def _check_damping(damping: float) -> float:
-    if isinstance(damping, bool) or not isinstance(damping, int | float):
+    if isinstance(damping, bool) or not isinstance(damping, numbers.Real):
         raise ConfigError(f"damping = {damping!r}: expected a finite number >= 0")
     if not (math.isfinite(damping) and damping >= 0):
         raise ConfigError(f"damping = {damping!r}: expected a finite number >= 0")
@@ -159,13 +165,18 @@ def pinv_3x4(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
         ValueError: wrong shape, or (for one matrix, lambda = 0) J J^T singular.
     """
     lam2 = _check_damping(damping) ** 2
-    e = _entries(J)
+    J = _as_j(J)
+    if J.ndim == 2:  # one matrix: the float path is faster than numpy on 0-d arrays
+        try:
+            out = np.array(_pinv_terms(J.ravel().tolist(), lam2)).reshape(4, 3)
+        except ZeroDivisionError:
+            out = np.full((4, 3), np.nan)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("J J^T is singular (rank(J) < 3): use damping > 0")
+        return out
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = _pinv_terms(e, lam2)
-    out = np.stack(np.broadcast_arrays(*t), axis=-1).reshape(e[0].shape + (4, 3))
-    if out.ndim == 2 and not np.all(np.isfinite(out)):
-        raise ValueError("J J^T is singular (rank(J) < 3): use damping > 0")
-    return out
+        t = _pinv_terms(_entries(J), lam2)
+    return np.stack(t, axis=-1).reshape((*J.shape[:-2], 4, 3))
 
 
 def pinv_3x4_fast(j: Sequence[float], damping: float = 0.0) -> list[float]:
@@ -198,13 +209,18 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     Raises:
         ValueError: wrong shape, or (for one matrix) rank(J) < 3 (the null space is not 1-D).
     """
-    e = _entries(J)
+    J = _as_j(J)
+    if J.ndim == 2:
+        try:
+            out = np.array(_null_terms(J.ravel().tolist(), _sqrt))
+        except ZeroDivisionError:
+            out = np.full(4, np.nan)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("rank(J) < 3: the null space is not one-dimensional")
+        return out
     with np.errstate(divide="ignore", invalid="ignore"):
-        n = _null_terms(e, np.sqrt)
-    out = np.stack(np.broadcast_arrays(*n), axis=-1)
-    if out.ndim == 1 and not np.all(np.isfinite(out)):
-        raise ValueError("rank(J) < 3: the null space is not one-dimensional")
-    return out
+        n = _null_terms(_entries(J), np.sqrt)
+    return np.stack(n, axis=-1)
 
 
 def null_vector_fast(j: Sequence[float]) -> list[float]:
@@ -242,7 +258,7 @@ class Controller(Protocol):
 
 
 def _positive_floats(name: str, v: Any, n: int, unit: str) -> tuple[float, ...]:
-    vals = [v] * n if isinstance(v, int | float) and not isinstance(v, bool) else v
+    vals = [v] * n if isinstance(v, numbers.Real) and not isinstance(v, bool) else v
     try:
         out = tuple(float(x) for x in vals)
         ok = len(out) == n and all(
@@ -293,9 +309,13 @@ class PseudoInverseController:
     def _setup(self, params, gains, k, cost, feedforward, damping, speed_limit) -> None:
         if not isinstance(params, Params):
             raise ConfigError(f"params = {params!r}: expected a Params")
-        if not isinstance(feedforward, bool):
+        if not isinstance(feedforward, bool | np.bool_):
             raise ConfigError(f"feedforward = {feedforward!r}: expected true or false")
-        if isinstance(k, bool) or not isinstance(k, int | float) or not (math.isfinite(k) and k >= 0):
+        if (
+            isinstance(k, bool)
+            or not isinstance(k, numbers.Real)
+            or not (math.isfinite(k) and k >= 0)
+        ):
             raise ConfigError(f"k = {k!r}: expected a finite number >= 0 [m^2/(s [h])]")
         if cost is not None and not callable(getattr(cost, "gradient_list", None)):
             raise ConfigError(f"cost = {cost!r}: expected a cost object (see controllers.costs)")
@@ -303,11 +323,13 @@ class PseudoInverseController:
         self._gains = _positive_floats("gains", gains, 3, "[1/s]")
         self._k = float(k)
         self._cost = cost
-        self._ff = feedforward
+        self._ff = bool(feedforward)
         self._lam = _check_damping(damping)
         self._lam2 = self._lam * self._lam
         self._vmax = (
-            None if speed_limit is None else _positive_floats("speed_limit", speed_limit, 4, "[m/s]")
+            None
+            if speed_limit is None
+            else _positive_floats("speed_limit", speed_limit, 4, "[m/s]")
         )
 
     @property
@@ -374,6 +396,10 @@ class PseudoInverseController:
 
         Returns:
             qdot [m/s], 4 floats.
+
+        Raises:
+            InadmissibleError: q outside the model's domain (the cable cross cannot close).
+            ValueError: feedforward without xdot_ref, or inputs of the wrong length.
         """
         rb1, rb2, rc1, rc2 = q
         x0, x1, x2 = x
@@ -389,9 +415,15 @@ class PseudoInverseController:
             v0 += d0
             v1 += d1
             v2 += d2
-        j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
-            rb1, rb2, rc1, rc2, self._params.L, _sqrt
-        )
+        try:
+            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
+                rb1, rb2, rc1, rc2, self._params.L, _sqrt
+            )
+        except (ValueError, ZeroDivisionError):
+            raise InadmissibleError(
+                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
+                "cannot close (needs rho_c1 rho_c2 < L^2 and |rho_c1 - rho_c2| < 2 L_A3B3)"
+            ) from None
         j = (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
         qd = _pinv_apply(j, v0, v1, v2, self._lam2)
         if self._k:
@@ -413,7 +445,11 @@ class PseudoInverseController:
         x_ref: np.ndarray,
         xdot_ref: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Actuator velocity command qdot [m/s], shape (4,); see ``velocity_list`` (Eqs. 13-14).
+        """Actuator velocity command, Eq. 13 (k = 0) or Eq. 14 (k > 0) [m/s], shape (4,).
+
+        qdot = J^+(q) [P (x - x*) + xdot*] - k n n^T grad h(q)^T,  P = -diag(gains),
+        n n^T = I - J^+ J; xdot* only with feedforward; then the speed limit (uniform scaling).
+        Same numbers as ``velocity_list``, with ndarray conversions around it.
 
         Args:
             q: Measured actuator lengths [m], shape (4,).

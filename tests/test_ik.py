@@ -216,7 +216,7 @@ def test_optimum_on_an_active_limit(x_target):
 
 @pytest.mark.parametrize("phi_deg", [-20.0, 20.0])
 def test_normal_convention_needs_a_bar_at_its_limit(phi_deg):
-    """NOTES §2: 'normal' tool axis, R0 = 235 mm, phi = +-20 deg: the h_a optimum has a bar at 200 mm."""
+    """NOTES §2: 'normal' tool axis, R0 235 mm, phi +-20 deg: h_a optimum has a bar at 200 mm."""
     x_target = rcm_pose(0.235, phi_deg, convention="normal")
     q = self_motion_optimum(x_target, P, JointLimitCost(P))
     assert_on_manifold(q, x_target, P)
