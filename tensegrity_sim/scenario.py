@@ -419,8 +419,11 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
             raise ConfigError(
                 f"{where}: published.{k}: no such variant; variants: {', '.join(sorted(names))}"
             )
-    scenario = Scenario(name, description, seed, params, path, sim, initial, controller,
-                        feedback, variants, {k: dict(v) for k, v in published.items()}, where)  # fmt: skip
+    published = {k: dict(v) for k, v in published.items()}
+    scenario = Scenario(
+        name, description, seed, params, path, sim, initial, controller, feedback, variants,
+        published, where,
+    )  # fmt: skip
     check_scenario(scenario)
     return scenario
 

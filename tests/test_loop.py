@@ -117,8 +117,9 @@ def test_pose_feedback_noise_is_seeded():
 def test_divergence_stops_with_a_clear_message_and_keeps_the_log(tmp_path):
     """An unstable gain flips the mechanism: the run stops, keeps its rows, is marked failed."""
     out = tmp_path / "bad"
-    code = main(["run", str(PAPER), "--out", str(out), "--quiet", "--set", "controller.units=si",
-                 "--set", "controller.P=[1000.0, 1000.0, 1000.0]", "--set", "sim.duration=5.0"])  # fmt: skip
+    unstable = ["controller.units=si", "controller.P=[1000.0, 1000.0, 1000.0]", "sim.duration=5.0"]
+    sets = [a for s in unstable for a in ("--set", s)]
+    code = main(["run", str(PAPER), "--out", str(out), "--quiet", *sets])
     assert code == 1
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "failed" and "branch flip" in s["error"]

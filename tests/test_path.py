@@ -24,7 +24,8 @@ def test_pose_is_at_distance_R0_along_the_tool_axis(convention):
     R0, phi = rng.uniform(0.1, 0.3, 50), rng.uniform(-1, 1, 50)
     rcm = np.array([0.01, 0.5])
     x = pose_from_rcm(R0, phi, rcm, convention)
-    np.testing.assert_allclose(x[:, :2] + R0[:, None] * tool_axis(phi, convention), rcm[None] + 0 * x[:, :2], atol=1e-15)  # fmt: skip
+    tip = x[:, :2] + R0[:, None] * tool_axis(phi, convention)
+    np.testing.assert_allclose(tip, np.broadcast_to(rcm, tip.shape), atol=1e-15)
     r, towards = rcm_from_pose(x, rcm)
     np.testing.assert_allclose(r, R0, rtol=1e-14)
     np.testing.assert_allclose(towards, tool_axis(phi, convention), atol=1e-14)

@@ -127,7 +127,7 @@ def test_bad_toml_and_missing_file_are_clear(tmp_path):
     """Broken TOML and a missing file name the file."""
     f = tmp_path / "broken.toml"
     f.write_text("name = \n")
-    with pytest.raises(ConfigError, match="broken.toml: not valid TOML"):
+    with pytest.raises(ConfigError, match=r"broken\.toml: not valid TOML"):
         load_scenario(f)
     with pytest.raises(ConfigError, match="no such scenario file"):
         load_scenario(tmp_path / "nope.toml")
