@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tensegrity_sim.errors import TensegrityError
+from tensegrity_sim.errors import ConfigError, TensegrityError
 from tensegrity_sim.params import Params, load_params
 
 __all__ = ["main"]
@@ -148,6 +148,90 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch_events(quiet: bool):
+    def on_event(event: str, name: str, s: dict | None) -> None:
+        if quiet:
+            return
+        if event == "skip":
+            print(f"  {name}: already done (same scenario hash), kept", flush=True)
+        elif event == "done":
+            err = f" — {s.get('error')}" if s and s.get("error") else ""
+            radius = s.get("mean_radius_error_mm") if s else None
+            more = f", mean radius error {radius:.4f} mm" if radius is not None else ""
+            print(f"  {name}: {s.get('status') if s else '?'}{more}{err}", flush=True)
+        elif event == "error":
+            print(f"  {name}: ERROR {s['error'] if s else ''}", flush=True)
+
+    return on_event
+
+
+def _batch_exit(result) -> int:
+    if result.missing:
+        print(f"missing (interrupted; rerun the same command to do only these): "
+              f"{', '.join(result.missing)}")  # fmt: skip
+    if result.errors:
+        print(f"errors: {', '.join(result.errors)}")
+    failed = [n for n, s in result.summaries.items() if s.get("status") != "ok"]
+    if failed:
+        print(f"failed runs: {', '.join(failed)}")
+    if result.missing:
+        return 130
+    return 1 if (result.errors or failed) else 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from tensegrity_sim.batch import (run_points, summary_markdown, variant_points,
+                                      write_batch_index)  # fmt: skip
+    from tensegrity_sim.plots import compare_figures
+    from tensegrity_sim.results import atomic_write_text
+    from tensegrity_sim.scenario import load_scenario
+
+    base = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
+    out = Path(args.out) if args.out else Path("results") / base.name
+    points = variant_points(base)
+    print(f"compare {base.name}: variants {', '.join(p.name for p in points)} -> {out} "
+          f"({args.jobs or 'one per core'} workers)")  # fmt: skip
+    result = run_points(points, out, jobs=args.jobs, on_event=_batch_events(args.quiet))
+    index = write_batch_index(out, "compare", base, points, result)
+    atomic_write_text(out / "summary.md", summary_markdown(index))
+    figures = compare_figures(out, [p.name for p in points])
+    print(summary_markdown(index))
+    print(f"wrote {out}/summary.json, {out}/summary.md")
+    if figures:
+        print("figures: " + ", ".join(str(f) for f in figures if f.suffix == ".png")
+              + " (and .svg)")  # fmt: skip
+    print(f"batch wall time {result.wall_time:.1f} s")
+    return _batch_exit(result)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from tensegrity_sim.batch import (grid_points, parse_grid, rows_csv, run_points,
+                                      sweep_rows, write_batch_index)  # fmt: skip
+    from tensegrity_sim.plots import sweep_figure
+    from tensegrity_sim.results import atomic_write_text
+    from tensegrity_sim.scenario import load_scenario
+
+    base = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
+    grid = parse_grid(args.grid)
+    points = grid_points(base, grid)  # every point validated before anything runs
+    out = Path(args.out) if args.out else Path("results") / f"{base.name}_sweep"
+    print(f"sweep {base.name}: {len(points)} points over {', '.join(grid)} -> {out} "
+          f"(backend {args.backend})")  # fmt: skip
+    result = run_points(points, out, jobs=args.jobs, backend=args.backend,
+                        scheduler=args.scheduler, on_event=_batch_events(args.quiet))  # fmt: skip
+    index = write_batch_index(out, "sweep", base, points, result)
+    rows = sweep_rows(index, list(grid))
+    atomic_write_text(out / "sweep.csv", rows_csv(rows))
+    x_key = args.x or next(iter(grid))
+    if x_key not in grid:
+        raise ConfigError(f"--x {x_key}: not a swept key; swept: {', '.join(grid)}")
+    figs = sweep_figure(out, rows, x_key, args.metric, [k for k in grid if k != x_key])
+    print(rows_csv(rows))
+    print(f"wrote {out}/sweep.csv, {out}/summary.json, {figs[0]} (and .svg)")
+    print(f"batch wall time {result.wall_time:.1f} s")
+    return _batch_exit(result)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     ap = argparse.ArgumentParser(
@@ -179,6 +263,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="run a scenario's variants (k = 0 vs k) side by side")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>)")
+    p.add_argument("--jobs", type=int, help="worker processes (default one per core)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    p.add_argument("--quiet", action="store_true", help="less output")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("sweep", help="Cartesian product of overrides, one table of metrics")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML")
+    p.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a swept key and its values, e.g. controller.k=0,1e4,1e5,1e6",
+    )
+    p.add_argument(
+        "--backend",
+        choices=["local", "dask"],
+        default="local",
+        help="local process pool, or Dask distributed (optional extra)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running Dask scheduler (default: a local cluster of --jobs workers)",
+    )
+    p.add_argument("--jobs", type=int, help="workers (default one per core)")
+    p.add_argument("--metric", default="mean_radius_error_mm", help="metric to plot")
+    p.add_argument("--x", metavar="KEY", help="swept key on the plot's x axis (default first)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>_sweep)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    p.add_argument("--quiet", action="store_true", help="less output")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bench", help="closed loop vs bare physics wall time")
     p.add_argument(

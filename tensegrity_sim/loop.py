@@ -139,6 +139,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     fwd = kinematics._forward_terms
     cmd = d.ctrl.tolist()  # reset() preloads the servos
     velocity = controller.velocity_list
+    set_time = getattr(controller, "set_time", None)  # time-indexed controllers (plans)
     status, error, i = "ok", None, 0
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
@@ -161,6 +162,8 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                 else:
                     fb = fwd(q[0], q[1], q[2], q[3], L, lp, math)
                 ref = path.reference(t)
+                if set_time is not None:
+                    set_time(t)
                 qd = velocity(q, fb, ref.x, ref.xdot)
                 sat = [0.0, 0.0, 0.0, 0.0]
                 for j in range(4):

@@ -3,21 +3,53 @@
 Uses the closed-form self-motion manifold ``kinematics.inverse``: every configuration reaching
 a pose x is q(x, a) for a cable-cross spring length a in [l0c, l0c + delta_ec], so a pose is
 reachable iff some a on a fine grid gives an admissible q.
+
+Beyond single poses (``reach``, ``check_path_reachable``, used by scenario validation):
+
+* ``workspace_map``: over a grid of (R0, phi) about the RCM, whether each pose is reachable and
+  how much self-motion is left there (the admissible part of the 1-D manifold, as a range of a
+  and as an arc length in q-space), and the best distance to the actuator limits;
+* ``path_clearance``: the same along a path, plus the radial distance (in R0, at fixed phi) to
+  the boundary of the reachable workspace;
+* ``plot_workspace``: the figure (PNG/SVG), and ``add_workspace_parser`` / ``cmd_workspace``:
+  the ``workspace`` sub-command writing workspace.png, workspace.svg and workspace.json.
 """
 
 from __future__ import annotations
 
+import argparse
+import io
 import math
-from typing import NamedTuple
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from controllers import kinematics
 from tensegrity_sim.errors import ConfigError
 from tensegrity_sim.params import Params
-from tensegrity_sim.path import RcmPath, pose_from_rcm
+from tensegrity_sim.path import CONVENTIONS, RcmPath, pose_from_rcm
 
-__all__ = ["Reach", "check_path_reachable", "reach", "violation"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "PathClearance",
+    "Reach",
+    "WorkspaceMap",
+    "add_workspace_parser",
+    "check_path_reachable",
+    "cmd_workspace",
+    "joint_margin",
+    "manifold_stats",
+    "map_to_json",
+    "path_clearance",
+    "plot_workspace",
+    "reach",
+    "violation",
+    "workspace_map",
+]
 
 
 class Reach(NamedTuple):

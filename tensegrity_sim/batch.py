@@ -1,0 +1,400 @@
+"""Batches of runs: ``compare`` (a scenario's variants) and ``sweep`` (a grid of overrides).
+
+Each point is one scenario run into its own folder exactly as ``run`` does. Points run in
+worker processes (local process pool, or a Dask distributed cluster); a point whose folder
+already holds an ``ok`` summary with the same scenario hash is not run again, so an interrupted
+batch (Ctrl-C, a killed worker) resumes where it stopped. Workers receive the resolved scenario
+as plain data and rebuild it, so nothing but data crosses process boundaries.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import io
+import itertools
+import multiprocessing as mp
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tensegrity_sim.errors import ConfigError, TensegrityError
+from tensegrity_sim.results import atomic_write_json, read_summary
+from tensegrity_sim.scenario import Scenario, parse_override, scenario_from_dict
+
+__all__ = [
+    "BACKENDS",
+    "BatchResult",
+    "Point",
+    "flat_metrics",
+    "grid_points",
+    "parse_grid",
+    "rows_csv",
+    "run_point",
+    "run_points",
+    "summary_markdown",
+    "sweep_rows",
+    "variant_points",
+    "write_batch_index",
+]
+
+BACKENDS = ("local", "dask")
+# Test hook: a worker asked to run the point of this folder name exits at once (a killed worker).
+KILL_HOOK = "TENSEGRITY_SIM_KILL_POINT"
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a batch.
+
+    Attributes:
+        name: Folder name inside the batch's output folder.
+        scenario: The resolved scenario of this point.
+        overrides: The dotted-key overrides that made it from the base scenario.
+    """
+
+    name: str
+    scenario: Scenario
+    overrides: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of a batch.
+
+    Attributes:
+        summaries: Summary of every finished point (ok or failed run), by point name.
+        errors: Points that raised (not a diverged run: an exception), name -> message.
+        missing: Points not run (interrupted batch, killed worker).
+        skipped: Points reused from an earlier batch (same scenario hash, status ok).
+        wall_time: Wall time of the batch [s].
+    """
+
+    summaries: dict[str, dict[str, Any]]
+    errors: dict[str, str]
+    missing: list[str]
+    skipped: list[str]
+    wall_time: float
+
+    @property
+    def complete(self) -> bool:
+        """Every point has a summary (none missing, none raised)."""
+        return not self.missing and not self.errors
+
+
+def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, Any]:
+    """Worker entry: rebuild the scenario from plain data, run it, write its folder.
+
+    Returns:
+        The summary written to ``out_dir/summary.json``.
+    """
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.results import write_run
+
+    if os.environ.get(KILL_HOOK) == Path(out_dir).name:
+        os._exit(9)  # fault injection for tests: this worker dies as if killed by the OS
+    scenario = scenario_from_dict(data, source)
+    log = simulate(scenario, progress=False)
+    summary = write_run(out_dir, scenario, log)
+    if log.status == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
+        raise KeyboardInterrupt
+    return summary
+
+
+def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
+    try:
+        s = read_summary(out)
+    except (TensegrityError, ValueError):
+        return None
+    if s.get("status") == "ok" and s.get("scenario_hash") == scenario.hash():
+        return s
+    return None
+
+
+def _local_executor(jobs: int) -> cf.Executor:
+    # spawn: clean workers (no inherited MuJoCo/GL state), one task each so that a crash
+    # or leak in one point cannot poison the next
+    return cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), max_tasks_per_child=1)
+
+
+def run_points(
+    points: Sequence[Point],
+    out_dir: str | Path,
+    *,
+    jobs: int | None = None,
+    backend: str = "local",
+    scheduler: str | None = None,
+    on_event: Callable[[str, str, dict[str, Any] | None], None] | None = None,
+) -> BatchResult:
+    """Run the points not already done into ``out_dir/<point.name>/``.
+
+    Args:
+        points: The batch.
+        out_dir: The batch folder.
+        jobs: Worker processes (default: one per core).
+        backend: ``"local"`` (process pool) or ``"dask"`` (dask.distributed; a LocalCluster of
+            ``jobs`` single-threaded worker processes unless ``scheduler`` is given).
+        scheduler: Address of a running Dask scheduler (e.g. ``tcp://host:8786``).
+        on_event: Called with (event, point name, summary) for "skip", "done", "error".
+
+    Returns:
+        The summaries, errors and missing points. Ctrl-C stops the batch, keeping what finished.
+    """
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend {backend!r}: allowed {', '.join(BACKENDS)}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [p.name for p in points]
+    if len(set(names)) != len(names):
+        raise ConfigError("batch point names must be unique")
+    jobs = max(1, jobs or os.cpu_count() or 1)
+    emit = on_event or (lambda *_: None)
+    t0 = time.perf_counter()
+    summaries: dict[str, dict[str, Any]] = {}
+    errors: dict[str, str] = {}
+    skipped: list[str] = []
+    todo: list[Point] = []
+    for p in points:
+        s = _done(out / p.name, p.scenario)
+        if s is None:
+            todo.append(p)
+        else:
+            summaries[p.name], _ = s, skipped.append(p.name)
+            emit("skip", p.name, s)
+    if todo:
+        submit_all = _submit_dask if backend == "dask" else _submit_local
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: keep what finished
+            submit_all(todo, out, jobs, scheduler, summaries, errors, emit)
+    missing = [p.name for p in points if p.name not in summaries and p.name not in errors]
+    return BatchResult(summaries, errors, missing, skipped, time.perf_counter() - t0)
+
+
+def _args(p: Point, out: Path) -> tuple[dict[str, Any], str, str]:
+    return p.scenario.to_dict(), p.scenario.source, str(out / p.name)
+
+
+def _submit_local(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
+    if jobs == 1:  # in-process: simplest to debug, and no pool start-up
+        for p in todo:
+            _collect(p, lambda p=p: run_point(*_args(p, out)), summaries, errors, emit)
+        return
+    ex = _local_executor(min(jobs, len(todo)))
+    try:
+        futures = {ex.submit(run_point, *_args(p, out)): p for p in todo}
+        for f in cf.as_completed(futures):
+            _collect(futures[f], f.result, summaries, errors, emit)
+    except BrokenProcessPool:
+        pass  # a worker died: what finished is kept, the rest is reported missing
+    finally:
+        ex.shutdown(wait=False, cancel_futures=True)
+
+
+def _submit_dask(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError(
+            "--backend dask needs the optional extra: pip install -e '.[dask]'"
+        ) from None
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                               dashboard_address=None)  # fmt: skip
+    client = Client(scheduler or cluster)
+    try:
+        futures = {client.submit(run_point, *_args(p, out), pure=False, retries=0): p
+                   for p in todo}  # fmt: skip
+        for f in as_completed(list(futures)):
+            _collect(futures[f], f.result, summaries, errors, emit)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _collect(p: Point, result: Callable[[], dict], summaries, errors, emit) -> None:
+    try:
+        s = result()
+    except (KeyboardInterrupt, BrokenProcessPool):
+        raise
+    except Exception as e:  # a point that raised is reported; the others go on
+        errors[p.name] = f"{type(e).__name__}: {e}"
+        emit("error", p.name, {"error": errors[p.name], "traceback": traceback.format_exc()})
+        return
+    summaries[p.name] = s
+    emit("done", p.name, s)
+
+
+# --- sweep grids -------------------------------------------------------------------------
+def _split_values(text: str) -> list[str]:
+    """Split on commas outside brackets: "1,2,[3, 4]" -> ["1", "2", "[3, 4]"]."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+            continue
+        depth += (ch == "[") - (ch == "]")
+        cur += ch
+    out.append(cur)
+    return [s.strip() for s in out if s.strip()]
+
+
+def parse_grid(specs: Iterable[str]) -> dict[str, list[Any]]:
+    """``["controller.k=0,1e4", "path.speed=0.005,0.01"]`` -> {key: [values]} (TOML values)."""
+    grid: dict[str, list[Any]] = {}
+    for spec in specs:
+        if "=" not in spec:
+            raise ConfigError(f"--grid {spec!r}: expected KEY=V1,V2,... e.g. controller.k=0,1e6")
+        key, raw = spec.split("=", 1)
+        values = [parse_override(f"{key}={v}")[1] for v in _split_values(raw)]
+        if not values:
+            raise ConfigError(f"--grid {spec!r}: no values")
+        if key.strip() in grid:
+            raise ConfigError(f"--grid {key.strip()}: given twice")
+        grid[key.strip()] = values
+    return grid
+
+
+def grid_points(base: Scenario, grid: Mapping[str, Sequence[Any]]) -> list[Point]:
+    """The Cartesian product of the grid applied to the base scenario (validated up front)."""
+    keys = list(grid)
+    points = []
+    for i, combo in enumerate(itertools.product(*(grid[k] for k in keys))):
+        over = dict(zip(keys, combo, strict=True))
+        points.append(Point(f"p{i:04d}", base.with_overrides(over), over))
+    return points
+
+
+def variant_points(base: Scenario) -> list[Point]:
+    """The scenario's compare variants as batch points."""
+    return [Point(v.name, base.with_overrides(v.set), dict(v.set)) for v in base.variants]
+
+
+def write_batch_index(out_dir: str | Path, kind: str, base: Scenario, points: Sequence[Point],
+                      result: BatchResult) -> dict[str, Any]:  # fmt: skip
+    """Write ``out_dir/summary.json``: every point's summary keyed by name, plus what's missing."""
+    index = {
+        "kind": kind,
+        "scenario": base.name,
+        "scenario_hash": base.hash(),
+        "variants": [p.name for p in points],
+        "overrides": {p.name: dict(p.overrides) for p in points},
+        "runs": {
+            p.name: {k: v for k, v in result.summaries[p.name].items() if k != "scenario"}
+            for p in points
+            if p.name in result.summaries
+        },
+        "errors": result.errors,
+        "missing": result.missing,
+        "published": {k: dict(v) for k, v in base.published.items()},
+        "complete": result.complete,
+    }
+    atomic_write_json(Path(out_dir) / "summary.json", index)
+    return index
+
+
+# --- tables ------------------------------------------------------------------------------
+METRICS = (
+    ("mean_radius_error_mm", "mean radius error [mm]"),
+    ("max_radius_error_mm", "max radius error [mm]"),
+    ("mean_angle_error_deg", "mean angle error [deg]"),
+    ("max_angle_error_deg", "max angle error [deg]"),
+    ("mean_axis_error_deg", "mean tool-axis error [deg]"),
+    ("min_cable_tension_N", "min cable tension [N]"),
+)
+
+
+def flat_metrics(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The scalar metrics of a run summary, saturation and spring violations flattened."""
+    row: dict[str, Any] = {"status": summary.get("status")}
+    for k, _ in METRICS:
+        row[k] = summary.get(k)
+    for a, v in zip(("b1", "b2", "c1", "c2"), summary.get("saturation_fraction") or [None] * 4,
+                    strict=True):  # fmt: skip
+        row[f"saturation_{a}"] = v
+    row["spring_violation_fraction"] = (summary.get("spring_range_violations") or {}).get(
+        "any_fraction"
+    )
+    for k in ("sim_time_s", "wall_time_s", "real_time_factor"):
+        row[k] = summary.get(k)
+    return row
+
+
+def _cell(v: Any, pct: bool = False) -> str:
+    if v is None:
+        return "—"
+    if pct:
+        return f"{100 * v:.2f} %"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def summary_markdown(index: Mapping[str, Any]) -> str:
+    """The comparison as a Markdown table, side by side with the published figures."""
+    names = index["variants"]
+    runs, pub = index["runs"], index.get("published", {})
+    head = ["metric"]
+    for n in names:
+        head.append(f"{n} (ours)")
+        if n in pub:
+            head.append(f"{n} (paper)")
+    lines = [f"# Comparison: {index['scenario']}", "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
+    rows = [(k, label, False) for k, label in METRICS]
+    rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True)
+             for a in ("b1", "b2", "c1", "c2")]  # fmt: skip
+    rows += [("spring_violation_fraction", "spring-range violations [% of ticks]", True),
+             ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip
+    flat = {n: flat_metrics(runs[n]) for n in names if n in runs}
+    for key, label, pct in rows:
+        cells = [label]
+        for n in names:
+            cells.append(_cell(flat[n].get(key), pct) if n in flat else "missing")
+            if n in pub:
+                cells.append(_cell(pub[n].get(key)) if key in pub[n] else "")
+        lines.append("| " + " | ".join(cells) + " |")
+    if index.get("errors"):
+        lines += ["", "Errors:"] + [f"- {k}: {v}" for k, v in index["errors"].items()]
+    if index.get("missing"):
+        lines += [
+            "",
+            "Missing (rerun the same command to complete): " + ", ".join(index["missing"]),
+        ]
+    failed = [n for n in names if n in runs and runs[n].get("status") != "ok"]
+    for n in failed:
+        lines.append(f"- {n}: {runs[n].get('status')}: {runs[n].get('error')}")
+    return "\n".join(lines) + "\n"
+
+
+def sweep_rows(index: Mapping[str, Any], grid_keys: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per sweep point: the grid values and every scalar metric."""
+    rows = []
+    for n in index["variants"]:
+        row: dict[str, Any] = {"point": n}
+        row |= {k: index["overrides"][n].get(k) for k in grid_keys}
+        if n in index["runs"]:
+            row |= flat_metrics(index["runs"][n])
+        else:
+            row["status"] = "error" if n in index.get("errors", {}) else "missing"
+        rows.append(row)
+    return rows
+
+
+def rows_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """CSV text of dict rows (union of keys, first-seen order; empty cells for missing)."""
+    import csv
+
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
+    return buf.getvalue()

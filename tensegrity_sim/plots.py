@@ -1,0 +1,239 @@
+"""Figures read only from result files (run folders and batch folders), never from memory.
+
+The paper's conventions: k = 0 dotted red, k != 0 solid blue; mm and degrees on the axes.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: figures are files
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controllers import kinematics  # noqa: E402
+from tensegrity_sim.path import pose_from_rcm  # noqa: E402
+from tensegrity_sim.results import atomic_write_bytes, read_timeseries  # noqa: E402
+from tensegrity_sim.scenario import Scenario, load_scenario  # noqa: E402
+
+__all__ = ["compare_figures", "sweep_figure", "variant_style"]
+
+_EXTRA = ["#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+
+
+def variant_style(scenario: Scenario, index: int) -> dict[str, Any]:
+    """Line style of a variant: the paper's dotted red for k = 0 (or Eq. 13), solid blue else."""
+    c = scenario.controller
+    if c.law == "pinv" or (c.law == "gradient_projection" and c.k == 0):
+        return {"color": "#d62728", "linestyle": ":", "linewidth": 2.0}
+    if index == 0 or c.law == "gradient_projection":
+        return {"color": "#1f77b4", "linestyle": "-", "linewidth": 1.5}
+    return {"color": _EXTRA[index % len(_EXTRA)], "linestyle": "--", "linewidth": 1.5}
+
+
+def _label(name: str, s: Scenario) -> str:
+    c = s.controller
+    law = {"pinv": "Eq. 13", "gradient_projection": "Eq. 13" if c.k == 0 else "Eq. 14"}
+    k = f", k = {c.k:g}" if c.law == "gradient_projection" else ""
+    return f"{name} ({law.get(c.law, c.law)}{k})"
+
+
+def _save(fig, out: Path, stem: str) -> list[Path]:
+    paths = []
+    for ext in ("png", "svg"):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        path = out / f"{stem}.{ext}"
+        atomic_write_bytes(path, buf.getvalue())
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def _load_runs(batch_dir: Path, names: Sequence[str]):
+    runs = []
+    for i, n in enumerate(names):
+        d = batch_dir / n
+        if not (d / "timeseries.csv").exists():
+            continue
+        s = load_scenario(d / "scenario.toml")
+        runs.append((n, s, read_timeseries(d / "timeseries.csv"), variant_style(s, i)))
+    return runs
+
+
+def compare_figures(batch_dir: str | Path, names: Sequence[str]) -> list[Path]:
+    """Fig. 3 top and bottom, actuators, springs and tensions for the runs of a comparison.
+
+    Args:
+        batch_dir: Folder holding one run folder per name.
+        names: Variant names, in legend order.
+
+    Returns:
+        The files written (PNG and SVG of each figure).
+    """
+    out = Path(batch_dir)
+    runs = _load_runs(out, names)
+    if not runs:
+        return []
+    files: list[Path] = []
+    files += _fig_paths(out, runs)
+    files += _fig_errors(out, runs)
+    files += _fig_actuators(out, runs)
+    files += _fig_springs(out, runs)
+    files += _fig_tensions(out, runs)
+    return files
+
+
+def _fig_paths(out, runs) -> list[Path]:
+    s0 = runs[0][1]
+    path = s0.path
+    pts = path.points(5e-4)
+    ref = pose_from_rcm(pts[:, 0], pts[:, 1], path.rcm, path.convention)
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    ax.plot(ref[:, 0] * 1e3, ref[:, 1] * 1e3, color="0.6", lw=5, alpha=0.5, label="reference")
+    for name, s, ts, style in runs:
+        ax.plot(ts["x"] * 1e3, ts["y"] * 1e3, label=_label(name, s), **style)
+    for w in path.waypoints[:-1] if path.waypoints[0].name == path.waypoints[-1].name else \
+            path.waypoints:  # fmt: skip
+        p = pose_from_rcm(w.R0, w.phi, path.rcm, path.convention)
+        ax.annotate(w.name, (p[0] * 1e3, p[1] * 1e3), textcoords="offset points",
+                    xytext=(6, -12), fontsize=10, weight="bold")  # fmt: skip
+    ax.plot(path.rcm[0] * 1e3, path.rcm[1] * 1e3, "k+", ms=12, mew=2)
+    ax.annotate("RCM", (path.rcm[0] * 1e3, path.rcm[1] * 1e3), xytext=(6, 4),
+                textcoords="offset points")  # fmt: skip
+    for R0 in sorted({w.R0 for w in path.waypoints}):  # tool axes at the waypoints
+        for w in path.waypoints:
+            if w.R0 == R0:
+                p = pose_from_rcm(w.R0, w.phi, path.rcm, path.convention)
+                ax.plot([p[0] * 1e3, path.rcm[0] * 1e3], [p[1] * 1e3, path.rcm[1] * 1e3],
+                        color="0.85", lw=0.8, zorder=0)  # fmt: skip
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_aspect("equal")
+    ax.set_title(f"Cartesian paths of O_m — {s0.name} (convention '{path.convention}')")
+    ax.legend(loc="center", fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, out, "fig3_paths")
+
+
+def _fig_errors(out, runs) -> list[Path]:
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for name, s, ts, style in runs:
+        a1.plot(ts["t"], ts["radius_error"] * 1e3, label=_label(name, s), **style)
+        a2.plot(ts["t"], np.degrees(ts["angle_error"]), label=_label(name, s), **style)
+    _waypoint_lines((a1, a2), runs[0][1])
+    a1.set_ylabel("radius error [mm]")
+    a2.set_ylabel("angle error [deg]")
+    a2.set_xlabel("time [s]")
+    a1.set_title("Errors on the RCM constraint: |‖O_m − O_RCM‖ − R0*| and |φ − φ*|")
+    a1.legend(fontsize=8)
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    return _save(fig, out, "fig3_errors")
+
+
+def _waypoint_lines(axes, s: Scenario) -> None:
+    for t, w in zip(s.path.segment_times, s.path.waypoints, strict=True):
+        for a in axes:
+            a.axvline(t, color="0.8", lw=0.8, zorder=0)
+        axes[0].annotate(w.name, (t, 1), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                         textcoords="offset points", fontsize=8, color="0.4")  # fmt: skip
+
+
+def _fig_actuators(out, runs) -> list[Path]:
+    p = runs[0][1].params
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
+    for ax, a, lo, hi in zip(axes.flat, ("b1", "b2", "c1", "c2"), p.q_min, p.q_max, strict=True):
+        for name, s, ts, style in runs:
+            ax.plot(ts["t"], ts[f"rho_{a}"] * 1e3, label=_label(name, s), **style)
+        for lim in (lo, hi):
+            ax.axhline(lim * 1e3, color="k", lw=1, ls="--")
+        ax.set_ylabel(f"ρ_{a} [mm]")
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Actuator lengths (measured) and their limits (dashed)")
+    return _save(fig, out, "actuators")
+
+
+def _fig_springs(out, runs) -> list[Path]:
+    p = runs[0][1].params
+    r = kinematics.spring_ranges(p)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharex=True)
+    for ax, spring, (lo, hi), title in (
+        (axes[0], "spring_b_bottom", r[0], "bar-actuated cross, side s (Eq. 1)"),
+        (axes[1], "spring_c_bottom", r[4], "cable-actuated cross, a = L_A3B3 (Eq. 2)"),
+    ):
+        for name, s, ts, style in runs:
+            ax.plot(ts["t"], ts[spring] * 1e3, label=_label(name, s), **style)
+        ax.axhspan(lo * 1e3, hi * 1e3, color="tab:green", alpha=0.08, label="[l0, l0 + δ]")
+        for lim in (lo, hi):
+            ax.axhline(lim * 1e3, color="k", lw=1, ls="--")
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("spring length [mm]")
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return _save(fig, out, "springs")
+
+
+def _fig_tensions(out, runs) -> list[Path]:
+    fig, ax = plt.subplots(figsize=(8, 3.4))
+    for name, s, ts, style in runs:
+        for c, alpha in (("c1", 1.0), ("c2", 0.5)):
+            ax.plot(ts["t"], ts[f"tension_{c}"], label=f"{c}: {_label(name, s)}", alpha=alpha,
+                    **style)  # fmt: skip
+    ax.axhline(0, color="k", lw=1)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("cable tension [N]")
+    ax.set_title("Cable tensions (a cable must stay taut: > 0)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    return _save(fig, out, "tensions")
+
+
+def sweep_figure(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], x_key: str,
+                 metric: str, other_keys: Sequence[str]) -> list[Path]:  # fmt: skip
+    """A metric against one swept key, one line per combination of the other keys."""
+    groups: dict[tuple, list[tuple[float, float]]] = {}
+    for r in rows:
+        if not isinstance(r.get(metric), int | float) or r.get(metric) is None:
+            continue
+        g = tuple(r[k] for k in other_keys)
+        groups.setdefault(g, []).append((float(r[x_key]), float(r[metric])))
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for g, pts in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        pts.sort()
+        xs, ys = zip(*pts, strict=True)
+        label = ", ".join(f"{k} = {v}" for k, v in zip(other_keys, g, strict=True)) or metric
+        ax.plot(xs, ys, "o-", label=label)
+    xs_all = [float(r[x_key]) for r in rows if isinstance(r.get(x_key), int | float)]
+    if xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 50:
+        ax.set_xscale("log")
+    elif (
+        xs_all
+        and min(xs_all) == 0
+        and max(xs_all) > 0
+        and max(xs_all) / max(min(x for x in xs_all if x > 0), 1e-300) > 50
+    ):
+        ax.set_xscale("symlog", linthresh=min(x for x in xs_all if x > 0))
+    ax.set_xlabel(x_key)
+    ax.set_ylabel(metric)
+    ax.grid(alpha=0.3)
+    if len(groups) > 1:
+        ax.legend(fontsize=8)
+    ax.set_title(f"{metric} against {x_key}")
+    return _save(fig, Path(out_dir), f"sweep_{metric}")
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return "—" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
