@@ -180,8 +180,12 @@ def _batch_exit(result) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from tensegrity_sim.batch import (run_points, summary_markdown, variant_points,
-                                      write_batch_index)  # fmt: skip
+    from tensegrity_sim.batch import (
+        run_points,
+        summary_markdown,
+        variant_points,
+        write_batch_index,
+    )
     from tensegrity_sim.plots import compare_figures
     from tensegrity_sim.results import atomic_write_text
     from tensegrity_sim.scenario import load_scenario
@@ -205,8 +209,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from tensegrity_sim.batch import (grid_points, parse_grid, rows_csv, run_points,
-                                      sweep_rows, write_batch_index)  # fmt: skip
+    from tensegrity_sim.batch import (
+        grid_points,
+        parse_grid,
+        rows_csv,
+        run_points,
+        sweep_rows,
+        write_batch_index,
+    )
     from tensegrity_sim.plots import sweep_figure
     from tensegrity_sim.results import atomic_write_text
     from tensegrity_sim.scenario import load_scenario

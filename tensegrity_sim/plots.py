@@ -14,13 +14,13 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # headless: figures are files
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from controllers import kinematics  # noqa: E402
-from tensegrity_sim.path import pose_from_rcm  # noqa: E402
-from tensegrity_sim.results import atomic_write_bytes, read_timeseries  # noqa: E402
-from tensegrity_sim.scenario import Scenario, load_scenario  # noqa: E402
+from controllers import kinematics
+from tensegrity_sim.path import pose_from_rcm
+from tensegrity_sim.results import atomic_write_bytes, read_timeseries
+from tensegrity_sim.scenario import Scenario, load_scenario
 
 __all__ = ["compare_figures", "sweep_figure", "variant_style"]
 
