@@ -117,9 +117,9 @@ def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
 
 
 def _local_executor(jobs: int) -> cf.Executor:
-    # spawn: clean workers (no inherited MuJoCo/GL state), one task each so that a crash
-    # or leak in one point cannot poison the next
-    return cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), max_tasks_per_child=1)
+    # spawn: clean workers that inherit no MuJoCo/GL state from the parent; workers are
+    # reused across points (imports once per worker, docs/benchmarks.md: throughput)
+    return cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"))
 
 
 def run_points(

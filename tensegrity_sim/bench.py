@@ -13,7 +13,7 @@ from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.scenario import Scenario
 
-__all__ = ["BenchResult", "bench_closed_loop"]
+__all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throughput"]
 
 
 class BenchResult(NamedTuple):
@@ -60,3 +60,47 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
         loop.append(log.wall_time)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return BenchResult(steps * sim.timestep, steps, min(bare), min(loop), min(total), rss)
+
+
+class ThroughputResult(NamedTuple):
+    """A sweep's wall time against its ideal (M / N single runs).
+
+    Attributes:
+        points: Sweep points M.
+        jobs: Worker processes N.
+        single_run: Wall time of one point run alone (simulate + write its folder) [s].
+        sweep: Wall time of the M-point sweep on N workers [s].
+    """
+
+    points: int
+    jobs: int
+    single_run: float
+    sweep: float
+
+    @property
+    def ratio(self) -> float:
+        """sweep / ((M / N) x single run); the target is <= 1.2."""
+        return self.sweep / (self.points / self.jobs * self.single_run)
+
+
+def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -> ThroughputResult:
+    """Time one point alone, then a sweep of ``points`` k values on ``jobs`` local workers."""
+    import shutil
+    from pathlib import Path
+
+    from tensegrity_sim.batch import grid_points, run_points
+
+    out = Path(out_dir)
+    shutil.rmtree(out, ignore_errors=True)
+    single = grid_points(scenario, {"controller.k": [scenario.controller.k]})
+    t0 = time.perf_counter()
+    run_points(single, out / "single", jobs=1)
+    t_single = time.perf_counter() - t0
+    ks = [scenario.controller.k * (1 + i * 1e-3) for i in range(points)]  # distinct points
+    grid = grid_points(scenario, {"controller.k": ks})
+    t0 = time.perf_counter()
+    r = run_points(grid, out / "sweep", jobs=jobs)
+    t_sweep = time.perf_counter() - t0
+    if not r.complete:
+        raise RuntimeError(f"throughput sweep incomplete: {r.errors or r.missing}")
+    return ThroughputResult(points, jobs, t_single, t_sweep)

@@ -120,10 +120,26 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from tensegrity_sim.bench import bench_closed_loop
+    import os
+    import tempfile
+
+    from tensegrity_sim.bench import bench_closed_loop, bench_throughput
     from tensegrity_sim.scenario import load_scenario
 
     scenario = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
+    if args.throughput:
+        jobs = args.jobs or os.cpu_count() or 1
+        points = args.points or 2 * jobs
+        with tempfile.TemporaryDirectory(prefix="tensegrity-bench-") as tmp:
+            t = bench_throughput(scenario, tmp, points, jobs)
+        print(f"throughput {scenario.name}: sweep of {t.points} points on {t.jobs} workers")
+        print(f"  one point alone     {t.single_run:8.2f} s (simulate + write its folder)")
+        print(
+            f"  sweep               {t.sweep:8.2f} s (ideal (M/N) x single = "
+            f"{t.points / t.jobs * t.single_run:.2f} s)"
+        )
+        print(f"  ratio = {t.ratio:.3f}  (target <= 1.2)")
+        return 0
     r = bench_closed_loop(scenario, repeat=args.repeat)
     sim = scenario.sim
     print(
@@ -320,6 +336,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
     p.add_argument("--repeat", type=int, default=3, help="repeats, best kept (default 3)")
+    p.add_argument(
+        "--throughput",
+        action="store_true",
+        help="instead: a sweep of --points points on --jobs workers vs one run",
+    )
+    p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
+    p.add_argument("--jobs", type=int, help="workers N (default one per core)")
     p.set_defaults(func=cmd_bench)
     return ap
 
