@@ -26,6 +26,7 @@ __all__ = [
     "is_admissible",
     "jacobian",
     "nodes",
+    "sample_admissible",
     "spring_lengths",
     "spring_ranges",
 ]
@@ -287,6 +288,32 @@ def admissibility(q: np.ndarray, params: Params, tol: float = 0.0) -> list[str]:
         if not (lo - tol <= ell <= hi + tol):
             out.append(f"spring {n} = {ell * 1e3:.3f} mm outside [{lo * 1e3:g}, {hi * 1e3:g}] mm")
     return out
+
+
+def sample_admissible(
+    params: Params, n: int, rng: np.random.Generator, margin: float = 0.0
+) -> np.ndarray:
+    """n configurations uniform in the joint box, kept where admissible (rejection sampling).
+
+    Args:
+        params: Robot parameters.
+        n: Number of configurations.
+        rng: Seeded generator.
+        margin: Distance kept from every bound [m].
+
+    Returns:
+        Actuator lengths [m], shape (n, 4).
+    """
+    lo = np.asarray(params.q_min) + margin
+    hi = np.asarray(params.q_max) - margin
+    out: list[np.ndarray] = []
+    count = 0
+    while count < n:
+        q = rng.uniform(lo, hi, size=(4 * n, 4))
+        q = q[is_admissible(q, params, tol=-margin)]
+        out.append(q)
+        count += len(q)
+    return np.concatenate(out)[:n]
 
 
 def is_admissible(q: np.ndarray, params: Params, tol: float = 0.0) -> bool | np.ndarray:

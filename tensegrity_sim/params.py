@@ -8,13 +8,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from tensegrity_sim.errors import ConfigError
+from tensegrity_sim.tomlio import read_toml
 
 __all__ = ["Params", "load_params", "params_from_mapping", "params_to_toml"]
 
@@ -172,12 +172,7 @@ def load_params(path: str | Path) -> Params:
         ConfigError: naming the file, key, value and allowed range.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such parameter file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, "parameter")
     table = data.get("params", data) if isinstance(data.get("params", data), dict) else data
     if "params" in data and len(data) > 1:
         extra = ", ".join(k for k in data if k != "params")

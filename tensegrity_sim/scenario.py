@@ -494,12 +494,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
         overrides: Dotted keys -> values (``--set``), applied before validation.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such scenario file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    data = tomlio.read_toml(path, "scenario")
     if overrides:
         data = apply_overrides(data, overrides, str(path))
     return scenario_from_dict(data, str(path))

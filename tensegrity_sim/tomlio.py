@@ -7,10 +7,30 @@ project writes (floats with ``repr`` precision).
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
-__all__ = ["dumps"]
+from tensegrity_sim.errors import ConfigError
+
+__all__ = ["dumps", "read_toml"]
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file (data only), or raise ConfigError naming the file.
+
+    Args:
+        path: The file.
+        what: What the file is, for the message ("scenario", "parameter").
+    """
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what} file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: not valid TOML: {e}") from None
 
 
 def _scalar(v: Any) -> str:

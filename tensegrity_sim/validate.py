@@ -7,6 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import kinematics
+from controllers.kinematics import sample_admissible
 from tensegrity_sim.errors import SimulationError
 from tensegrity_sim.mjcf import ModelOptions, reference_q
 from tensegrity_sim.params import Params
@@ -53,28 +54,6 @@ class ValidationReport(NamedTuple):
             and float(self.angle_error.max()) <= BOUNDS["angle_rad"]
             and float(self.min_cable_tension.min()) > 0.0
         )
-
-
-def sample_admissible(params: Params, n: int, rng: np.random.Generator, margin: float = 0.0):
-    """n configurations drawn uniformly in the joint box, kept only where admissible.
-
-    Args:
-        params: Robot parameters.
-        n: Number of configurations.
-        rng: Seeded generator.
-        margin: Distance kept from every bound [m].
-
-    Returns:
-        Actuator lengths [m], shape (n, 4).
-    """
-    lo = np.asarray(params.q_min) + margin
-    hi = np.asarray(params.q_max) - margin
-    out: list[np.ndarray] = []
-    while len(out) < n:
-        q = rng.uniform(lo, hi, size=(4 * n, 4))
-        ok = kinematics.is_admissible(q, params, tol=-margin)
-        out.extend(q[ok])
-    return np.array(out[:n])
 
 
 def ramp_and_settle(

@@ -12,47 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from support import ALT_A, ALT_B, PARAM_SETS, SEED, draw_admissible
 
-from controllers import kinematics
 from tensegrity_sim.params import Params
-
-SEED = 20210601  # every random draw in the suite derives from this
-
-# Two alternative parameter sets that pass Params validation but differ from Table 1 in every
-# geometric and elastic value (L, K, free lengths, elongations, strokes, lp).
-ALT_A = Params(
-    L=0.220,
-    K=400.0,
-    l0b=0.120,
-    delta_eb=0.160,
-    l0c=0.080,
-    delta_ec=0.140,
-    lp=0.015,
-    mb=0.20,
-    mp=0.30,
-    rho_b_min=0.180,
-    rho_b_max=0.450,
-    rho_c_min=0.030,
-    rho_c_max=0.190,
-    damping=10.0,
-)
-ALT_B = Params(
-    L=0.180,
-    K=100.0,
-    l0b=0.160,
-    delta_eb=0.100,
-    l0c=0.120,
-    delta_ec=0.050,
-    lp=0.025,
-    mb=0.30,
-    mp=0.20,
-    rho_b_min=0.230,
-    rho_b_max=0.400,
-    rho_c_min=0.060,
-    rho_c_max=0.130,
-    damping=5.0,
-)
-PARAM_SETS = {"table1": Params(), "alt_a": ALT_A, "alt_b": ALT_B}
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -92,20 +54,6 @@ def param_sets() -> list[Params]:
 def any_params(request: pytest.FixtureRequest) -> Params:
     """Table 1 and each alternative set in turn."""
     return PARAM_SETS[request.param]
-
-
-def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
-    """n admissible configurations, uniform in the joint box, by rejection sampling [m]."""
-    rng = np.random.default_rng(seed)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    out: list[np.ndarray] = []
-    count = 0
-    while count < n:
-        q = lo + (hi - lo) * rng.random((4 * n, 4))
-        q = q[kinematics.is_admissible(q, params)]
-        out.append(q)
-        count += len(q)
-    return np.concatenate(out)[:n]
 
 
 @pytest.fixture

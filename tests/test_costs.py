@@ -9,8 +9,10 @@ import math
 
 import numpy as np
 import pytest
+import support
+from support import ALT_A
 
-from controllers import kinematics, statics
+from controllers import statics
 from controllers.costs import (
     COSTS,
     Cost,
@@ -27,33 +29,13 @@ N_CONFIGS = 200
 
 TABLE1 = Params()
 # A second valid parameter set differing from Table 1 in every geometric and elastic value.
-ALT = Params(
-    L=0.220,
-    K=400.0,
-    l0b=0.120,
-    delta_eb=0.160,
-    l0c=0.080,
-    delta_ec=0.140,
-    lp=0.015,
-    rho_b_min=0.180,
-    rho_b_max=0.450,
-    rho_c_min=0.030,
-    rho_c_max=0.190,
-)
+ALT = ALT_A
 PARAMS = {"table1": TABLE1, "alt": ALT}
 
 
 def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
-    """n admissible configurations [m], uniform in the joint box, by rejection, shape (n, 4)."""
-    rng = np.random.default_rng(seed)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    out, count = [], 0
-    while count < n:
-        q = lo + (hi - lo) * rng.random((4 * n, 4))
-        q = q[kinematics.is_admissible(q, params)]
-        out.append(q)
-        count += len(q)
-    return np.concatenate(out)[:n]
+    """n seeded admissible configurations [m] (this module's seed)."""
+    return support.draw_admissible(params, n, seed)
 
 
 def fd_gradient(f, q: np.ndarray, steps: np.ndarray) -> np.ndarray:

@@ -11,7 +11,9 @@ import math
 
 import numpy as np
 import pytest
+import support
 from scipy.optimize import minimize
+from support import ALT_A
 
 from controllers import kinematics
 from controllers.costs import DistanceToLimitsCost, JointLimitCost, SpringEnergyCost
@@ -23,33 +25,13 @@ from tensegrity_sim.params import Params
 
 SEED = 17_2021  # every random draw in this module derives from this
 P = Params()
-ALT = Params(
-    L=0.220,
-    K=400.0,
-    l0b=0.120,
-    delta_eb=0.160,
-    l0c=0.080,
-    delta_ec=0.140,
-    lp=0.015,
-    rho_b_min=0.180,
-    rho_b_max=0.450,
-    rho_c_min=0.030,
-    rho_c_max=0.190,
-)
+ALT = ALT_A
 O_RCM = (0.0, 0.500)  # [m], Table 1's O_p
 
 
 def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
-    """n admissible configurations [m], uniform in the joint box, by rejection, shape (n, 4)."""
-    rng = np.random.default_rng(seed)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    out, count = [], 0
-    while count < n:
-        q = lo + (hi - lo) * rng.random((4 * n, 4))
-        q = q[kinematics.is_admissible(q, params)]
-        out.append(q)
-        count += len(q)
-    return np.concatenate(out)[:n]
+    """n seeded admissible configurations [m] (this module's seed)."""
+    return support.draw_admissible(params, n, seed)
 
 
 def rcm_pose(R0: float, phi_deg: float, convention: str = "paper") -> np.ndarray:

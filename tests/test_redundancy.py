@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 import pytest
+import support
 
-from controllers import kinematics
 from controllers.costs import JointLimitCost, SpringEnergyCost
 from controllers.kinematics import forward, jacobian
 from controllers.redundancy import (
@@ -35,16 +35,8 @@ P = Params()
 
 
 def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
-    """n admissible configurations [m], uniform in the joint box, by rejection, shape (n, 4)."""
-    rng = np.random.default_rng(seed)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    out, count = [], 0
-    while count < n:
-        q = lo + (hi - lo) * rng.random((4 * n, 4))
-        q = q[kinematics.is_admissible(q, params)]
-        out.append(q)
-        count += len(q)
-    return np.concatenate(out)[:n]
+    """n seeded admissible configurations [m] (this module's seed)."""
+    return support.draw_admissible(params, n, seed)
 
 
 def jacobians() -> np.ndarray:
