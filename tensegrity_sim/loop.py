@@ -81,7 +81,7 @@ def build_controller(scenario: Scenario) -> redundancy.PseudoInverseController:
         "gains": c.gains_si(),
         "feedforward": c.feedforward,
         "damping": c.damping,
-        "speed_limit": c.speed_limit or None,
+        "speed_limit": c.speed_limit_si(),
     }
     if c.law == "gradient_projection":
         settings |= {"k": c.k_si(), "cost": build_cost(scenario)}

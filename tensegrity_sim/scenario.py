@@ -114,7 +114,8 @@ class ControllerSettings:
         p2: Weight of the cable actuators in h_a (Eq. 15).
         feedforward: Add J^+ xdot* (off in the paper).
         damping: Damped-least-squares factor lambda (0: plain pseudo-inverse).
-        speed_limit: Largest actuator speed [m/s] (0: none).
+        speed_limit: Largest actuator speed [m/s]: one value for all, or 4 (b1, b2, c1, c2);
+            0 means none.
     """
 
     law: str = "gradient_projection"
@@ -126,7 +127,14 @@ class ControllerSettings:
     p2: float = 1.0
     feedforward: bool = False
     damping: float = 0.0
-    speed_limit: float = 0.0
+    speed_limit: float | tuple[float, float, float, float] = 0.0
+
+    def speed_limit_si(self) -> float | tuple[float, ...] | None:
+        """The speed limit for the controller [m/s], None when off."""
+        v = self.speed_limit
+        if isinstance(v, tuple):
+            return v if any(v) else None
+        return v or None
 
     def gains_si(self) -> tuple[float, float, float]:
         """Diagonal of -P in SI [1/s] (conversion in controllers.units)."""
@@ -390,7 +398,7 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         p2=cr.number("p2", 1.0, 0.0),
         feedforward=cr.boolean("feedforward", False),
         damping=cr.number("damping", 0.0, 0.0, 1.0),
-        speed_limit=cr.number("speed_limit", 0.0, 0.0, unit="m/s"),
+        speed_limit=_speed_limit(cr),
     )
     if any(g <= 0 for g in controller.P):
         raise cr.fail("P", list(controller.P), "three gains > 0 (P = -diag(P) is negative)")
@@ -426,6 +434,16 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
+
+
+def _speed_limit(r: _Reader) -> float | tuple[float, float, float, float]:
+    v = r.data.get("speed_limit", 0.0)
+    if isinstance(v, list):
+        lims = r.vector("speed_limit", None, 4, "m/s")
+        if any(x < 0 for x in lims) or (any(lims) and not all(lims)):
+            raise r.fail("speed_limit", v, "4 speeds > 0 [m/s] (or 0 for no limit)")
+        return lims
+    return r.number("speed_limit", 0.0, 0.0, unit="m/s")
 
 
 def _params(robot: Mapping[str, Any], where: str) -> Params:

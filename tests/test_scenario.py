@@ -143,3 +143,13 @@ def test_published_figures_must_name_a_variant(tmp_path):
     """[published.x] for an unknown variant lists the variants."""
     msg = _bad(tmp_path, "[published.k5]\nmean_radius_error_mm = 1.0\n")
     assert "published.k5" in msg and "k0, k1e6" in msg
+
+
+def test_speed_limit_is_one_value_or_one_per_actuator():
+    """controller.speed_limit takes a scalar or 4 values [m/s]; 0 means off; others fail."""
+    assert load_scenario(PAPER).controller.speed_limit_si() is None
+    one = load_scenario(PAPER, {"controller.speed_limit": 0.01}).controller
+    four = load_scenario(PAPER, {"controller.speed_limit": [0.01, 0.01, 0.02, 0.02]}).controller
+    assert one.speed_limit_si() == 0.01 and four.speed_limit_si() == (0.01, 0.01, 0.02, 0.02)
+    with pytest.raises(ConfigError, match=r"controller\.speed_limit"):
+        load_scenario(PAPER, {"controller.speed_limit": [0.01, 0.0, 0.02, 0.02]})
