@@ -11,6 +11,7 @@ import math
 import time
 from typing import Any, NamedTuple
 
+import mujoco
 import numpy as np
 
 from controllers import costs, ik, kinematics, redundancy
@@ -128,12 +129,11 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     frc = np.zeros((n, plant.model.nu))
     states = np.zeros((n, 1 + plant.model.nq))
 
-    import mujoco  # the plant's world; imported here to keep the fast path explicit
-
     m, d = plant.model, plant.data
-    qa1, qa2 = plant._bar_qadr
-    tc1, tc2 = plant._cable_tid
-    om, plat = plant._om, plant._platform
+    ids = plant.ids
+    qa1, qa2 = ids.bar_qpos
+    tc1, tc2 = ids.cable_tendon
+    om, plat = ids.om, ids.platform
     lo, hi = list(p.q_min), list(p.q_max)
     L, lp = p.L, p.lp
     fwd = kinematics._forward_terms
@@ -203,15 +203,8 @@ def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:
     """Compute tensions, spring lengths, h and the RCM errors from the raw log."""
     from tensegrity_sim.metrics import rcm_errors
 
-    half = plant._half_tid
-    springs = np.stack(
-        [ten[:, half[0][0]] + ten[:, half[0][1]], ten[:, half[1][0]] + ten[:, half[1][1]],
-         ten[:, plant._side_tid[0]], ten[:, plant._side_tid[1]],
-         ten[:, half[2][0]] + ten[:, half[2][1]], ten[:, half[3][0]] + ten[:, half[3][1]]],
-        axis=1,
-    )  # fmt: skip
-    a = plant._act
-    tensions = np.stack([-frc[:, a[2]], -frc[:, a[3]], -frc[:, a[0]], -frc[:, a[1]]], axis=1)
+    springs = plant.ids.spring_lengths(ten)
+    tensions = plant.ids.axial_forces(frc)
     q = raw[:, 11:15]
     h = build_cost(scenario).value(q) if len(q) else np.zeros(0)
     e = rcm_errors(raw[:, 1:4], raw[:, 7], raw[:, 6], scenario.path.rcm, scenario.path.convention)

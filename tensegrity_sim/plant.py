@@ -17,7 +17,7 @@ from tensegrity_sim.errors import InadmissibleError, SimulationError
 from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.params import Params
 
-__all__ = ["Plant", "PlantTensions"]
+__all__ = ["Plant", "PlantIds", "PlantTensions"]
 
 _ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
 _HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
@@ -39,6 +39,78 @@ class PlantTensions(NamedTuple):
     springs: np.ndarray
     cables: np.ndarray
     bars: np.ndarray
+
+
+class PlantIds(NamedTuple):
+    """Indices into the model's arrays, for code that reads MuJoCo data directly (the loop).
+
+    Attributes:
+        qpos: qpos address of every joint, by name.
+        bar_qpos: qpos addresses of the bar slides b1, b2 (qpos = bar length [m]).
+        cable_tendon: Tendon ids of cables c1, c2 (ten_length = cable length [m]).
+        actuator: Actuator ids b1, b2, c1, c2.
+        om: Site id of O_m; oc: site id of O_c.
+        platform: Body id of the platform; mid: body id of the intermediate component.
+        half_springs: Tendon id pairs (left, right) of the split springs b_bottom, b_top,
+            c_bottom, c_top.
+        side_springs: Tendon ids of spring_b_left, spring_b_right.
+    """
+
+    qpos: dict[str, int]
+    bar_qpos: tuple[int, int]
+    cable_tendon: tuple[int, int]
+    actuator: tuple[int, int, int, int]
+    om: int
+    oc: int
+    platform: int
+    mid: int
+    half_springs: tuple[tuple[int, int], ...]
+    side_springs: tuple[int, int]
+
+    @classmethod
+    def of(cls, m: mujoco.MjModel) -> PlantIds:
+        """Look the indices up by name."""
+        qpos = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)}
+        t = {m.tendon(i).name: i for i in range(m.ntendon)}
+        return cls(
+            qpos=qpos,
+            bar_qpos=(qpos["bar_b1"], qpos["bar_b2"]),
+            cable_tendon=(t["cable_c1"], t["cable_c2"]),
+            actuator=tuple(m.actuator(a).id for a in _ACTUATORS),
+            om=m.site("om").id,
+            oc=m.site("oc").id,
+            platform=m.body("platform").id,
+            mid=m.body("intermediate").id,
+            half_springs=tuple(
+                (t[f"spring_{n}_left"], t[f"spring_{n}_right"]) for n in _HALF_SPRINGS
+            ),
+            side_springs=(t["spring_b_left"], t["spring_b_right"]),
+        )
+
+    def spring_lengths(self, ten_length: np.ndarray) -> np.ndarray:
+        """Equivalent spring lengths [m] from tendon lengths, shape (..., 6).
+
+        Args:
+            ten_length: ``data.ten_length`` [m], shape (ntendon,) or (n, ntendon).
+        """
+        L = np.asarray(ten_length)
+        h, s = self.half_springs, self.side_springs
+        return np.stack(
+            [L[..., h[0][0]] + L[..., h[0][1]], L[..., h[1][0]] + L[..., h[1][1]],
+             L[..., s[0]], L[..., s[1]],
+             L[..., h[2][0]] + L[..., h[2][1]], L[..., h[3][0]] + L[..., h[3][1]]],
+            axis=-1,
+        )  # fmt: skip
+
+    def axial_forces(self, actuator_force: np.ndarray) -> np.ndarray:
+        """[cable c1, cable c2, bar b1, bar b2] tensions [N] from actuator forces, shape (..., 4).
+
+        A cable servo pulls with a negative force; a bar servo pushes (compression) with a
+        positive one; both become tension-positive.
+        """
+        f = np.asarray(actuator_force)
+        a = self.actuator
+        return -np.stack([f[..., a[2]], f[..., a[3]], f[..., a[0]], f[..., a[1]]], axis=-1)
 
 
 class Plant:
@@ -69,18 +141,11 @@ class Plant:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
-        m = self.model
-        self._qadr = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)}
-        self._bar_qadr = [self._qadr["bar_b1"], self._qadr["bar_b2"]]
-        self._cable_tid = [m.tendon("cable_c1").id, m.tendon("cable_c2").id]
-        self._act = [m.actuator(a).id for a in _ACTUATORS]
-        self._om = m.site("om").id
-        self._oc = m.site("oc").id
-        self._platform = m.body("platform").id
-        self._mid = m.body("intermediate").id
-        t = {m.tendon(i).name: i for i in range(m.ntendon)}
-        self._half_tid = [(t[f"spring_{n}_left"], t[f"spring_{n}_right"]) for n in _HALF_SPRINGS]
-        self._side_tid = [t["spring_b_left"], t["spring_b_right"]]
+        self.ids = PlantIds.of(self.model)
+        ids = self.ids
+        self._qadr = ids.qpos
+        self._bar_qadr, self._cable_tid, self._act = ids.bar_qpos, ids.cable_tendon, ids.actuator
+        self._om, self._oc, self._platform, self._mid = ids.om, ids.oc, ids.platform, ids.mid
         self._warn_base = np.zeros(len(_WARNINGS), dtype=int)
         self.reset(reference_q(self.params))
 
@@ -192,22 +257,15 @@ class Plant:
 
     def spring_lengths(self) -> np.ndarray:
         """Lengths of the six equivalent springs [m], order of ``kinematics.spring_lengths``."""
-        L = self.data.ten_length
-        half = [L[i] + L[j] for i, j in self._half_tid]
-        return np.array([half[0], half[1], L[self._side_tid[0]], L[self._side_tid[1]],
-                         half[2], half[3]])  # fmt: skip
+        return self.ids.spring_lengths(self.data.ten_length)
 
     def tensions(self) -> PlantTensions:
         """Elastic spring forces, cable pulls and bar servo forces [N]."""
         p = self.params
         ell = self.spring_lengths()
         l0 = np.array([p.l0b] * 4 + [p.l0c] * 2)
-        f = self.data.actuator_force
-        return PlantTensions(
-            springs=p.K * (ell - l0),
-            cables=-np.array([f[self._act[2]], f[self._act[3]]]),
-            bars=-np.array([f[self._act[0]], f[self._act[1]]]),  # a pushing servo: compression
-        )
+        axial = self.ids.axial_forces(self.data.actuator_force)
+        return PlantTensions(springs=p.K * (ell - l0), cables=axial[:2], bars=axial[2:])
 
     def kinetic_energy(self) -> float:
         """Kinetic energy [J]."""
@@ -231,10 +289,6 @@ class Plant:
         """Restore a state from ``get_state`` and recompute derived quantities."""
         mujoco.mj_setState(self.model, self.data, np.asarray(state, dtype=float), STATE_SPEC)
         mujoco.mj_forward(self.model, self.data)
-
-    def qpos_slice(self) -> np.ndarray:
-        """A copy of qpos (enough to redraw a frame)."""
-        return self.data.qpos.copy()
 
     # --- checks -------------------------------------------------------------------------
     def _warning_counts(self) -> np.ndarray:

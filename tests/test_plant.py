@@ -168,7 +168,7 @@ def test_branch_flip_is_reported(plant):
     n = kinematics.nodes(q, plant.params)
     ang = lambda v: math.atan2(v[1], v[0])  # noqa: E731
     g1, g2, phi = ang(n.B4 - n.A3), ang(n.A4 - n.B3), ang(n.B4 - n.A4)
-    qa = plant._qadr
+    qa = plant.ids.qpos
     plant.data.qpos[qa["hinge_bar_c1"]] = -g1
     plant.data.qpos[qa["hinge_bar_c2"]] = -g2
     plant.data.qpos[qa["hinge_platform"]] = -phi + g1
