@@ -6,7 +6,11 @@ is imported on first use.
 
 from __future__ import annotations
 
+import os
 from typing import TYPE_CHECKING, Any
+
+# Headless rendering by default; MuJoCo picks its GL backend when first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tensegrity_sim.errors import ConfigError, InadmissibleError, SimulationError, TensegrityError
 from tensegrity_sim.params import Params, load_params

@@ -344,6 +344,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
     p.add_argument("--jobs", type=int, help="workers N (default one per core)")
     p.set_defaults(func=cmd_bench)
+
+    from tensegrity_sim.render import add_render_parser
+
+    add_render_parser(sub)
     return ap
 
 

@@ -145,6 +145,9 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
         try:
             for i in range(n):
+                # mj_step1 computes positions and velocities of the current state, so every
+                # reading below belongs to time t (after mj_step they lag qpos by one step)
+                mujoco.mj_step1(m, d)
                 t = d.time
                 qpos = d.qpos
                 q = [qpos.item(qa1), qpos.item(qa2), d.ten_length.item(tc1),
@@ -175,13 +178,15 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                     cmd[j] = c
                 raw[i] = (t, *pose, *ref.x, ref.R0, *fb, *q, *cmd, *qd, *sat)
                 ten[i] = d.ten_length
-                frc[i] = d.actuator_force
                 states[i, 0] = t
                 states[i, 1:] = qpos
                 if not all(map(math.isfinite, cmd)):
                     raise SimulationError(f"non-finite command at t = {t:.4f} s: {cmd}")
                 d.ctrl[:] = cmd
-                mujoco.mj_step(m, d, nsub)
+                mujoco.mj_step2(m, d)  # actuator forces of the state at t under the new command
+                frc[i] = d.actuator_force
+                if nsub > 1:
+                    mujoco.mj_step(m, d, nsub - 1)
                 plant.check()
                 if bar.enabled:
                     wall = time.perf_counter() - t_wall

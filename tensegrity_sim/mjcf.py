@@ -20,14 +20,11 @@ centre of the joint box unless told) so that connect sites coincide at qpos0.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless by default; dm_control probes GL on import
-from dm_control import mjcf
+from dm_control import mjcf  # the package __init__ has set MUJOCO_GL (dm_control probes GL)
 from lxml import etree
 
 from controllers import kinematics

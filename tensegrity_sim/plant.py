@@ -218,10 +218,15 @@ class Plant:
     def step(self, n: int = 1) -> None:
         """Advance the physics by n time steps (checked, unless check_every_step is False).
 
+        Afterwards every reading (pose, lengths, forces) belongs to the new state: mj_step
+        leaves positions and forces of the state before its last integration, so they are
+        recomputed (mj_forward, which does not change the state).
+
         Raises:
             SimulationError: on a MuJoCo warning, a non-finite state or a branch flip.
         """
         mujoco.mj_step(self.model, self.data, n)
+        mujoco.mj_forward(self.model, self.data)
         if self.check_every_step:
             self.check()
 
