@@ -51,6 +51,7 @@ __all__ = [
     "pinv_3x4",
     "pinv_3x4_fast",
     "pinv_apply_fast",
+    "register_controller",
 ]
 
 _sqrt = math.sqrt
@@ -511,10 +512,32 @@ class GradientProjectionController(PseudoInverseController):
         self._setup(params, gains, k, cost, feedforward, damping, speed_limit)
 
 
-CONTROLLERS: dict[str, type[PseudoInverseController]] = {
+CONTROLLERS: dict[str, type] = {
     PseudoInverseController.name: PseudoInverseController,
     GradientProjectionController.name: GradientProjectionController,
 }
+"""Controller classes by registry name. Beyond Eqs. 13-14, "global_plan"
+(``controllers.planned``: tracking an offline plan) and "sns" (``controllers.limits``: hard
+actuator limits by saturation in the null space) register themselves on import (bottom of
+this module)."""
+
+
+def register_controller(cls: type) -> type:
+    """Add a controller class to ``CONTROLLERS`` under ``cls.name`` (usable as a decorator).
+
+    The class must take ``params`` first and its settings as keyword arguments, and have
+    ``velocity_list(q, x, x_ref, xdot_ref)``; it may have ``set_time(t)``.
+
+    Raises:
+        ConfigError: no ``name``/``velocity_list``, or the name is taken by another class.
+    """
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not callable(getattr(cls, "velocity_list", None)):
+        raise ConfigError(f"{cls!r}: a controller needs a str name and velocity_list()")
+    if CONTROLLERS.get(name, cls) is not cls:
+        raise ConfigError(f"controller name {name!r} is already registered")
+    CONTROLLERS[name] = cls
+    return cls
 
 
 def _settings_of(cls: type) -> list[str]:
@@ -522,12 +545,13 @@ def _settings_of(cls: type) -> list[str]:
     return [n for n in names if n not in ("self", "params")]
 
 
-def make_controller(name: str, params: Params, **settings: Any) -> PseudoInverseController:
-    """Build a controller by name: "pinv" (Eq. 13) or "gradient_projection" (Eq. 14).
+def make_controller(name: str, params: Params, **settings: Any) -> Any:
+    """Build a controller by name: "pinv" (Eq. 13), "gradient_projection" (Eq. 14),
+    "global_plan" (``controllers.planned``) or "sns" (``controllers.limits``).
 
-    For "gradient_projection", ``cost`` may be a cost object or a registry name
-    (``controllers.costs.COSTS``), in which case ``cost_settings`` (a mapping) is passed to
-    ``make_cost``.
+    For controllers with a ``cost`` setting ("gradient_projection", "sns"), ``cost`` may be a
+    cost object or a registry name (``controllers.costs.COSTS``), in which case
+    ``cost_settings`` (a mapping) is passed to ``make_cost``.
 
     Args:
         name: Controller name.
@@ -562,3 +586,9 @@ def make_controller(name: str, params: Params, **settings: Any) -> PseudoInverse
     if isinstance(cost, str):
         settings["cost"] = make_cost(cost, params, **dict(cost_settings or {}))
     return cls(params, **settings)
+
+
+# Controllers built on this module's linear algebra register themselves when imported; import
+# them last so that CONTROLLERS is complete whichever module is imported first (a module that
+# is still initialising is taken from sys.modules as is).
+from controllers import limits, planned  # noqa: E402, F401

@@ -307,6 +307,9 @@ METRICS = (
     ("max_angle_error_deg", "max angle error [deg]"),
     ("mean_axis_error_deg", "mean tool-axis error [deg]"),
     ("min_cable_tension_N", "min cable tension [N]"),
+    ("min_joint_margin_mm", "min distance to a joint limit [mm]"),
+    ("mean_h_a", "mean h_a (Eq. 15)"),
+    ("mean_spring_energy_J", "mean spring energy U1 + U2 [J]"),
 )
 
 
@@ -321,6 +324,8 @@ def flat_metrics(summary: Mapping[str, Any]) -> dict[str, Any]:
     row["spring_violation_fraction"] = (summary.get("spring_range_violations") or {}).get(
         "any_fraction"
     )
+    report = summary.get("controller_report") or {}
+    row["task_infeasible_fraction"] = report.get("infeasible_fraction")
     for k in ("sim_time_s", "wall_time_s", "real_time_factor"):
         row[k] = summary.get(k)
     return row
@@ -349,6 +354,7 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
     rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True)
              for a in ("b1", "b2", "c1", "c2")]  # fmt: skip
     rows += [("spring_violation_fraction", "spring-range violations [% of ticks]", True),
+             ("task_infeasible_fraction", "task infeasible, scaled (sns) [% of ticks]", True),
              ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip
     flat = {n: flat_metrics(runs[n]) for n in names if n in runs}
     for key, label, pct in rows:

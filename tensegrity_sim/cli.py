@@ -346,8 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench)
 
     from tensegrity_sim.render import add_render_parser
+    from tensegrity_sim.workspace import add_workspace_parser
 
     add_render_parser(sub)
+    add_workspace_parser(sub)
     return ap
 
 

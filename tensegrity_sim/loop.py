@@ -18,6 +18,7 @@ from controllers import costs, ik, kinematics, redundancy
 from tensegrity_sim.errors import SimulationError
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import pose_from_rcm
+from tensegrity_sim.plan import Plan, plan_scenario, planned_controller_settings
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.scenario import Scenario
@@ -57,6 +58,9 @@ class RunLog(NamedTuple):
         error: The failure message, or None.
         wall_time: Wall time of the loop [s].
         q0: Initial configuration [m], shape (4,).
+        controller_report: What the controller reports about itself (e.g. ``sns``: ticks
+            where the task was infeasible and scaled, and when), or None.
+        plan: For ``global_plan``: the plan's summary (cost integral, minimum margin), or None.
     """
 
     data: np.ndarray
@@ -65,6 +69,8 @@ class RunLog(NamedTuple):
     error: str | None
     wall_time: float
     q0: np.ndarray
+    controller_report: dict[str, Any] | None = None
+    plan: dict[str, Any] | None = None
 
 
 def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
@@ -75,24 +81,41 @@ def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
     return costs.make_cost(name, scenario.params, **kw)
 
 
-def build_controller(scenario: Scenario) -> redundancy.PseudoInverseController:
-    """The controller object of the scenario, with gains converted to SI once."""
+def build_controller(scenario: Scenario, plan: Plan | None = None) -> redundancy.Controller:
+    """The controller object of the scenario, with gains converted to SI once.
+
+    Args:
+        scenario: The scenario.
+        plan: For ``global_plan``: the plan (computed from the scenario when None).
+    """
     c = scenario.controller
+    if c.law == "global_plan":
+        plan = plan if plan is not None else plan_scenario(scenario)
+        return redundancy.make_controller(
+            "global_plan", scenario.params, **planned_controller_settings(scenario, plan)
+        )
     settings: dict[str, Any] = {
         "gains": c.gains_si(),
         "feedforward": c.feedforward,
         "damping": c.damping,
         "speed_limit": c.speed_limit_si(),
     }
-    if c.law == "gradient_projection":
+    if c.law in ("gradient_projection", "sns"):
         settings |= {"k": c.k_si(), "cost": build_cost(scenario)}
+    if c.law == "sns":
+        settings |= {"margin": c.margin, "horizon": c.horizon, "spring_margin": c.spring_margin}
     return redundancy.make_controller(c.law, scenario.params, **settings)
 
 
-def initial_configuration(scenario: Scenario) -> np.ndarray:
-    """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,)."""
+def initial_configuration(scenario: Scenario, plan: Plan | None = None) -> np.ndarray:
+    """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,).
+
+    A ``global_plan`` run starts on its plan, q*(0), unless q0 is given.
+    """
     if scenario.initial.rule == "given":
         return np.asarray(scenario.initial.q, dtype=float)
+    if plan is not None:
+        return np.asarray(plan.q[0], dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
     return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
@@ -113,9 +136,10 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     sim = scenario.sim
     plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
                   check_every_step=False)  # fmt: skip
-    q0 = initial_configuration(scenario)
+    plan = plan_scenario(scenario) if scenario.controller.law == "global_plan" else None
+    q0 = initial_configuration(scenario, plan)
     plant.reset(q0)
-    controller = build_controller(scenario)
+    controller = build_controller(scenario, plan)
     path = scenario.path
     rng = np.random.default_rng(scenario.seed)
     fb_pose = scenario.feedback.kind == "pose"
@@ -201,7 +225,9 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                    force=True)  # fmt: skip
     wall = time.perf_counter() - t_wall
     data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
-    return RunLog(data, states[:i], status, error, wall, q0)
+    report = controller.report() if hasattr(controller, "report") else None
+    plan_summary = plan.summary() if plan is not None else None
+    return RunLog(data, states[:i], status, error, wall, q0, report, plan_summary)
 
 
 def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:

@@ -6,7 +6,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from controllers import kinematics
+from controllers import kinematics, statics
+from controllers.costs import JointLimitCost
 from tensegrity_sim.params import Params
 from tensegrity_sim.path import rcm_from_pose, tool_axis
 
@@ -56,6 +57,7 @@ def summary_metrics(
     params: Params,
     rcm,
     convention: str,
+    q: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
@@ -69,13 +71,15 @@ def summary_metrics(
         params: Robot parameters (for the spring ranges).
         rcm: O_RCM [m].
         convention: RCM convention.
+        q: Measured actuator lengths [m], shape (n, 4): adds the distance to the joint limits,
+            the mean h_a (Eq. 15, p1 = p2 = 1) and the mean spring energy U1 + U2.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
     ranges = kinematics.spring_ranges(params)
     below = spring_lengths < ranges[:, 0]
     above = spring_lengths > ranges[:, 1]
     names = kinematics.SPRING_NAMES
-    return {
+    out = {
         "mean_radius_error_mm": float(np.mean(e.radius) * 1e3),
         "max_radius_error_mm": float(np.max(e.radius) * 1e3),
         "mean_angle_error_deg": float(np.degrees(np.mean(e.angle))),
@@ -92,3 +96,9 @@ def summary_metrics(
             "any_fraction": float(np.mean(np.any(below | above, axis=1))),
         },
     }
+    if q is not None:
+        margin = np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q)
+        out["min_joint_margin_mm"] = float(np.min(margin) * 1e3)
+        out["mean_h_a"] = float(np.mean(JointLimitCost(params).value(q)))
+        out["mean_spring_energy_J"] = float(np.mean(statics.potential_energy(q, params)))
+    return out

@@ -113,6 +113,8 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         "wall_time_s": log.wall_time,
         "real_time_factor": sim_time / log.wall_time if log.wall_time > 0 else None,
         "q0": log.q0.tolist(),
+        "controller_report": log.controller_report,
+        "plan": log.plan,
         "scenario": scenario.to_dict(),
     }
     if len(D):
@@ -122,6 +124,7 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
             D[:, 1:4], D[:, col["R0_ref"]], D[:, col["phi_ref"]], sat,
             D[:, [col["tension_c1"], col["tension_c2"]]], springs, scenario.params,
             scenario.path.rcm, scenario.path.convention,
+            q=D[:, [col[f"rho_{a}"] for a in ("b1", "b2", "c1", "c2")]],
         )  # fmt: skip
     atomic_write_json(out / "summary.json", summary)
     return summary

@@ -51,8 +51,8 @@ __all__ = [
     "scenario_from_dict",
 ]
 
-LAWS = ("pinv", "gradient_projection")
-COST_NAMES = ("joint_limits", "spring_energy")
+LAWS = ("pinv", "gradient_projection", "sns", "global_plan")
+COST_NAMES = ("joint_limits", "spring_energy", "distance_to_limits")
 FEEDBACK = ("joint", "pose")
 INITIAL_RULES = ("optimal", "given")
 UNITS = ("paper", "si")
@@ -105,7 +105,10 @@ class ControllerSettings:
     """The redundancy-resolution law and its settings.
 
     Attributes:
-        law: ``"pinv"`` (Eq. 13) or ``"gradient_projection"`` (Eq. 14).
+        law: ``"pinv"`` (Eq. 13), ``"gradient_projection"`` (Eq. 14), ``"sns"`` (Eq. 14 with
+            the joint limits as hard constraints: saturation in the null space, task scaled
+            and reported when infeasible) or ``"global_plan"`` (Eq. 13 plus null-space tracking
+            of a self-motion planned offline over the whole path, ``tensegrity_sim.plan``).
         units: ``"paper"`` (P acts on errors in mm and deg, k in the paper's units) or ``"si"``.
         P: Magnitudes of the diagonal of -P (x, y, phi).
         k: Null-space gain (0 gives Eq. 13).
@@ -115,7 +118,14 @@ class ControllerSettings:
         feedforward: Add J^+ xdot* (off in the paper).
         damping: Damped-least-squares factor lambda (0: plain pseudo-inverse).
         speed_limit: Largest actuator speed [m/s]: one value for all, or 4 (b1, b2, c1, c2);
-            0 means none.
+            0 means none (``sns`` then uses its own 20 mm/s bound).
+        margin: Distance kept from the joint limits by ``sns`` and by the plan [m].
+        spring_margin: Distance kept from the spring ranges by ``sns`` [m].
+        horizon: Time within which ``sns`` lets an actuator reach its limit [s].
+        k_q: Null-space gain of ``global_plan`` towards the planned q*(t) [1/s].
+        plan_dt: Time step of the plan's grid along the path [s].
+        plan_n_a: Grid points over the self-motion parameter a at each plan step.
+        plan_qdot_max: Largest actuator speed the plan may ask for [m/s].
     """
 
     law: str = "gradient_projection"
@@ -128,6 +138,13 @@ class ControllerSettings:
     feedforward: bool = False
     damping: float = 0.0
     speed_limit: float | tuple[float, float, float, float] = 0.0
+    margin: float = 1e-3
+    spring_margin: float = 1e-3
+    horizon: float = 0.02
+    k_q: float = 2.0
+    plan_dt: float = 0.1
+    plan_n_a: int = 401
+    plan_qdot_max: float = 0.02
 
     def speed_limit_si(self) -> float | tuple[float, ...] | None:
         """The speed limit for the controller [m/s], None when off."""
@@ -399,7 +416,17 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         feedforward=cr.boolean("feedforward", False),
         damping=cr.number("damping", 0.0, 0.0, 1.0),
         speed_limit=_speed_limit(cr),
+        margin=cr.number("margin", 1e-3, 0.0, 0.05, unit="m"),
+        spring_margin=cr.number("spring_margin", 1e-3, 0.0, 0.05, unit="m"),
+        horizon=cr.number("horizon", 0.02, 0.0, 10.0, lo_open=True, unit="s"),
+        k_q=cr.number("k_q", 2.0, 0.0, 1e3, unit="1/s"),
+        plan_dt=cr.number("plan_dt", 0.1, 0.0, 10.0, lo_open=True, unit="s"),
+        plan_n_a=_integer(cr, "plan_n_a", 401, 3, 100_000),
+        plan_qdot_max=cr.number("plan_qdot_max", 0.02, 0.0, 1.0, lo_open=True, unit="m/s"),
     )
+    if controller.law == "sns" and controller.horizon < 1.0 / sim.control_rate:
+        period = f">= one control period 1/control_rate = {1 / sim.control_rate:g} s"
+        raise cr.fail("horizon", controller.horizon, period)
     if any(g <= 0 for g in controller.P):
         raise cr.fail("P", list(controller.P), "three gains > 0 (P = -diag(P) is negative)")
     cr.done()
@@ -434,6 +461,13 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
+
+
+def _integer(r: _Reader, k: str, default: int, lo: int, hi: int) -> int:
+    v = r.get(k, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise r.fail(k, v, f"an integer in [{lo}, {hi}]")
+    return v
 
 
 def _speed_limit(r: _Reader) -> float | tuple[float, float, float, float]:

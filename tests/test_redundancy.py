@@ -367,13 +367,13 @@ def test_make_controller_builds_both_laws():
     assert type(b) is GradientProjectionController
     assert b.k == 0.5 and b.cost == JointLimitCost(P, p1=2.0)
     assert make_controller("gradient_projection", P).cost == JointLimitCost(P)
-    assert set(CONTROLLERS) == {"pinv", "gradient_projection"}
+    assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns"}
 
 
 def test_make_controller_unknown_name_lists_valid_names():
     """An unknown controller name raises ConfigError listing both valid names."""
-    with pytest.raises(ConfigError, match=r"'sns'.*gradient_projection, pinv"):
-        make_controller("sns", P)
+    with pytest.raises(ConfigError, match=r"'qp'.*global_plan, gradient_projection, pinv, sns"):
+        make_controller("qp", P)
 
 
 def test_make_controller_unknown_setting_lists_valid_settings():

@@ -1,0 +1,319 @@
+"""Tracking a global plan: the task term of Eq. 13 plus a null-space pull towards q*(t).
+
+``tensegrity_sim.plan`` computes offline a joint-space reference q*(t) along the whole path
+(the self-motion minimising an integral cost, by dynamic programming). This controller, numpy
+only like the rest of ``controllers``, tracks it:
+
+    qdot = J^+(q) [P (x - x*) (+ xdot*)] + n n^T (K_q (q*(t) - q) + qdot*(t)),  P = -diag(gains),
+
+with n the unit null vector of J(q) (I - J^+ J = n n^T). The first term is Eq. 13: the task
+velocity J qdot = P (x - x*) (+ xdot*) is unchanged by the second term, which only moves along
+the self-motion manifold: towards the plan at the rate K_q, with the plan's own velocity as
+feed-forward. The plan is a table (t_k, q*_k, qdot*_k); ``set_time(t)`` interpolates it
+linearly (and holds its ends), and the closed loop calls it before every ``velocity_list``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+
+from controllers.kinematics import _jacobian_terms
+from controllers.redundancy import (
+    _check_damping,
+    _null_terms,
+    _pinv_apply,
+    _positive_floats,
+    register_controller,
+)
+from controllers.units import PAPER_GAINS_SI
+from tensegrity_sim.errors import ConfigError, InadmissibleError
+from tensegrity_sim.params import Params
+
+__all__ = ["PlannedController"]
+
+_sqrt = math.sqrt
+
+
+def _plan_arrays(
+    plan_t: Sequence[float], plan_q: Sequence[Sequence[float]], plan_qdot
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    t = np.asarray(plan_t, dtype=float)
+    q = np.asarray(plan_q, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ConfigError("plan_t: expected >= 2 finite, strictly increasing times [s]")
+    if q.shape != (len(t), 4) or not np.all(np.isfinite(q)):
+        raise ConfigError(f"plan_q: expected shape ({len(t)}, 4) of finite lengths [m]")
+    if plan_qdot is None:
+        qd = np.gradient(q, t, axis=0)
+    else:
+        qd = np.asarray(plan_qdot, dtype=float)
+        if qd.shape != q.shape or not np.all(np.isfinite(qd)):
+            raise ConfigError(f"plan_qdot: expected shape ({len(t)}, 4) of finite speeds [m/s]")
+    return t, q, qd
+
+
+class PlannedController:
+    """Eq. 13 plus a null-space pull towards a planned joint trajectory q*(t).
+
+    qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q*(t) - q) + qdot*(t)), then the optional
+    speed limit (uniform scaling, as for Eqs. 13-14).
+
+    Args:
+        params: Robot parameters.
+        plan_t: Plan times t_k [s], shape (n,), strictly increasing.
+        plan_q: q*(t_k) [m], shape (n, 4).
+        plan_qdot: dq*/dt(t_k) [m/s], shape (n, 4); default finite differences of plan_q.
+        gains: Diagonal of -P [1/s] (default: the paper's, in SI).
+        k_q: Null-space tracking gain K_q [1/s] (time constant 1/K_q of the self-motion
+            error).
+        feedforward: Add J^+ xdot* to the task term.
+        damping: DLS factor lambda >= 0 on the task term [-].
+        speed_limit: None, or the largest |qdot_i| [m/s], a scalar or 4 values.
+
+    Raises:
+        ConfigError: a setting is out of range or of the wrong type.
+    """
+
+    __slots__ = (
+        "_ff",
+        "_gains",
+        "_i",
+        "_k_q",
+        "_lam",
+        "_lam2",
+        "_last",
+        "_n",
+        "_params",
+        "_q",
+        "_q_ref",
+        "_qd",
+        "_qdot_ref",
+        "_t",
+        "_t0",
+        "_vmax",
+    )
+
+    name = "global_plan"
+
+    def __init__(
+        self,
+        params: Params,
+        plan_t: Sequence[float],
+        plan_q: Sequence[Sequence[float]],
+        plan_qdot: Sequence[Sequence[float]] | None = None,
+        gains: Sequence[float] = PAPER_GAINS_SI,
+        k_q: float = 2.0,
+        feedforward: bool = False,
+        damping: float = 0.0,
+        speed_limit: float | Sequence[float] | None = None,
+    ) -> None:
+        if not isinstance(params, Params):
+            raise ConfigError(f"params = {params!r}: expected a Params")
+        if not isinstance(feedforward, bool | np.bool_):
+            raise ConfigError(f"feedforward = {feedforward!r}: expected true or false")
+        if (
+            isinstance(k_q, bool)
+            or not isinstance(k_q, numbers.Real)
+            or not (math.isfinite(k_q) and k_q >= 0)
+        ):
+            raise ConfigError(f"k_q = {k_q!r}: expected a finite number >= 0 [1/s]")
+        t, q, qd = _plan_arrays(plan_t, plan_q, plan_qdot)
+        self._params = params
+        self._gains = _positive_floats("gains", gains, 3, "[1/s]")
+        self._k_q = float(k_q)
+        self._ff = bool(feedforward)
+        self._lam = _check_damping(damping)
+        self._lam2 = self._lam * self._lam
+        self._vmax = (
+            None
+            if speed_limit is None
+            else _positive_floats("speed_limit", speed_limit, 4, "[m/s]")
+        )
+        # Python floats: set_time and velocity_list run every control tick
+        self._t = t.tolist()
+        self._q = [tuple(r) for r in q.tolist()]
+        self._qd = [tuple(r) for r in qd.tolist()]
+        self._n = len(self._t)
+        self._t0 = self._t[0]
+        self._i = 0
+        self._last = math.nan
+        self.set_time(self._t0)
+
+    # --- the plan -------------------------------------------------------------------------
+
+    def set_time(self, t: float) -> None:
+        """Select the plan at time t [s]: linear interpolation of q* and qdot*, ends held.
+
+        Before t_0 the plan holds q*(t_0) with qdot* = 0; after t_(n-1), q*(t_(n-1)), 0.
+        """
+        ts = self._t
+        if t <= ts[0] or t >= ts[-1]:
+            k = 0 if t <= ts[0] else self._n - 1
+            self._q_ref, self._qdot_ref = self._q[k], (0.0, 0.0, 0.0, 0.0)
+            self._last = t
+            return
+        i = self._i  # time advances tick by tick: try the last segment first
+        if not (ts[i] <= t < ts[i + 1]):
+            i = bisect.bisect_right(ts, t) - 1
+            self._i = i
+        f = (t - ts[i]) / (ts[i + 1] - ts[i])
+        a, b = self._q[i], self._q[i + 1]
+        da, db = self._qd[i], self._qd[i + 1]
+        g = 1.0 - f
+        self._q_ref = (
+            g * a[0] + f * b[0],
+            g * a[1] + f * b[1],
+            g * a[2] + f * b[2],
+            g * a[3] + f * b[3],
+        )
+        self._qdot_ref = (
+            g * da[0] + f * db[0],
+            g * da[1] + f * db[1],
+            g * da[2] + f * db[2],
+            g * da[3] + f * db[3],
+        )
+        self._last = t
+
+    @property
+    def reference(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(q*(t), qdot*(t)) selected by the last ``set_time`` ([m], [m/s])."""
+        return self._q_ref, self._qdot_ref
+
+    @property
+    def time(self) -> float:
+        """The time of the last ``set_time`` [s]."""
+        return self._last
+
+    @property
+    def plan_q(self) -> np.ndarray:
+        """The plan's q*(t_k) [m], shape (n, 4)."""
+        return np.array(self._q)
+
+    @property
+    def plan_t(self) -> np.ndarray:
+        """The plan's times t_k [s], shape (n,)."""
+        return np.array(self._t)
+
+    @property
+    def params(self) -> Params:
+        """Robot parameters."""
+        return self._params
+
+    @property
+    def gains(self) -> tuple[float, float, float]:
+        """Diagonal of -P [1/s]."""
+        return self._gains
+
+    @property
+    def k_q(self) -> float:
+        """Null-space tracking gain [1/s]."""
+        return self._k_q
+
+    @property
+    def feedforward(self) -> bool:
+        """Whether J^+ xdot* is added."""
+        return self._ff
+
+    @property
+    def damping(self) -> float:
+        """DLS factor lambda [-]."""
+        return self._lam
+
+    @property
+    def speed_limit(self) -> tuple[float, float, float, float] | None:
+        """Largest |qdot_i| per actuator [m/s], or None."""
+        return self._vmax
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(plan of {self._n} samples over [{self._t[0]:g}, "
+            f"{self._t[-1]:g}] s, gains={self._gains!r}, k_q={self._k_q!r}, "
+            f"feedforward={self._ff!r}, damping={self._lam!r}, speed_limit={self._vmax!r})"
+        )
+
+    # --- the law ----------------------------------------------------------------------------
+
+    def velocity_list(
+        self,
+        q: Sequence[float],
+        x: Sequence[float],
+        x_ref: Sequence[float],
+        xdot_ref: Sequence[float] | None = None,
+    ) -> list[float]:
+        """qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q* - q) + qdot*) on Python floats.
+
+        Args:
+            q: Measured actuator lengths [m], 4 floats.
+            x: Measured pose ([m], [m], [rad]), 3 floats.
+            x_ref: Reference pose ([m], [m], [rad]), 3 floats.
+            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]); used only with feedforward.
+
+        Returns:
+            qdot [m/s], 4 floats.
+
+        Raises:
+            InadmissibleError: q outside the model's domain (the cable cross cannot close).
+            ValueError: feedforward without xdot_ref.
+        """
+        rb1, rb2, rc1, rc2 = q
+        g0, g1, g2 = self._gains
+        v0 = -g0 * (x[0] - x_ref[0])
+        v1 = -g1 * (x[1] - x_ref[1])
+        v2 = -g2 * (x[2] - x_ref[2])
+        if self._ff:
+            if xdot_ref is None:
+                raise ValueError("feedforward=True needs xdot_ref")
+            v0 += xdot_ref[0]
+            v1 += xdot_ref[1]
+            v2 += xdot_ref[2]
+        try:
+            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
+                rb1, rb2, rc1, rc2, self._params.L, _sqrt
+            )
+        except (ValueError, ZeroDivisionError):
+            raise InadmissibleError(
+                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
+                "cannot close"
+            ) from None
+        j = (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
+        qd = _pinv_apply(j, v0, v1, v2, self._lam2)
+        n0, n1, n2, n3 = _null_terms(j, _sqrt)
+        r, rd, kq = self._q_ref, self._qdot_ref, self._k_q
+        s = (
+            n0 * (kq * (r[0] - rb1) + rd[0])
+            + n1 * (kq * (r[1] - rb2) + rd[1])
+            + n2 * (kq * (r[2] - rc1) + rd[2])
+            + n3 * (kq * (r[3] - rc2) + rd[3])
+        )
+        qd = [qd[0] + s * n0, qd[1] + s * n1, qd[2] + s * n2, qd[3] + s * n3]
+        vmax = self._vmax
+        if vmax is not None:
+            m = max(abs(a) / b for a, b in zip(qd, vmax, strict=True))
+            if m > 1.0:
+                qd = [min(max(a / m, -b), b) for a, b in zip(qd, vmax, strict=True)]
+        return qd
+
+    def velocity(
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        x_ref: np.ndarray,
+        xdot_ref: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """``velocity_list`` with ndarrays in and out [m/s], shape (4,)."""
+        return np.array(
+            self.velocity_list(
+                np.asarray(q, dtype=float).tolist(),
+                np.asarray(x, dtype=float).tolist(),
+                np.asarray(x_ref, dtype=float).tolist(),
+                None if xdot_ref is None else np.asarray(xdot_ref, dtype=float).tolist(),
+            )
+        )
+
+
+register_controller(PlannedController)
