@@ -68,13 +68,16 @@ class ThroughputResult(NamedTuple):
     Attributes:
         points: Sweep points M.
         jobs: Worker processes N.
-        single_run: Wall time of one point run alone (simulate + write its folder) [s].
-        sweep: Wall time of the M-point sweep on N workers [s].
+        single_run: Wall time of one point run alone in a fresh process, as a user's
+            ``tensegrity-sim run`` (interpreter start, imports, simulate, write) [s].
+        single_run_warm: The same point run in this already warm process (no start-up) [s].
+        sweep: Wall time of the M-point sweep on N workers (their start-up included) [s].
     """
 
     points: int
     jobs: int
     single_run: float
+    single_run_warm: float
     sweep: float
 
     @property
@@ -82,20 +85,29 @@ class ThroughputResult(NamedTuple):
         """sweep / ((M / N) x single run); the target is <= 1.2."""
         return self.sweep / (self.points / self.jobs * self.single_run)
 
+    @property
+    def ratio_warm(self) -> float:
+        """The same against the warm single run (stricter: the sweep pays start-up, it not)."""
+        return self.sweep / (self.points / self.jobs * self.single_run_warm)
+
 
 def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -> ThroughputResult:
     """Time one point alone, then a sweep of ``points`` k values on ``jobs`` local workers."""
     import shutil
     from pathlib import Path
 
-    from tensegrity_sim.batch import grid_points, run_points
+    from tensegrity_sim.batch import _args, _local_executor, grid_points, run_point, run_points
 
     out = Path(out_dir)
     shutil.rmtree(out, ignore_errors=True)
     single = grid_points(scenario, {"controller.k": [scenario.controller.k]})
     t0 = time.perf_counter()
-    run_points(single, out / "single", jobs=1)
+    with _local_executor(1) as ex:  # a fresh spawned process, like a command-line run
+        ex.submit(run_point, *_args(single[0], out / "single_cold")).result()
     t_single = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run_points(single, out / "single_warm", jobs=1)
+    t_warm = time.perf_counter() - t0
     ks = [scenario.controller.k * (1 + i * 1e-3) for i in range(points)]  # distinct points
     grid = grid_points(scenario, {"controller.k": ks})
     t0 = time.perf_counter()
@@ -103,4 +115,4 @@ def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -
     t_sweep = time.perf_counter() - t0
     if not r.complete:
         raise RuntimeError(f"throughput sweep incomplete: {r.errors or r.missing}")
-    return ThroughputResult(points, jobs, t_single, t_sweep)
+    return ThroughputResult(points, jobs, t_single, t_warm, t_sweep)

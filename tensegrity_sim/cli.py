@@ -133,12 +133,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         with tempfile.TemporaryDirectory(prefix="tensegrity-bench-") as tmp:
             t = bench_throughput(scenario, tmp, points, jobs)
         print(f"throughput {scenario.name}: sweep of {t.points} points on {t.jobs} workers")
-        print(f"  one point alone     {t.single_run:8.2f} s (simulate + write its folder)")
-        print(
-            f"  sweep               {t.sweep:8.2f} s (ideal (M/N) x single = "
-            f"{t.points / t.jobs * t.single_run:.2f} s)"
-        )
-        print(f"  ratio = {t.ratio:.3f}  (target <= 1.2)")
+        print(f"  one point alone     {t.single_run:8.2f} s (fresh process: start-up, "
+              "imports, simulate, write)")  # fmt: skip
+        print(f"  one point, warm     {t.single_run_warm:8.2f} s (in this process: no start-up)")
+        print(f"  sweep               {t.sweep:8.2f} s (ideal (M/N) x single = "
+              f"{t.points / t.jobs * t.single_run:.2f} s)")  # fmt: skip
+        print(f"  ratio = {t.ratio:.3f}  (target <= 1.2); against the warm run {t.ratio_warm:.3f}")
         return 0
     r = bench_closed_loop(scenario, repeat=args.repeat)
     sim = scenario.sim
