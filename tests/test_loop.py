@@ -172,3 +172,18 @@ def test_paper_reproduction_k_zero_saturates_the_bars(paper_runs):
     assert paper_runs["k0"].status == "ok"
     assert m0["saturation_fraction"][0] > 0 or m0["saturation_fraction"][1] > 0
     assert m0["mean_radius_error_mm"] > m1["mean_radius_error_mm"]
+
+
+def test_sns_and_global_plan_runs_report_in_their_summary(tmp_path):
+    """A hard-limit run reports its infeasible ticks, a planned run its plan, in summary.json."""
+    for law in ("sns", "global_plan"):
+        out = tmp_path / law
+        args = ["--set", f"controller.law={law}", "--set", "sim.duration=2.0", "--quiet"]
+        assert main(["run", str(PAPER), "--out", str(out), *args]) == 0
+        s = json.loads((out / "summary.json").read_text())
+        if law == "sns":
+            assert s["controller_report"]["ticks"] == s["rows"]
+            assert s["controller_report"]["infeasible_ticks"] == 0
+        else:
+            assert s["plan"]["cost"] == "joint_limits" and s["plan"]["min_joint_margin_mm"] > 0
+        assert s["saturation_fraction"] == [0.0, 0.0, 0.0, 0.0]

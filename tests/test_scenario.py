@@ -153,3 +153,20 @@ def test_speed_limit_is_one_value_or_one_per_actuator():
     assert one.speed_limit_si() == 0.01 and four.speed_limit_si() == (0.01, 0.01, 0.02, 0.02)
     with pytest.raises(ConfigError, match=r"controller\.speed_limit"):
         load_scenario(PAPER, {"controller.speed_limit": [0.01, 0.0, 0.02, 0.02]})
+
+
+def test_new_laws_and_their_settings_are_validated():
+    """controller.law accepts sns and global_plan; their settings are range-checked."""
+    s = load_scenario(PAPER, {"controller.law": "sns", "controller.margin": 0.002})
+    assert s.controller.law == "sns" and s.controller.margin == 0.002
+    assert load_scenario(PAPER, {"controller.law": "global_plan"}).controller.plan_n_a == 401
+    for over, needle in (
+        ({"controller.law": "sns", "controller.horizon": 0.001}, "one control period"),
+        ({"controller.plan_n_a": 2}, "controller.plan_n_a = 2"),
+        ({"controller.plan_n_a": 3.5}, "an integer"),
+        ({"controller.margin": 0.2}, "controller.margin = 0.2"),
+        ({"controller.cost": "comfort"}, "'distance_to_limits'"),
+    ):
+        with pytest.raises(ConfigError) as e:
+            load_scenario(PAPER, over)
+        assert needle in str(e.value), str(e.value)
