@@ -47,6 +47,7 @@ import numpy as np
 from controllers.costs import Cost, JointLimitCost
 from controllers.kinematics import _jacobian_terms
 from controllers.redundancy import (
+    TaskSettings,
     _check_damping,
     _null_terms,
     _pinv_apply,
@@ -128,7 +129,7 @@ def solve_scaled_task(
     return lam, s, True
 
 
-class SnsController:
+class SnsController(TaskSettings):
     """Eq. 14 with hard actuator limits and SNS task scaling (module docstring).
 
     qdot = lambda J^+ [P (x - x*) (+ xdot*)] + s n,  P = -diag(gains), with lambda = 1 and
@@ -290,16 +291,6 @@ class SnsController:
         }
 
     @property
-    def params(self) -> Params:
-        """Robot parameters."""
-        return self._params
-
-    @property
-    def gains(self) -> tuple[float, float, float]:
-        """Diagonal of -P [1/s]."""
-        return self._gains
-
-    @property
     def k(self) -> float:
         """Null-space gain k [m^2 / (s [h])]."""
         return self._k
@@ -308,16 +299,6 @@ class SnsController:
     def cost(self) -> Cost:
         """The secondary objective h."""
         return self._cost
-
-    @property
-    def feedforward(self) -> bool:
-        """Whether xdot* is added to the task velocity."""
-        return self._ff
-
-    @property
-    def damping(self) -> float:
-        """DLS factor [-]."""
-        return self._lam
 
     @property
     def speed_limit(self) -> tuple[float, float, float, float]:

@@ -24,6 +24,7 @@ import numpy as np
 
 from controllers.kinematics import _jacobian_terms
 from controllers.redundancy import (
+    TaskSettings,
     _check_damping,
     _null_terms,
     _pinv_apply,
@@ -57,7 +58,7 @@ def _plan_arrays(
     return t, q, qd
 
 
-class PlannedController:
+class PlannedController(TaskSettings):
     """Eq. 13 plus a null-space pull towards a planned joint trajectory q*(t).
 
     qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q*(t) - q) + qdot*(t)), then the optional
@@ -200,34 +201,9 @@ class PlannedController:
         return np.array(self._t)
 
     @property
-    def params(self) -> Params:
-        """Robot parameters."""
-        return self._params
-
-    @property
-    def gains(self) -> tuple[float, float, float]:
-        """Diagonal of -P [1/s]."""
-        return self._gains
-
-    @property
     def k_q(self) -> float:
         """Null-space tracking gain [1/s]."""
         return self._k_q
-
-    @property
-    def feedforward(self) -> bool:
-        """Whether J^+ xdot* is added."""
-        return self._ff
-
-    @property
-    def damping(self) -> float:
-        """DLS factor lambda [-]."""
-        return self._lam
-
-    @property
-    def speed_limit(self) -> tuple[float, float, float, float] | None:
-        """Largest |qdot_i| per actuator [m/s], or None."""
-        return self._vmax
 
     def __repr__(self) -> str:
         return (

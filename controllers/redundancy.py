@@ -45,6 +45,7 @@ __all__ = [
     "Controller",
     "GradientProjectionController",
     "PseudoInverseController",
+    "TaskSettings",
     "make_controller",
     "null_vector",
     "null_vector_fast",
@@ -273,7 +274,41 @@ def _positive_floats(name: str, v: Any, n: int, unit: str) -> tuple[float, ...]:
     return out
 
 
-class PseudoInverseController:
+class TaskSettings:
+    """Read-only views of the settings every task-space controller holds (a mixin).
+
+    Subclasses set ``_params``, ``_gains``, ``_ff``, ``_lam`` and ``_vmax`` in ``__init__``.
+    """
+
+    __slots__ = ()
+
+    @property
+    def params(self) -> Params:
+        """Robot parameters."""
+        return self._params
+
+    @property
+    def gains(self) -> tuple[float, float, float]:
+        """Diagonal of -P [1/s]."""
+        return self._gains
+
+    @property
+    def feedforward(self) -> bool:
+        """Whether xdot* is added to the task velocity (J^+ xdot*)."""
+        return self._ff
+
+    @property
+    def damping(self) -> float:
+        """DLS factor lambda [-]."""
+        return self._lam
+
+    @property
+    def speed_limit(self) -> tuple[float, float, float, float] | None:
+        """Largest |qdot_i| per actuator [m/s], or None for no limit."""
+        return self._vmax
+
+
+class PseudoInverseController(TaskSettings):
     """Eq. 13: qdot = J^+(q) [P (x - x*) (+ xdot*)], P = -diag(gains); no null-space term.
 
     J^+ is the Moore-Penrose inverse (damping = 0) or the damped-least-squares inverse
@@ -334,16 +369,6 @@ class PseudoInverseController:
         )
 
     @property
-    def params(self) -> Params:
-        """Robot parameters."""
-        return self._params
-
-    @property
-    def gains(self) -> tuple[float, float, float]:
-        """Diagonal of -P [1/s]."""
-        return self._gains
-
-    @property
     def k(self) -> float:
         """Null-space gain k [m^2 / (s [h])] (0 for Eq. 13)."""
         return self._k
@@ -352,21 +377,6 @@ class PseudoInverseController:
     def cost(self) -> Cost | None:
         """The secondary objective h (None for Eq. 13)."""
         return self._cost
-
-    @property
-    def feedforward(self) -> bool:
-        """Whether J^+ xdot* is added."""
-        return self._ff
-
-    @property
-    def damping(self) -> float:
-        """DLS factor lambda [-]."""
-        return self._lam
-
-    @property
-    def speed_limit(self) -> tuple[float, float, float, float] | None:
-        """Largest |qdot_i| per actuator [m/s], or None."""
-        return self._vmax
 
     def __repr__(self) -> str:
         cost = "" if self._cost is None else f", k={self._k!r}, cost={self._cost.name!r}"
