@@ -45,7 +45,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.costs import Cost, JointLimitCost
-from controllers.kinematics import _jacobian_terms
 from controllers.redundancy import (
     TaskSettings,
     _check_damping,
@@ -55,7 +54,7 @@ from controllers.redundancy import (
     register_controller,
 )
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError, InadmissibleError
+from tensegrity_sim.errors import ConfigError
 from tensegrity_sim.params import Params
 
 __all__ = ["DEFAULT_SPEED", "SnsController", "solve_scaled_task"]
@@ -365,27 +364,9 @@ class SnsController(TaskSettings):
             ValueError: feedforward without xdot_ref.
         """
         rb1, rb2, rc1, rc2 = q
-        g0, g1, g2 = self._gains
-        v0 = -g0 * (x[0] - x_ref[0])
-        v1 = -g1 * (x[1] - x_ref[1])
-        v2 = -g2 * (x[2] - x_ref[2])
-        if self._ff:
-            if xdot_ref is None:
-                raise ValueError("feedforward=True needs xdot_ref")
-            v0 += xdot_ref[0]
-            v1 += xdot_ref[1]
-            v2 += xdot_ref[2]
+        v0, v1, v2 = self._task_velocity(x, x_ref, xdot_ref)
         L = self._params.L
-        try:
-            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
-                rb1, rb2, rc1, rc2, L, _sqrt
-            )
-        except (ValueError, ZeroDivisionError):
-            raise InadmissibleError(
-                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
-                "cannot close"
-            ) from None
-        j = (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
+        j = self._jacobian_flat(q)
         p = _pinv_apply(j, v0, v1, v2, self._lam2)
         n = _null_terms(j, _sqrt)
         if self._k:
@@ -444,23 +425,6 @@ class SnsController(TaskSettings):
         al, be = d2 * p[2] + d3 * p[3], d2 * n[2] + d3 * n[3]
         rows.append((al, be, (amax - a) / T))
         rows.append((-al, -be, (a - amin) / T))
-
-    def velocity(
-        self,
-        q: np.ndarray,
-        x: np.ndarray,
-        x_ref: np.ndarray,
-        xdot_ref: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """``velocity_list`` with ndarrays in and out [m/s], shape (4,)."""
-        return np.array(
-            self.velocity_list(
-                np.asarray(q, dtype=float).tolist(),
-                np.asarray(x, dtype=float).tolist(),
-                np.asarray(x_ref, dtype=float).tolist(),
-                None if xdot_ref is None else np.asarray(xdot_ref, dtype=float).tolist(),
-            )
-        )
 
 
 register_controller(SnsController)

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.kinematics import _jacobian_terms
 from controllers.redundancy import (
     TaskSettings,
     _check_damping,
@@ -32,7 +31,7 @@ from controllers.redundancy import (
     register_controller,
 )
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError, InadmissibleError
+from tensegrity_sim.errors import ConfigError
 from tensegrity_sim.params import Params
 
 __all__ = ["PlannedController"]
@@ -237,26 +236,8 @@ class PlannedController(TaskSettings):
             ValueError: feedforward without xdot_ref.
         """
         rb1, rb2, rc1, rc2 = q
-        g0, g1, g2 = self._gains
-        v0 = -g0 * (x[0] - x_ref[0])
-        v1 = -g1 * (x[1] - x_ref[1])
-        v2 = -g2 * (x[2] - x_ref[2])
-        if self._ff:
-            if xdot_ref is None:
-                raise ValueError("feedforward=True needs xdot_ref")
-            v0 += xdot_ref[0]
-            v1 += xdot_ref[1]
-            v2 += xdot_ref[2]
-        try:
-            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
-                rb1, rb2, rc1, rc2, self._params.L, _sqrt
-            )
-        except (ValueError, ZeroDivisionError):
-            raise InadmissibleError(
-                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
-                "cannot close"
-            ) from None
-        j = (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
+        v0, v1, v2 = self._task_velocity(x, x_ref, xdot_ref)
+        j = self._jacobian_flat(q)
         qd = _pinv_apply(j, v0, v1, v2, self._lam2)
         n0, n1, n2, n3 = _null_terms(j, _sqrt)
         r, rd, kq = self._q_ref, self._qdot_ref, self._k_q
@@ -267,29 +248,7 @@ class PlannedController(TaskSettings):
             + n3 * (kq * (r[3] - rc2) + rd[3])
         )
         qd = [qd[0] + s * n0, qd[1] + s * n1, qd[2] + s * n2, qd[3] + s * n3]
-        vmax = self._vmax
-        if vmax is not None:
-            m = max(abs(a) / b for a, b in zip(qd, vmax, strict=True))
-            if m > 1.0:
-                qd = [min(max(a / m, -b), b) for a, b in zip(qd, vmax, strict=True)]
-        return qd
-
-    def velocity(
-        self,
-        q: np.ndarray,
-        x: np.ndarray,
-        x_ref: np.ndarray,
-        xdot_ref: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """``velocity_list`` with ndarrays in and out [m/s], shape (4,)."""
-        return np.array(
-            self.velocity_list(
-                np.asarray(q, dtype=float).tolist(),
-                np.asarray(x, dtype=float).tolist(),
-                np.asarray(x_ref, dtype=float).tolist(),
-                None if xdot_ref is None else np.asarray(xdot_ref, dtype=float).tolist(),
-            )
-        )
+        return self._limit_speed(qd)
 
 
 register_controller(PlannedController)

@@ -307,6 +307,71 @@ class TaskSettings:
         """Largest |qdot_i| per actuator [m/s], or None for no limit."""
         return self._vmax
 
+    # --- pieces of every law, on Python floats --------------------------------------------
+    def _task_velocity(
+        self, x: Sequence[float], x_ref: Sequence[float], xdot_ref: Sequence[float] | None
+    ) -> tuple[float, float, float]:
+        """v = P (x - x*) [+ xdot* with feedforward], P = -diag(gains) (Eq. 13's task term)."""
+        g0, g1, g2 = self._gains
+        v0 = -g0 * (x[0] - x_ref[0])
+        v1 = -g1 * (x[1] - x_ref[1])
+        v2 = -g2 * (x[2] - x_ref[2])
+        if self._ff:
+            if xdot_ref is None:
+                raise ValueError("feedforward=True needs xdot_ref")
+            v0 += xdot_ref[0]
+            v1 += xdot_ref[1]
+            v2 += xdot_ref[2]
+        return v0, v1, v2
+
+    def _jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
+        """J(q) row-major as 12 floats (Eqs. 8-12), or InadmissibleError outside the domain."""
+        rb1, rb2, rc1, rc2 = q
+        try:
+            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
+                rb1, rb2, rc1, rc2, self._params.L, _sqrt
+            )
+        except (ValueError, ZeroDivisionError):
+            raise InadmissibleError(
+                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
+                "cannot close (needs rho_c1 rho_c2 < L^2 and |rho_c1 - rho_c2| < 2 L_A3B3)"
+            ) from None
+        return (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
+
+    def _limit_speed(self, qd: list[float]) -> list[float]:
+        """Scale qdot uniformly so no |qdot_i| exceeds the speed limit (keeps the direction)."""
+        vmax = self._vmax
+        if vmax is not None:
+            m = max(abs(a) / b for a, b in zip(qd, vmax, strict=True))
+            if m > 1.0:  # scale the whole vector; clip only absorbs the last rounding
+                qd = [min(max(a / m, -b), b) for a, b in zip(qd, vmax, strict=True)]
+        return qd
+
+    def velocity(
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        x_ref: np.ndarray,
+        xdot_ref: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actuator velocity command [m/s], shape (4,): ``velocity_list`` on ndarrays.
+
+        Args:
+            q: Measured actuator lengths [m], shape (4,).
+            x: Measured (fed-back) pose ([m], [m], [rad]), shape (3,).
+            x_ref: Reference pose ([m], [m], [rad]), shape (3,).
+            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]), shape (3,); used only with
+                feedforward.
+        """
+        return np.array(
+            self.velocity_list(
+                np.asarray(q, dtype=float).tolist(),
+                np.asarray(x, dtype=float).tolist(),
+                np.asarray(x_ref, dtype=float).tolist(),
+                None if xdot_ref is None else np.asarray(xdot_ref, dtype=float).tolist(),
+            )
+        )
+
 
 class PseudoInverseController(TaskSettings):
     """Eq. 13: qdot = J^+(q) [P (x - x*) (+ xdot*)], P = -diag(gains); no null-space term.
@@ -412,72 +477,17 @@ class PseudoInverseController(TaskSettings):
             InadmissibleError: q outside the model's domain (the cable cross cannot close).
             ValueError: feedforward without xdot_ref, or inputs of the wrong length.
         """
-        rb1, rb2, rc1, rc2 = q
-        x0, x1, x2 = x
-        r0, r1, r2 = x_ref
-        g0, g1, g2 = self._gains
-        v0 = -g0 * (x0 - r0)  # P (x - x*)
-        v1 = -g1 * (x1 - r1)
-        v2 = -g2 * (x2 - r2)
-        if self._ff:
-            if xdot_ref is None:
-                raise ValueError("feedforward=True needs xdot_ref")
-            d0, d1, d2 = xdot_ref
-            v0 += d0
-            v1 += d1
-            v2 += d2
-        try:
-            j00, j01, j02, j03, j10, j11, j12, j13, j22, j23 = _jacobian_terms(
-                rb1, rb2, rc1, rc2, self._params.L, _sqrt
-            )
-        except (ValueError, ZeroDivisionError):
-            raise InadmissibleError(
-                f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "
-                "cannot close (needs rho_c1 rho_c2 < L^2 and |rho_c1 - rho_c2| < 2 L_A3B3)"
-            ) from None
-        j = (j00, j01, j02, j03, j10, j11, j12, j13, 0.0, 0.0, j22, j23)
+        if len(q) != 4 or len(x) != 3 or len(x_ref) != 3:
+            raise ValueError("velocity_list needs q of 4, x and x_ref of 3 floats")
+        v0, v1, v2 = self._task_velocity(x, x_ref, xdot_ref)
+        j = self._jacobian_flat(q)
         qd = _pinv_apply(j, v0, v1, v2, self._lam2)
         if self._k:
-            gh = self._cost.gradient_list([rb1, rb2, rc1, rc2])
+            gh = self._cost.gradient_list(list(q))
             n0, n1, n2, n3 = _null_terms(j, _sqrt)
             s = self._k * (n0 * gh[0] + n1 * gh[1] + n2 * gh[2] + n3 * gh[3])
             qd = [qd[0] - s * n0, qd[1] - s * n1, qd[2] - s * n2, qd[3] - s * n3]
-        vmax = self._vmax
-        if vmax is not None:
-            m = max(abs(a) / b for a, b in zip(qd, vmax, strict=True))
-            if m > 1.0:  # scale the whole vector; clip only absorbs the last rounding
-                qd = [min(max(a / m, -b), b) for a, b in zip(qd, vmax, strict=True)]
-        return qd
-
-    def velocity(
-        self,
-        q: np.ndarray,
-        x: np.ndarray,
-        x_ref: np.ndarray,
-        xdot_ref: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Actuator velocity command, Eq. 13 (k = 0) or Eq. 14 (k > 0) [m/s], shape (4,).
-
-        qdot = J^+(q) [P (x - x*) + xdot*] - k n n^T grad h(q)^T,  P = -diag(gains),
-        n n^T = I - J^+ J; xdot* only with feedforward; then the speed limit (uniform scaling).
-        Same numbers as ``velocity_list``, with ndarray conversions around it.
-
-        Args:
-            q: Measured actuator lengths [m], shape (4,).
-            x: Measured (fed-back) pose ([m], [m], [rad]), shape (3,).
-            x_ref: Reference pose ([m], [m], [rad]), shape (3,).
-            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]), shape (3,); used only with
-                feedforward.
-        """
-        nd = np.ndarray
-        return np.array(
-            self.velocity_list(
-                q.tolist() if isinstance(q, nd) else q,
-                x.tolist() if isinstance(x, nd) else x,
-                x_ref.tolist() if isinstance(x_ref, nd) else x_ref,
-                xdot_ref.tolist() if isinstance(xdot_ref, nd) else xdot_ref,
-            )
-        )
+        return self._limit_speed(qd)
 
 
 class GradientProjectionController(PseudoInverseController):
