@@ -675,6 +675,8 @@ def _k_text(scenario: Scenario) -> str:
     c = scenario.controller
     if c.law == "pinv":
         return "no k (no null-space term)"
+    if c.law == "global_plan":
+        return f"k_q = {c.k_q:g} 1/s, plan on {c.cost}"
     mant, exp = f"{c.k:.3e}".split("e")
     mant = mant.rstrip("0").rstrip(".")
     k = "0" if c.k == 0 else (f"{mant}e{int(exp)}" if abs(int(exp)) >= 3 else f"{c.k:g}")
@@ -690,6 +692,10 @@ def _law_text(scenario: Scenario) -> str:
     law = scenario.controller.law
     if law == "gradient_projection" and scenario.controller.k == 0:
         return "gradient projection with k = 0 = Eq. 13"
+    if law == "sns":
+        return f"hard limits (SNS, {scenario.controller.margin * 1e3:g} mm margin)"
+    if law == "global_plan":
+        return "global plan (DP over the self-motion)"
     return {"pinv": "pseudo-inverse (Eq. 13)",
             "gradient_projection": "gradient projection (Eq. 14)"}.get(law, law)  # fmt: skip
 
@@ -908,11 +914,26 @@ def _execute(job: dict[str, Any]) -> Path:
     return out
 
 
+def _grid_shape(n: int) -> tuple[int, int]:
+    """(rows, columns) of the panel grid: one row up to 3 panels, then as square as can be."""
+    if n <= 3:
+        return 1, n
+    cols = math.ceil(math.sqrt(n))
+    return math.ceil(n / cols), cols
+
+
 def _side_by_side(imgs: list[np.ndarray]) -> np.ndarray:
-    frame = np.concatenate(imgs, axis=1)
-    w = imgs[0].shape[1]
-    for k in range(1, len(imgs)):
-        frame[:, k * w - 1 : k * w + 1] = 40  # a thin dark separator between panels
+    """Panels in a grid (one row for up to 3), thin dark separators; empty cells left grey."""
+    rows, cols = _grid_shape(len(imgs))
+    h, w = imgs[0].shape[:2]
+    frame = np.full((rows * h, cols * w, 3), 200, dtype=np.uint8)
+    for k, img in enumerate(imgs):
+        r, c = divmod(k, cols)
+        frame[r * h : (r + 1) * h, c * w : (c + 1) * w] = img[..., :3]
+    for c in range(1, cols):
+        frame[:, c * w - 1 : c * w + 1] = 40
+    for r in range(1, rows):
+        frame[r * h - 1 : r * h + 1, :] = 40
     return frame
 
 

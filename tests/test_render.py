@@ -227,3 +227,14 @@ def test_gl_fallback_renders_in_a_subprocess(run_dir: Path, tmp_path: Path, monk
                       False, False, False)  # fmt: skip
     with pytest.raises(render.RenderError, match="front, close"):  # the worker's own error
         render._run_in_subprocess(job, "egl")
+
+
+def test_many_panels_are_laid_out_in_a_grid() -> None:
+    """Up to 3 runs sit in one row; more fill a near-square grid with separators."""
+    assert [render._grid_shape(n) for n in (1, 2, 3, 4, 5, 6, 7)] == [
+        (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (2, 3), (3, 3),
+    ]  # fmt: skip
+    imgs = [np.full((20, 30, 3), 255, dtype=np.uint8) for _ in range(5)]
+    frame = render._side_by_side(imgs)
+    assert frame.shape == (40, 90, 3)
+    assert (frame[25:35, 65:85] == 200).all()  # the empty sixth cell
