@@ -6,6 +6,7 @@ equilibria and dynamics come from MuJoCo alone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -135,17 +136,13 @@ class Plant:
         self.params = params or Params()
         o = options or ModelOptions()
         if gravity is not None and gravity != o.gravity:
-            o = ModelOptions(**{**o.__dict__, "gravity": gravity})
+            o = dataclasses.replace(o, gravity=gravity)
         self.options = o
         self.xml = robot_xml(self.params, o)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
         self.ids = PlantIds.of(self.model)
-        ids = self.ids
-        self._qadr = ids.qpos
-        self._bar_qadr, self._cable_tid, self._act = ids.bar_qpos, ids.cable_tendon, ids.actuator
-        self._om, self._oc, self._platform, self._mid = ids.om, ids.oc, ids.platform, ids.mid
         self._warn_base = np.zeros(len(_WARNINGS), dtype=int)
         self.reset(reference_q(self.params))
 
@@ -171,7 +168,7 @@ class Plant:
         if problems:
             raise InadmissibleError("reset(q): " + "; ".join(problems))
         for name, value in self._assembly(q).items():
-            self.data.qpos[self._qadr[name]] = value
+            self.data.qpos[self.ids.qpos[name]] = value
         self.data.ctrl[:] = self.preloaded_command(q)
         mujoco.mj_forward(self.model, self.data)
         self._warn_base = self._warning_counts()
@@ -185,7 +182,7 @@ class Plant:
         the servos would first have to deflect, a start-up transient of ~1 mm.
         """
         t = statics.tensions(np.asarray(q, dtype=float), self.params)
-        kp = self.model.actuator_gainprm[self._act, 0]
+        kp = self.model.actuator_gainprm[self.ids.actuator, 0]
         loads = np.array([-t.bars[0], -t.bars[1], -t.cables[0], -t.cables[1]])
         return np.asarray(q, dtype=float) + loads / kp
 
@@ -246,18 +243,18 @@ class Plant:
         d = self.data
         return np.array(
             [
-                d.qpos[self._bar_qadr[0]],
-                d.qpos[self._bar_qadr[1]],
-                d.ten_length[self._cable_tid[0]],
-                d.ten_length[self._cable_tid[1]],
+                d.qpos[self.ids.bar_qpos[0]],
+                d.qpos[self.ids.bar_qpos[1]],
+                d.ten_length[self.ids.cable_tendon[0]],
+                d.ten_length[self.ids.cable_tendon[1]],
             ]
         )
 
     def pose(self) -> np.ndarray:
         """True end-effector pose [x, y, phi] ([m], [m], [rad]) in the frame of ``forward``."""
         d = self.data
-        p = d.site_xpos[self._om]
-        R = d.xmat[self._platform]  # row-major 3x3: column 0 is the platform's x axis
+        p = d.site_xpos[self.ids.om]
+        R = d.xmat[self.ids.platform]  # row-major 3x3: column 0 is the platform's x axis
         return np.array([p[0], p[2], math.atan2(R[6], R[0])])
 
     def spring_lengths(self) -> np.ndarray:
@@ -306,9 +303,9 @@ class Plant:
         O_c along the intermediate's up axis (the cable cross's mirror branch has it below).
         """
         d = self.data
-        R, mid = d.xmat, self._mid
+        R, mid = d.xmat, self.ids.mid
         ux, uz = R.item(mid, 2), R.item(mid, 8)  # intermediate's local z axis in world x, z
-        sx, om, oc = d.site_xpos, self._om, self._oc
+        sx, om, oc = d.site_xpos, self.ids.om, self.ids.oc
         h = (sx.item(om, 0) - sx.item(oc, 0)) * ux + (sx.item(om, 2) - sx.item(oc, 2)) * uz
         return d.xpos.item(mid, 2) > 0.0 and uz > 0.0 and h > 0.0
 
