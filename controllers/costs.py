@@ -23,9 +23,9 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from controllers import statics
+from controllers.errors import ConfigError
 from controllers.kinematics import _as_q
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params
+from controllers.params import Params
 
 __all__ = [
     "COSTS",

@@ -35,11 +35,11 @@ import numpy as np
 
 from controllers import kinematics
 from controllers.costs import Cost
+from controllers.errors import InadmissibleError
 from controllers.kinematics import _forward_terms, _jacobian_terms
+from controllers.params import Params
 from controllers.redundancy import _null_terms, _pinv_apply
 from controllers.units import pose_to_paper
-from tensegrity_sim.errors import InadmissibleError
-from tensegrity_sim.params import Params
 
 __all__ = ["project_to_pose", "self_motion_optimum"]
 

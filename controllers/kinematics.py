@@ -15,8 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from tensegrity_sim.errors import InadmissibleError
-from tensegrity_sim.params import Params
+from controllers.errors import InadmissibleError
+from controllers.params import Params
 
 __all__ = [
     "Nodes",

@@ -45,6 +45,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.costs import Cost, JointLimitCost
+from controllers.errors import ConfigError
+from controllers.params import Params
 from controllers.redundancy import (
     TaskSettings,
     _check_damping,
@@ -54,8 +56,6 @@ from controllers.redundancy import (
     register_controller,
 )
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params
 
 __all__ = ["DEFAULT_SPEED", "SnsController", "solve_scaled_task"]
 

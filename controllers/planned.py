@@ -22,6 +22,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from controllers.errors import ConfigError
+from controllers.params import Params
 from controllers.redundancy import (
     TaskSettings,
     _check_damping,
@@ -31,8 +33,6 @@ from controllers.redundancy import (
     register_controller,
 )
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params
 
 __all__ = ["PlannedController"]
 

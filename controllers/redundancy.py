@@ -35,10 +35,10 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from controllers.costs import Cost, JointLimitCost, make_cost
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.kinematics import _jacobian_terms
+from controllers.params import Params
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError, InadmissibleError
-from tensegrity_sim.params import Params
 
 __all__ = [
     "CONTROLLERS",

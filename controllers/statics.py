@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.kinematics import _as_q
-from tensegrity_sim.params import Params
+from controllers.params import Params
 
 __all__ = [
     "Tensions",

@@ -38,7 +38,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tensegrity_sim.errors import ConfigError
+from controllers.errors import ConfigError
 
 __all__ = [
     "DEG",

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 # Headless rendering by default; MuJoCo picks its GL backend when first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from tensegrity_sim.errors import ConfigError, InadmissibleError, SimulationError, TensegrityError
-from tensegrity_sim.params import Params, load_params
+from controllers.errors import ConfigError, InadmissibleError, SimulationError, TensegrityError
+from controllers.params import Params, load_params
 
 if TYPE_CHECKING:
     from tensegrity_sim.plant import Plant

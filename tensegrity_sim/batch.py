@@ -23,9 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tensegrity_sim.errors import ConfigError, TensegrityError
-from tensegrity_sim.results import atomic_write_json, read_summary
+from controllers.errors import ConfigError, TensegrityError
+from tensegrity_sim.results import read_summary
 from tensegrity_sim.scenario import Scenario, parse_override, scenario_from_dict
+from tensegrity_sim.store import atomic_write_json
 
 __all__ = [
     "BACKENDS",

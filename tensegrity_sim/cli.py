@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tensegrity_sim.errors import ConfigError, TensegrityError
-from tensegrity_sim.params import Params, load_params
+from controllers.errors import ConfigError, TensegrityError
+from controllers.params import Params, load_params
 
 __all__ = ["main"]
 
@@ -203,8 +203,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         write_batch_index,
     )
     from tensegrity_sim.plots import compare_figures
-    from tensegrity_sim.results import atomic_write_text
     from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.store import atomic_write_text
 
     base = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
     out = Path(args.out) if args.out else Path("results") / base.name
@@ -234,8 +234,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         write_batch_index,
     )
     from tensegrity_sim.plots import sweep_figure
-    from tensegrity_sim.results import atomic_write_text
     from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.store import atomic_write_text
 
     base = load_scenario(_scenario_path(args.scenario), _overrides(args.set))
     grid = parse_grid(args.grid)

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from controllers import costs, ik, kinematics, redundancy
-from tensegrity_sim.errors import SimulationError
+from controllers.errors import SimulationError
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plan import Plan, plan_scenario, planned_controller_settings

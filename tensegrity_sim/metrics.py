@@ -8,7 +8,7 @@ import numpy as np
 
 from controllers import kinematics, statics
 from controllers.costs import JointLimitCost
-from tensegrity_sim.params import Params
+from controllers.params import Params
 from tensegrity_sim.path import rcm_from_pose, tool_axis
 
 __all__ = ["RcmErrors", "rcm_errors", "summary_metrics"]

@@ -28,7 +28,7 @@ from dm_control import mjcf  # the package __init__ has set MUJOCO_GL (dm_contro
 from lxml import etree
 
 from controllers import kinematics
-from tensegrity_sim.params import Params
+from controllers.params import Params
 
 __all__ = [
     "ModelOptions",
@@ -479,7 +479,7 @@ def scene_xml(robot_file: str = ROBOT_FILE, rcm: tuple[float, float] = (0.0, 0.5
 
 def write_models(out_dir: str | Path, params: Params | None = None) -> list[Path]:
     """Write tensegrity.xml and scene.xml into out_dir (atomically); return their paths."""
-    from tensegrity_sim.results import atomic_write_text
+    from tensegrity_sim.store import atomic_write_text
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from tensegrity_sim.errors import ConfigError
+from controllers.errors import ConfigError
 
 __all__ = [
     "CONVENTIONS",

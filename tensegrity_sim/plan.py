@@ -35,8 +35,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from controllers import costs, kinematics
-from tensegrity_sim.errors import ConfigError, InadmissibleError
-from tensegrity_sim.params import Params
+from controllers.errors import ConfigError, InadmissibleError
+from controllers.params import Params
 from tensegrity_sim.path import RcmPath
 from tensegrity_sim.workspace import joint_margin
 

@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 
 from controllers import kinematics, statics
-from tensegrity_sim.errors import InadmissibleError, SimulationError
+from controllers.errors import InadmissibleError, SimulationError
+from controllers.params import Params
 from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
-from tensegrity_sim.params import Params
 
 __all__ = ["Plant", "PlantIds", "PlantTensions"]
 

@@ -19,8 +19,9 @@ import numpy as np
 
 from controllers import kinematics
 from tensegrity_sim.path import pose_from_rcm
-from tensegrity_sim.results import atomic_write_bytes, read_timeseries
+from tensegrity_sim.results import read_timeseries
 from tensegrity_sim.scenario import Scenario, load_scenario
+from tensegrity_sim.store import atomic_write_bytes
 
 __all__ = ["compare_figures", "sweep_figure", "variant_style"]
 

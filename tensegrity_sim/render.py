@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tensegrity_sim.errors import TensegrityError
+from controllers.errors import TensegrityError
 
 if TYPE_CHECKING:
     import mujoco
@@ -857,7 +857,7 @@ class _Gif:
         self.frames.append(im.quantize(palette=self.palette, dither=Image.Dither.NONE))
 
     def finish(self) -> None:
-        from tensegrity_sim.results import atomic_write_bytes
+        from tensegrity_sim.store import atomic_write_bytes
 
         buf = io.BytesIO()
         first, *rest = self.frames

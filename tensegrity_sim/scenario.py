@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tensegrity_sim import tomlio
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params, params_from_mapping
+from controllers import tomlio
+from controllers.errors import ConfigError
+from controllers.params import Params, params_from_mapping
 from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
 
 __all__ = [

@@ -347,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     out = Path(args.out)
-    from tensegrity_sim.results import atomic_write_text
+    from tensegrity_sim.store import atomic_write_text
 
     atomic_write_text(out / "study.json", json.dumps(_jsonable(results), indent=2) + "\n")
     atomic_write_text(out / "study.md", markdown(results))

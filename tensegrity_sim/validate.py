@@ -7,10 +7,10 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import kinematics
+from controllers.errors import SimulationError
 from controllers.kinematics import sample_admissible
-from tensegrity_sim.errors import SimulationError
+from controllers.params import Params
 from tensegrity_sim.mjcf import ModelOptions, reference_q
-from tensegrity_sim.params import Params
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 

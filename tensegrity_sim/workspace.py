@@ -28,8 +28,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from controllers import kinematics
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params
+from controllers.errors import ConfigError
+from controllers.params import Params
 from tensegrity_sim.path import CONVENTIONS, RcmPath, pose_from_rcm
 
 if TYPE_CHECKING:
@@ -520,7 +520,7 @@ def path_clearance(
 
 def _save_figure(fig: Figure, out: str | Path) -> Path:
     """Render fig by the file's suffix (png/svg/pdf) and write it atomically."""
-    from tensegrity_sim.results import atomic_write_bytes
+    from tensegrity_sim.store import atomic_write_bytes
 
     out = Path(out)
     fmt = out.suffix.lstrip(".").lower() or "png"
@@ -694,8 +694,8 @@ def add_workspace_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def cmd_workspace(args: argparse.Namespace) -> int:
     """Run the ``workspace`` sub-command (see ``add_workspace_parser``); returns 0."""
-    from tensegrity_sim.results import atomic_write_json
     from tensegrity_sim.scenario import load_scenario, parse_override
+    from tensegrity_sim.store import atomic_write_json
 
     src = Path(args.scenario)
     src = src / "scenario.toml" if src.is_dir() else src
@@ -776,7 +776,7 @@ def main(argv: list[str] | None = None) -> int:
     (until it is wired into ``tensegrity-sim``); returns the exit code."""
     import sys
 
-    from tensegrity_sim.errors import TensegrityError
+    from controllers.errors import TensegrityError
 
     ap = argparse.ArgumentParser(prog="python -m tensegrity_sim.workspace")
     add_workspace_parser(ap.add_subparsers(dest="command", required=True))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from support import ALT_A, ALT_B, PARAM_SETS, SEED, draw_admissible
 
-from tensegrity_sim.params import Params
+from controllers.params import Params
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

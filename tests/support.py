@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import kinematics
-from tensegrity_sim.params import Params
+from controllers.params import Params
 
 SEED = 20210601  # every random draw in the suite derives from this
 

@@ -21,8 +21,8 @@ from controllers.costs import (
     SpringEnergyCost,
     make_cost,
 )
-from tensegrity_sim.errors import ConfigError, TensegrityError
-from tensegrity_sim.params import Params
+from controllers.errors import ConfigError, TensegrityError
+from controllers.params import Params
 
 SEED = 15_2021  # every random draw in this module derives from this
 N_CONFIGS = 200

@@ -17,11 +17,11 @@ from support import ALT_A
 
 from controllers import kinematics
 from controllers.costs import DistanceToLimitsCost, JointLimitCost, SpringEnergyCost
+from controllers.errors import InadmissibleError
 from controllers.ik import project_to_pose, self_motion_optimum
 from controllers.kinematics import forward, jacobian
+from controllers.params import Params
 from controllers.redundancy import GradientProjectionController, null_vector
-from tensegrity_sim.errors import InadmissibleError
-from tensegrity_sim.params import Params
 
 SEED = 17_2021  # every random draw in this module derives from this
 P = Params()

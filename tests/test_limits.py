@@ -18,11 +18,11 @@ import pytest
 from scipy.optimize import linprog
 
 from controllers import kinematics
+from controllers.errors import ConfigError
 from controllers.limits import DEFAULT_SPEED, SnsController, solve_scaled_task
+from controllers.params import Params
 from controllers.redundancy import CONTROLLERS, make_controller
-from tensegrity_sim.errors import ConfigError
 from tensegrity_sim.loop import initial_configuration
-from tensegrity_sim.params import Params
 from tensegrity_sim.scenario import load_scenario
 from tensegrity_sim.workspace import joint_margin, path_clearance
 

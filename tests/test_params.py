@@ -8,8 +8,8 @@ import math
 import pytest
 
 import tensegrity_sim
-from tensegrity_sim.errors import ConfigError, TensegrityError
-from tensegrity_sim.params import Params, load_params, params_from_mapping, params_to_toml
+from controllers.errors import ConfigError, TensegrityError
+from controllers.params import Params, load_params, params_from_mapping, params_to_toml
 
 FIELDS = [f.name for f in dataclasses.fields(Params)]
 

@@ -17,12 +17,12 @@ import pytest
 
 from controllers import kinematics
 from controllers.costs import JointLimitCost
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.ik import self_motion_optimum
+from controllers.params import Params
 from controllers.planned import PlannedController
 from controllers.redundancy import CONTROLLERS, make_controller
-from tensegrity_sim.errors import ConfigError, InadmissibleError
 from tensegrity_sim.loop import initial_configuration
-from tensegrity_sim.params import Params
 from tensegrity_sim.path import RcmPath, Waypoint
 from tensegrity_sim.plan import cost_integral, plan_path, plan_scenario, planned_controller_settings
 from tensegrity_sim.scenario import load_scenario

@@ -12,7 +12,9 @@ import pytest
 import support
 
 from controllers.costs import JointLimitCost, SpringEnergyCost
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.kinematics import forward, jacobian
+from controllers.params import Params
 from controllers.redundancy import (
     CONTROLLERS,
     Controller,
@@ -26,8 +28,6 @@ from controllers.redundancy import (
     pinv_apply_fast,
 )
 from controllers.units import PAPER_GAINS_SI
-from tensegrity_sim.errors import ConfigError, InadmissibleError
-from tensegrity_sim.params import Params
 
 SEED = 14_2021  # every random draw in this module derives from this
 N_CONFIGS = 200

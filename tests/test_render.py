@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from controllers.errors import TensegrityError
 from tensegrity_sim import render
-from tensegrity_sim.errors import TensegrityError
 from tensegrity_sim.loop import COLUMNS, simulate
 from tensegrity_sim.results import write_run
 from tensegrity_sim.scenario import load_scenario

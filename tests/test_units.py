@@ -11,7 +11,9 @@ import pytest
 import support
 
 from controllers.costs import COSTS, JointLimitCost, SpringEnergyCost
+from controllers.errors import ConfigError
 from controllers.kinematics import forward, jacobian
+from controllers.params import Params
 from controllers.redundancy import (
     GradientProjectionController,
     PseudoInverseController,
@@ -31,8 +33,6 @@ from controllers.units import (
     pose_from_paper,
     pose_to_paper,
 )
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.params import Params
 
 SEED = 16_2021  # every random draw in this module derives from this
 P = Params()

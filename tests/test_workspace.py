@@ -16,9 +16,9 @@ import pytest
 
 from controllers import kinematics
 from controllers.costs import JointLimitCost
+from controllers.errors import InadmissibleError
 from controllers.ik import self_motion_optimum
-from tensegrity_sim.errors import InadmissibleError
-from tensegrity_sim.params import Params
+from controllers.params import Params
 from tensegrity_sim.path import CONVENTIONS, pose_from_rcm
 from tensegrity_sim.scenario import load_scenario
 from tensegrity_sim.workspace import (

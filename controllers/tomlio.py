@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from tensegrity_sim.errors import ConfigError
+from controllers.errors import ConfigError
 
 __all__ = ["dumps", "read_toml"]
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tensegrity_sim.errors import ConfigError
-from tensegrity_sim.tomlio import read_toml
+from controllers.errors import ConfigError
+from controllers.tomlio import read_toml
 
 __all__ = ["Params", "load_params", "params_from_mapping", "params_to_toml"]
 
