@@ -38,7 +38,7 @@ from controllers import costs, kinematics
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.params import Params
 from tensegrity_sim.path import RcmPath
-from tensegrity_sim.workspace import joint_margin
+from tensegrity_sim.reachability import joint_margin
 
 if TYPE_CHECKING:
     from tensegrity_sim.scenario import Scenario

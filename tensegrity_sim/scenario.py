@@ -555,7 +555,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 def check_scenario(scenario: Scenario) -> None:
     """Checks that need the kinematics: the path is reachable and a given q0 is admissible."""
     from controllers import kinematics
-    from tensegrity_sim.workspace import check_path_reachable
+    from tensegrity_sim.reachability import check_path_reachable
 
     check_path_reachable(scenario.path, scenario.params, scenario.source)
     if scenario.initial.rule == "given":

@@ -8,17 +8,15 @@ limits, h_a and spring energy along the run, and (SNS) where the task had to be 
 Every case is a scenario plus dotted-key overrides (``controller.law``, ``controller.margin``,
 ``controller.cost``...), run by ``loop.simulate`` exactly as ``tensegrity-sim run`` would.
 
-Command: ``python -m tensegrity_sim.study [--out DIR] [--only NAME ...]`` prints one line per
+Command: ``tensegrity-sim study [--out DIR] [--only NAME ...]`` prints one line per
 case and writes ``study.json`` (every figure) and ``study.md`` (the tables of
 docs/redundancy-study.md).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -28,7 +26,7 @@ import numpy as np
 from controllers import costs
 from tensegrity_sim.scenario import Scenario, load_scenario
 
-__all__ = ["CASES", "case_scenario", "main", "markdown", "run_case", "run_metrics"]
+__all__ = ["CASES", "case_scenario", "markdown", "run_case", "run_metrics", "write_study"]
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper_fig3.toml"
@@ -319,41 +317,11 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the study's cases, print one line per case and write study.json."""
-    ap = argparse.ArgumentParser(prog="python -m tensegrity_sim.study", description=__doc__)
-    ap.add_argument("--out", default="results/redundancy-study", help="output folder")
-    ap.add_argument("--only", nargs="*", help="case names (default: all)")
-    args = ap.parse_args(argv)
-    names = args.only or list(CASES)
-    results: dict[str, Any] = {}
-    for name in names:
-        r = run_case(CASES[name])
-        results[name] = {"case": CASES[name]} | r
-        sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
-        rep = r.get("controller_report", {})
-        inf = (
-            f"  infeasible {rep['infeasible_ticks']} ticks (min scale {rep['min_scale']:.3f})"
-            if "infeasible_ticks" in rep
-            else ""
-        )
-        print(
-            f"{name:28s} {r['status']:6s} radius {r['mean_radius_error_mm']:.3f}/"
-            f"{r['max_radius_error_mm']:.3f} mm  angle {r['mean_angle_error_deg']:.4f}/"
-            f"{r['max_angle_error_deg']:.3f} deg  axis {r['mean_axis_error_deg']:.3f}/"
-            f"{r['max_axis_error_deg']:.3f} deg  sat [{sat}] %  margin "
-            f"{r['min_joint_margin_mm']:.2f} mm  h_a int {r['h_a_integral']:.2f}  U "
-            f"{r['mean_spring_energy_J']:.3f} J{inf}",
-            flush=True,
-        )
-    out = Path(args.out)
+def write_study(out: str | Path, results: dict[str, Any]) -> tuple[Path, Path]:
+    """Write study.json (every figure) and study.md (the tables) into out; returns both paths."""
     from tensegrity_sim.store import atomic_write_text
 
+    out = Path(out)
     atomic_write_text(out / "study.json", json.dumps(_jsonable(results), indent=2) + "\n")
     atomic_write_text(out / "study.md", markdown(results))
-    print(f"wrote {out / 'study.json'} and {out / 'study.md'}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return out / "study.json", out / "study.md"

@@ -1,29 +1,23 @@
-"""Reachability: which poses admit an admissible configuration (joint limits, spring ranges).
+"""Workspace analysis: the self-motion range left over many poses and along a path.
 
-Uses the closed-form self-motion manifold ``kinematics.inverse``: every configuration reaching
-a pose x is q(x, a) for a cable-cross spring length a in [l0c, l0c + delta_ec], so a pose is
-reachable iff some a on a fine grid gives an admissible q.
+Builds on ``tensegrity_sim.reachability`` (single poses):
 
-Beyond single poses (``reach``, ``check_path_reachable``, used by scenario validation):
-
-* ``workspace_map``: over a grid of (R0, phi) about the RCM, whether each pose is reachable and
-  how much self-motion is left there (the admissible part of the 1-D manifold, as a range of a
-  and as an arc length in q-space), and the best distance to the actuator limits;
+* ``manifold_stats``: at each pose, the admissible part of the 1-D self-motion manifold (as a
+  range of a and as an arc length in q-space) and the best distance to the actuator limits;
+* ``workspace_map``: the same over a grid of (R0, phi) about the RCM;
 * ``path_clearance``: the same along a path, plus the radial distance (in R0, at fixed phi) to
   the boundary of the reachable workspace;
-* ``plot_workspace``: the figure (PNG/SVG), and ``add_workspace_parser`` / ``cmd_workspace``:
-  the ``workspace`` sub-command writing workspace.png, workspace.svg and workspace.json.
+* ``map_to_json``, ``clearance_to_json``: plain JSON data (mm, degrees, NaN as null).
+
+Numpy only; the figure is ``tensegrity_sim.workspace_figures.plot_workspace`` and the
+``workspace`` sub-command is ``tensegrity_sim.cli.workspace``.
 """
 
 from __future__ import annotations
 
-import argparse
-import io
 import itertools
-import math
 from collections.abc import Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -31,133 +25,19 @@ from controllers import kinematics
 from controllers.errors import ConfigError
 from controllers.params import Params
 from tensegrity_sim.path import CONVENTIONS, RcmPath, pose_from_rcm
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from tensegrity_sim.reachability import a_grid, joint_margin
 
 __all__ = [
+    "RADIAL_SPAN",
     "PathClearance",
-    "Reach",
     "SelfMotion",
     "WorkspaceMap",
-    "add_workspace_parser",
-    "check_path_reachable",
-    "cmd_workspace",
-    "joint_margin",
-    "main",
+    "clearance_to_json",
     "manifold_stats",
     "map_to_json",
     "path_clearance",
-    "plot_workspace",
-    "reach",
-    "violation",
     "workspace_map",
 ]
-
-
-class Reach(NamedTuple):
-    """Reachability of one pose.
-
-    Attributes:
-        ok: Some admissible configuration reaches the pose.
-        a_range: (min, max) admissible cable-cross spring length a [m] (NaN if none): the
-            self-motion range left at this pose.
-        q_closest: The admissible q (ok) or the least-violating one (not ok) [m], shape (4,).
-    """
-
-    ok: bool
-    a_range: tuple[float, float]
-    q_closest: np.ndarray
-
-
-def violation(q: np.ndarray, params: Params) -> np.ndarray:
-    """Total distance [m] by which q exceeds its joint limits and spring ranges (0: admissible).
-
-    Args:
-        q: Configurations [m], shape (n, 4); NaN rows (no closed cross) give inf.
-    """
-    q = np.atleast_2d(q)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    v = np.sum(np.maximum(lo - q, 0) + np.maximum(q - hi, 0), axis=-1)
-    with np.errstate(invalid="ignore"):
-        ell = kinematics.spring_lengths(q, params)
-    r = kinematics.spring_ranges(params)
-    v = v + np.sum(np.maximum(r[:, 0] - ell, 0) + np.maximum(ell - r[:, 1], 0), axis=-1)
-    return np.where(np.isfinite(v), v, np.inf)
-
-
-def _a_grid(params: Params, n: int) -> np.ndarray:
-    return np.linspace(params.l0c, params.l0c + params.delta_ec, n)
-
-
-def reach(x: np.ndarray, params: Params, n_a: int = 801) -> Reach:
-    """Whether pose x is reachable, with the self-motion range and a witness configuration.
-
-    Args:
-        x: Pose [x, y, phi] ([m], [m], [rad]), shape (3,).
-        params: Robot parameters.
-        n_a: Grid points over a in [l0c, l0c + delta_ec] (801: 0.125 mm steps for Table 1).
-    """
-    a = _a_grid(params, n_a)
-    q = kinematics.inverse(x, a, params)
-    ok = kinematics.is_admissible(np.nan_to_num(q, nan=-1.0), params)
-    if ok.any():
-        mid = np.flatnonzero(ok)
-        return Reach(True, (float(a[mid[0]]), float(a[mid[-1]])), q[mid[len(mid) // 2]])
-    v = violation(q, params)
-    i = int(np.argmin(v))
-    return Reach(False, (math.nan, math.nan), q[i])
-
-
-def check_path_reachable(path: RcmPath, params: Params, where: str, step: float = 2e-3) -> None:
-    """Raise ConfigError if any waypoint, or any point every ``step`` [m] of the path, is out of
-    reach; the message names the waypoint (or segment), the pose and the violated limits."""
-    names = [w.name or f"W{i}" for i, w in enumerate(path.waypoints)]
-    for i, w in enumerate(path.waypoints):
-        _check_point(path, params, w.R0, w.phi, f"path waypoint {names[i]!r}", where)
-    for (i, a), b in zip(enumerate(path.waypoints), path.waypoints[1:], strict=False):
-        length = abs(b.R0 - a.R0) + a.R0 * abs(b.phi - a.phi)
-        for f in np.linspace(0, 1, max(2, math.ceil(length / step) + 1))[1:-1]:
-            R0, phi = a.R0 + f * (b.R0 - a.R0), a.phi + f * (b.phi - a.phi)
-            label = f"path segment {names[i]!r} -> {names[i + 1]!r}"
-            _check_point(path, params, R0, phi, label, where)
-
-
-def _check_point(path, params, R0, phi, label, where) -> None:
-    x = pose_from_rcm(R0, phi, path.rcm, path.convention)
-    r = reach(x, params)
-    if r.ok:
-        return
-    if np.all(np.isfinite(r.q_closest)):
-        why = "; ".join(kinematics.admissibility(r.q_closest, params))
-    else:
-        why = "no closed configuration (the pose is beyond the crosses' reach)"
-    raise ConfigError(
-        f"{where}: {label} at R0 = {R0 * 1e3:.2f} mm, phi = {math.degrees(phi):.2f} deg "
-        f"(convention {path.convention!r}) is outside the reachable workspace: the closest "
-        f"configuration violates: {why}"
-    )
-
-
-# --- self-motion range over many poses ---------------------------------------------------------
-
-
-def joint_margin(q: np.ndarray, params: Params) -> np.ndarray:
-    """Distance to the nearest actuator limit [m], negative outside the joint box.
-
-    m(q) = min_i min(q_i - q_min,i, q_max,i - q_i); NaN entries (no closed cross) give -inf.
-
-    Args:
-        q: Configurations [m], shape (..., 4).
-        params: Robot parameters (the strokes).
-
-    Returns:
-        Shape (...,) [m].
-    """
-    q = np.asarray(q, dtype=float)
-    lo, hi = np.asarray(params.q_min), np.asarray(params.q_max)
-    m = np.min(np.minimum(q - lo, hi - q), axis=-1)
-    return np.where(np.isnan(m), -np.inf, m)
 
 
 class SelfMotion(NamedTuple):
@@ -206,7 +86,7 @@ def manifold_stats(x: np.ndarray, params: Params, n_a: int = 401) -> SelfMotion:
         ``SelfMotion`` with arrays of shape (P,).
     """
     X = np.atleast_2d(np.asarray(x, dtype=float))
-    a = _a_grid(params, n_a)
+    a = a_grid(params, n_a)
     P = len(X)
     Q = np.stack([kinematics.inverse(xp, a, params) for xp in X]) if P else np.zeros((0, n_a, 4))
     ok = kinematics.is_admissible(np.nan_to_num(Q.reshape(-1, 4), nan=-1.0), params)
@@ -375,10 +255,7 @@ def map_to_json(m: WorkspaceMap) -> dict[str, Any]:
     }
 
 
-# --- along a path --------------------------------------------------------------------------------
-
-
-_RADIAL_SPAN = 0.06  # [m] largest R0 change scanned by path_clearance
+RADIAL_SPAN = 0.06  # [m] largest R0 change scanned by path_clearance
 
 
 class PathClearance(NamedTuple):
@@ -438,7 +315,7 @@ class PathClearance(NamedTuple):
 
 def _reachable(x: np.ndarray, params: Params, n_a: int) -> np.ndarray:
     """Whether each pose of x (shape (P, 3)) is reachable: the first field of manifold_stats."""
-    a = _a_grid(params, n_a)
+    a = a_grid(params, n_a)
     Q = np.stack([kinematics.inverse(xp, a, params) for xp in np.atleast_2d(x)])
     ok = kinematics.is_admissible(np.nan_to_num(Q.reshape(-1, 4), nan=-1.0), params)
     return np.asarray(ok).reshape(len(Q), n_a).any(axis=1)
@@ -449,7 +326,7 @@ def path_clearance(
     params: Params,
     step: float = 2e-3,
     n_a: int = 401,
-    radial_span: float = _RADIAL_SPAN,
+    radial_span: float = RADIAL_SPAN,
     radial_step: float = 4e-3,
 ) -> PathClearance:
     """Self-motion range along a path and its radial distance to the workspace boundary.
@@ -515,278 +392,25 @@ def path_clearance(
     return PathClearance(s, R0, phi, seg, labels, stats, radial(1.0), radial(-1.0))
 
 
-# --- figure --------------------------------------------------------------------------------------
-
-
-def _save_figure(fig: Figure, out: str | Path) -> Path:
-    """Render fig by the file's suffix (png/svg/pdf) and write it atomically."""
-    from tensegrity_sim.store import atomic_write_bytes
-
-    out = Path(out)
-    fmt = out.suffix.lstrip(".").lower() or "png"
-    meta = {"Software": None} if fmt == "png" else {"Date": None} if fmt == "svg" else {}
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=150, metadata=meta)
-    atomic_write_bytes(out, buf.getvalue())
-    return out
-
-
-def plot_workspace(
-    map: WorkspaceMap | Sequence[WorkspaceMap],
-    path: RcmPath | None = None,
-    out: str | Path | Sequence[str | Path] | None = None,
-    *,
-    clearance: PathClearance | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Figure of the reachable workspace and of the self-motion range left (one panel per map).
-
-    Colour: the admissible arc length of the self-motion manifold in q-space [mm] (0: a
-    single admissible configuration; grey: unreachable); black line: the boundary of the
-    reachable set; the path (R0, phi) drawn with its waypoint names, and the point where it has
-    the least self-motion left (``clearance``, computed for the first map's convention).
+def clearance_to_json(pc: PathClearance, convention: str) -> dict[str, Any]:
+    """The path's clearance as plain JSON data: lengths in mm, angles in degrees, NaN as null.
 
     Args:
-        map: A map, or several (e.g. the scenario's convention and the other one).
-        path: The path to draw (its convention should be the first map's).
-        out: File(s) to write (.png, .svg, .pdf), atomically; None: only return the figure.
-        clearance: ``path_clearance`` of the path (to mark its closest approach); optional.
-        title: Figure title.
-
-    Returns:
-        The matplotlib Figure (Agg canvas; no pyplot state is touched).
+        pc: ``path_clearance`` of the path.
+        convention: The path's RCM convention (recorded with the data).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    maps = [map] if isinstance(map, WorkspaceMap) else list(map)
-    fig = Figure(figsize=(5.6 * len(maps) + 1.0, 4.8), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(maps), squeeze=False)[0]
-    vmax = max(float(np.nanmax(np.where(m.reachable, m.arc_length, 0.0))) for m in maps) * 1e3
-    mesh = None
-    for k, (ax, m) in enumerate(zip(axes, maps, strict=True)):
-        ph, r0 = np.degrees(m.phi), m.R0 * 1e3
-        c = np.ma.masked_where(~m.reachable, m.arc_length * 1e3)
-        ax.set_facecolor("0.85")
-        mesh = ax.pcolormesh(
-            ph,
-            r0,
-            c,
-            shading="nearest",
-            cmap="viridis",
-            vmin=0.0,
-            vmax=max(vmax, 1e-9),
-            rasterized=True,
-        )
-        if m.reachable.any() and not m.reachable.all():
-            ax.contour(ph, r0, m.reachable.astype(float), levels=[0.5], colors="k", linewidths=0.9)
-        if path is not None:
-            pts = path.points(1e-3)
-            ax.plot(np.degrees(pts[:, 1]), pts[:, 0] * 1e3, color="tab:red", lw=1.6, label="path")
-            seen: set[tuple[float, float]] = set()
-            for w in path.waypoints:
-                key = (round(w.R0, 9), round(w.phi, 9))
-                if key in seen:
-                    continue
-                seen.add(key)
-                ax.plot(np.degrees(w.phi), w.R0 * 1e3, "o", color="tab:red", ms=4)
-                ax.annotate(
-                    w.name,
-                    (np.degrees(w.phi), w.R0 * 1e3),
-                    textcoords="offset points",
-                    xytext=(4, 4),
-                    color="tab:red",
-                    fontsize=10,
-                    fontweight="bold",
-                )
-            if clearance is not None and k == 0:
-                i = int(
-                    np.argmin(np.where(clearance.stats.reachable, clearance.stats.arc_length, -1.0))
-                )
-                ax.plot(
-                    np.degrees(clearance.phi[i]),
-                    clearance.R0[i] * 1e3,
-                    "X",
-                    ms=9,
-                    color="white",
-                    mec="k",
-                    label=f"least self-motion on the path "
-                    f"({clearance.stats.arc_length[i] * 1e3:.1f} mm)",
-                )
-            ax.legend(loc="lower center", fontsize=8, framealpha=0.85)
-        ax.set_xlabel("tool angle φ [deg]")
-        ax.set_ylabel("tool distance R0 from the RCM [mm]")
-        ax.set_title(
-            f"convention '{m.convention}'{' (scenario)' if k == 0 and len(maps) > 1 else ''}: "
-            f"{100 * m.fraction_reachable:.1f} % reachable",
-            fontsize=10,
-        )
-    if mesh is not None:
-        fig.colorbar(
-            mesh,
-            ax=list(axes),
-            label="self-motion range left: admissible arc length in q-space [mm]",
-        )
-    if title:
-        fig.suptitle(title, fontsize=11)
-    outs = [] if out is None else [out] if isinstance(out, str | Path) else list(out)
-    for o in outs:
-        _save_figure(fig, o)
-    return fig
-
-
-# --- the ``workspace`` sub-command -------------------------------------------------------------
-
-
-def add_workspace_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``workspace SCENARIO [--out DIR] [--n-R0 N] [--n-phi N] ...`` to a CLI.
-
-    Args:
-        subparsers: The object returned by ``ArgumentParser.add_subparsers``.
-
-    Returns:
-        The sub-command's parser (its ``func`` default is ``cmd_workspace``).
-    """
-    p = subparsers.add_parser(
-        "workspace",
-        help="map the reachable workspace and the self-motion range about the RCM",
-        description="Writes workspace.png, workspace.svg and workspace.json for the "
-        "scenario's robot, RCM and convention (and the other convention for comparison), and "
-        "prints where the scenario's path comes closest to the workspace boundary.",
-    )
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML (or a run folder)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-workspace)")
-    p.add_argument("--n-R0", type=int, default=121, help="grid points over R0 (default 121)")
-    p.add_argument("--n-phi", type=int, default=121, help="grid points over phi (default 121)")
-    p.add_argument(
-        "--n-a",
-        type=int,
-        default=401,
-        help="grid points over the self-motion parameter a (default 401)",
-    )
-    p.add_argument(
-        "--R0-range",
-        type=float,
-        nargs=2,
-        metavar=("MIN", "MAX"),
-        default=(20.0, 320.0),
-        help="R0 range [mm] (default 20 320)",
-    )
-    p.add_argument(
-        "--phi-range",
-        type=float,
-        nargs=2,
-        metavar=("MIN", "MAX"),
-        default=(-50.0, 50.0),
-        help="phi range [deg] (default -50 50)",
-    )
-    p.add_argument("--no-compare", action="store_true", help="do not map the other RCM convention")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a dotted scenario key (repeatable)",
-    )
-    p.set_defaults(func=cmd_workspace)
-    return p
-
-
-def cmd_workspace(args: argparse.Namespace) -> int:
-    """Run the ``workspace`` sub-command (see ``add_workspace_parser``); returns 0."""
-    from tensegrity_sim.scenario import load_scenario, parse_override
-    from tensegrity_sim.store import atomic_write_json
-
-    src = Path(args.scenario)
-    src = src / "scenario.toml" if src.is_dir() else src
-    scenario = load_scenario(src, dict(parse_override(s) for s in args.set or []))
-    if args.n_R0 < 2 or args.n_phi < 2 or args.n_a < 3:
-        raise ConfigError("--n-R0 and --n-phi must be >= 2, --n-a >= 3")
-    lo_r, hi_r = args.R0_range
-    if not 0 < lo_r < hi_r:
-        raise ConfigError(f"--R0-range {lo_r} {hi_r}: expected 0 < MIN < MAX [mm]")
-    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-workspace"
-    path, p = scenario.path, scenario.params
-    R0 = np.linspace(lo_r, hi_r, args.n_R0) * 1e-3
-    phi = np.radians(np.linspace(args.phi_range[0], args.phi_range[1], args.n_phi))
-    conv = path.convention
-    convs = [conv] + ([] if args.no_compare else [c for c in CONVENTIONS if c != conv])
-    maps = [workspace_map(p, path.rcm, c, R0, phi, args.n_a) for c in convs]
-    pc = path_clearance(path, p, n_a=args.n_a)
-    plot_workspace(
-        maps,
-        path,
-        [out / "workspace.png", out / "workspace.svg"],
-        clearance=pc,
-        title=f"{scenario.name}: reachable workspace about the RCM",
-    )
-    closest = pc.closest()
-    data = {
-        "scenario": scenario.name,
-        "source": str(src),
-        "params": p.to_dict(),
-        "maps": [map_to_json(m) for m in maps],
-        "path": {
-            "convention": conv,
-            "s_mm": _nan_to_none(pc.s, 1e3, 3),
-            "R0_mm": _nan_to_none(pc.R0, 1e3, 4),
-            "phi_deg": _nan_to_none(np.degrees(pc.phi), 1.0, 4),
-            "segment": [pc.labels[i] for i in pc.segment],
-            "reachable": pc.stats.reachable.tolist(),
-            "arc_length_mm": _nan_to_none(pc.stats.arc_length, 1e3, 4),
-            "a_min_mm": _nan_to_none(pc.stats.a_min, 1e3, 4),
-            "a_max_mm": _nan_to_none(pc.stats.a_max, 1e3, 4),
-            "best_joint_margin_mm": _nan_to_none(pc.stats.best_margin, 1e3, 4),
-            "radial_clearance_out_mm": _nan_to_none(pc.clearance_out, 1e3, 4),
-            "radial_clearance_in_mm": _nan_to_none(pc.clearance_in, 1e3, 4),
-            "closest": closest,
-        },
+    return {
+        "convention": convention,
+        "s_mm": _nan_to_none(pc.s, 1e3, 3),
+        "R0_mm": _nan_to_none(pc.R0, 1e3, 4),
+        "phi_deg": _nan_to_none(np.degrees(pc.phi), 1.0, 4),
+        "segment": [pc.labels[i] for i in pc.segment],
+        "reachable": pc.stats.reachable.tolist(),
+        "arc_length_mm": _nan_to_none(pc.stats.arc_length, 1e3, 4),
+        "a_min_mm": _nan_to_none(pc.stats.a_min, 1e3, 4),
+        "a_max_mm": _nan_to_none(pc.stats.a_max, 1e3, 4),
+        "best_joint_margin_mm": _nan_to_none(pc.stats.best_margin, 1e3, 4),
+        "radial_clearance_out_mm": _nan_to_none(pc.clearance_out, 1e3, 4),
+        "radial_clearance_in_mm": _nan_to_none(pc.clearance_in, 1e3, 4),
+        "closest": pc.closest(),
     }
-    atomic_write_json(out / "workspace.json", data)
-    print(
-        f"workspace {scenario.name}: R0 {lo_r:g}..{hi_r:g} mm x phi {args.phi_range[0]:g}.."
-        f"{args.phi_range[1]:g} deg, {args.n_R0} x {args.n_phi} poses, {args.n_a} values of a"
-    )
-    for m in maps:
-        tag = " (scenario)" if m.convention == conv else ""
-        print(f"  convention {m.convention!r}{tag}: {100 * m.fraction_reachable:.1f} % reachable")
-    print(f"  path ({path.length * 1e3:.0f} mm, convention {conv!r}), closest to the boundary:")
-    what = {
-        "self_motion_arc_mm": "least self-motion left (q-space arc)",
-        "best_joint_margin_mm": "least best-case distance to an actuator limit",
-        "radial_clearance_out_mm": "least room to increase R0",
-        "radial_clearance_in_mm": "least room to decrease R0",
-    }
-    for k, label in what.items():
-        c = closest[k]
-        if c["value"] is None:
-            print(f"    {label:46s} > {1e3 * _RADIAL_SPAN:g} mm everywhere on the path")
-            continue
-        v = f"{c['value']:.2f} mm"
-        print(
-            f"    {label:46s} {v:>10s} at R0 = {c['R0_mm']:.1f} mm, phi = "
-            f"{c['phi_deg']:+.1f} deg ({c['segment']})"
-        )
-    print(f"wrote {out}/workspace.png, workspace.svg, workspace.json")
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m tensegrity_sim.workspace SCENARIO [options]``: the sub-command on its own
-    (until it is wired into ``tensegrity-sim``); returns the exit code."""
-    import sys
-
-    from controllers.errors import TensegrityError
-
-    ap = argparse.ArgumentParser(prog="python -m tensegrity_sim.workspace")
-    add_workspace_parser(ap.add_subparsers(dest="command", required=True))
-    args = ap.parse_args(["workspace", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args))
-    except TensegrityError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -23,8 +23,9 @@ from controllers.limits import DEFAULT_SPEED, SnsController, solve_scaled_task
 from controllers.params import Params
 from controllers.redundancy import CONTROLLERS, make_controller
 from tensegrity_sim.loop import initial_configuration
+from tensegrity_sim.reachability import joint_margin
 from tensegrity_sim.scenario import load_scenario
-from tensegrity_sim.workspace import joint_margin, path_clearance
+from tensegrity_sim.workspace import path_clearance
 
 SEED = 31_2021  # every random draw in this module derives from this
 P = Params()

@@ -25,8 +25,8 @@ from controllers.redundancy import CONTROLLERS, make_controller
 from tensegrity_sim.loop import initial_configuration
 from tensegrity_sim.path import RcmPath, Waypoint
 from tensegrity_sim.plan import cost_integral, plan_path, plan_scenario, planned_controller_settings
+from tensegrity_sim.reachability import joint_margin
 from tensegrity_sim.scenario import load_scenario
-from tensegrity_sim.workspace import joint_margin
 
 SEED = 29_2021  # every random draw in this module derives from this
 P = Params()

@@ -21,7 +21,10 @@ import pytest
 
 from controllers.errors import TensegrityError
 from tensegrity_sim import render
+from tensegrity_sim.cli.render import add_parser as add_render_parser
 from tensegrity_sim.loop import COLUMNS, simulate
+from tensegrity_sim.render import gl, overlays, panels
+from tensegrity_sim.render import job as render_job
 from tensegrity_sim.results import write_run
 from tensegrity_sim.scenario import load_scenario
 
@@ -147,13 +150,13 @@ def test_compare_renders_runs_side_by_side(compare_dir: Path) -> None:
 
 def test_slack_cable_drawn_grey_and_thin(run_dir: Path) -> None:
     """A cable whose logged pull is <= 1e-6 N gets the slack colour and a thinner line."""
-    job = render._job([(None, run_dir)], run_dir / "x.mp4", FPS, SIZE, 1.0, "front", False,
+    job = render_job.make_job([(None, run_dir)], run_dir / "x.mp4", FPS, SIZE, 1.0, "front", False,
                       False, False)  # fmt: skip
-    (p,) = render._make_panels(job)  # no GL needed: the styling is set on the model
+    (p,) = panels.make_panels(job)  # no GL needed: the styling is set on the model
     p.run.series["tension_c1"][:] = 0.0
-    render._style_cables(p, 0)
+    overlays.style_cables(p, 0)
     c1, c2 = p.cables
-    assert np.allclose(p.model.tendon_rgba[c1], render._SLACK_RGBA)
+    assert np.allclose(p.model.tendon_rgba[c1], overlays.SLACK_RGBA)
     assert p.model.tendon_width[c1] < p.cable_width[0]
     assert np.allclose(p.model.tendon_rgba[c2], p.cable_rgba[1])  # taut: model colour
 
@@ -182,7 +185,7 @@ def test_bad_sizes_and_inputs_fail_clearly(run_dir: Path, tmp_path: Path) -> Non
 def test_cli_render_run_and_compare(run_dir: Path, compare_dir: Path, tmp_path: Path) -> None:
     """`render RUN --out F` and `render --compare DIR` write their videos and return 0."""
     ap = argparse.ArgumentParser()
-    render.add_render_parser(ap.add_subparsers(dest="command"))
+    add_render_parser(ap.add_subparsers(dest="command"))
     out = tmp_path / "cli.mp4"
     args = ap.parse_args(["render", str(run_dir), "--out", str(out), "--fps", "4",
                           "--size", "160x120", "--quiet"])  # fmt: skip
@@ -209,8 +212,8 @@ def test_render_scenario_runs_then_renders(tmp_path: Path) -> None:
 
 def test_no_gl_backend_says_what_to_install(run_dir: Path, monkeypatch) -> None:
     """When neither this process nor a subprocess can render, the error names the packages."""
-    monkeypatch.setattr(render, "_in_process", (False, "no display"))
-    monkeypatch.setattr(render, "_probe_backend", lambda backend: (False, "not installed"))
+    monkeypatch.setattr(gl, "_in_process", (False, "no display"))
+    monkeypatch.setattr(gl, "_probe_backend", lambda backend: (False, "not installed"))
     with pytest.raises(render.RenderError) as e:
         render.render_run(run_dir, run_dir / "x.mp4", size=SIZE, progress=False)
     for word in ("libegl1", "libgl1-mesa-dri", "libosmesa6", "MUJOCO_GL=osmesa"):
@@ -219,22 +222,22 @@ def test_no_gl_backend_says_what_to_install(run_dir: Path, monkeypatch) -> None:
 
 def test_gl_fallback_renders_in_a_subprocess(run_dir: Path, tmp_path: Path, monkeypatch) -> None:
     """If this process cannot render (e.g. glfw without a display), a subprocess with EGL does."""
-    monkeypatch.setattr(render, "_in_process", (False, "GLFW: no DISPLAY"))
-    monkeypatch.setattr(render, "_backend", lambda: "glfw")
+    monkeypatch.setattr(gl, "_in_process", (False, "GLFW: no DISPLAY"))
+    monkeypatch.setattr(gl, "_backend", lambda: "glfw")
     out = render.render_run(run_dir, tmp_path / "sub.mp4", fps=2, size=(160, 120), progress=False)
     assert iio.imread(out).shape == (_expected_frames(run_dir, 2), 120, 160, 3)
-    job = render._job([(None, run_dir)], tmp_path / "bad.mp4", 2, (160, 120), 1.0, "top",
+    job = render_job.make_job([(None, run_dir)], tmp_path / "bad.mp4", 2, (160, 120), 1.0, "top",
                       False, False, False)  # fmt: skip
     with pytest.raises(render.RenderError, match="front, close"):  # the worker's own error
-        render._run_in_subprocess(job, "egl")
+        gl.run_in_subprocess(job, "egl")
 
 
 def test_many_panels_are_laid_out_in_a_grid() -> None:
     """Up to 3 runs sit in one row; more fill a near-square grid with separators."""
-    assert [render._grid_shape(n) for n in (1, 2, 3, 4, 5, 6, 7)] == [
+    assert [render_job.grid_shape(n) for n in (1, 2, 3, 4, 5, 6, 7)] == [
         (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (2, 3), (3, 3),
     ]  # fmt: skip
     imgs = [np.full((20, 30, 3), 255, dtype=np.uint8) for _ in range(5)]
-    frame = render._side_by_side(imgs)
+    frame = render_job.side_by_side(imgs)
     assert frame.shape == (40, 90, 3)
     assert (frame[25:35, 65:85] == 200).all()  # the empty sixth cell

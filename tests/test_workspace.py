@@ -19,19 +19,12 @@ from controllers.costs import JointLimitCost
 from controllers.errors import InadmissibleError
 from controllers.ik import self_motion_optimum
 from controllers.params import Params
+from tensegrity_sim.cli.workspace import add_parser as add_workspace_parser
 from tensegrity_sim.path import CONVENTIONS, pose_from_rcm
+from tensegrity_sim.reachability import joint_margin, reach, violation
 from tensegrity_sim.scenario import load_scenario
-from tensegrity_sim.workspace import (
-    add_workspace_parser,
-    joint_margin,
-    manifold_stats,
-    map_to_json,
-    path_clearance,
-    plot_workspace,
-    reach,
-    violation,
-    workspace_map,
-)
+from tensegrity_sim.workspace import manifold_stats, map_to_json, path_clearance, workspace_map
+from tensegrity_sim.workspace_figures import plot_workspace
 
 SEED = 23_2021  # every random draw in this module derives from this
 P = Params()

@@ -1,0 +1,133 @@
+"""What the sub-commands share: their common options (declared once here), loading the
+scenario or parameters they name, and the progress and exit code of a batch."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from controllers.params import Params, load_params
+
+if TYPE_CHECKING:
+    from tensegrity_sim.batch import BatchResult
+    from tensegrity_sim.scenario import Scenario
+
+__all__ = [
+    "add_jobs",
+    "add_out",
+    "add_params",
+    "add_quiet",
+    "add_scenario",
+    "add_set",
+    "batch_events",
+    "batch_exit",
+    "default_scenario",
+    "load_params_arg",
+    "load_scenario_arg",
+    "overrides",
+    "scenario_path",
+]
+
+
+def add_scenario(p: argparse.ArgumentParser, help: str = "scenario TOML", **kw: Any) -> None:
+    """The positional SCENARIO (a TOML file, or a run folder where the help says so)."""
+    p.add_argument("scenario", metavar="SCENARIO", help=help, **kw)
+
+
+def add_set(p: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable): a dotted scenario key overridden before validation."""
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a dotted scenario key, e.g. --set controller.k=0 (repeatable)",
+    )
+
+
+def add_out(p: argparse.ArgumentParser, help: str, metavar: str = "DIR", **kw: Any) -> None:
+    """``--out``: where the command writes (the help names the default)."""
+    p.add_argument("--out", metavar=metavar, help=help, **kw)
+
+
+def add_jobs(p: argparse.ArgumentParser) -> None:
+    """``--jobs N``: worker processes (None: one per core)."""
+    p.add_argument("--jobs", type=int, help="worker processes (default one per core)")
+
+
+def add_params(p: argparse.ArgumentParser) -> None:
+    """``--params FILE``: robot parameters (TOML); Table 1 if omitted."""
+    p.add_argument("--params", metavar="FILE", help="robot parameters (TOML); Table 1 if omitted")
+
+
+def add_quiet(p: argparse.ArgumentParser, help: str = "no progress bar") -> None:
+    """``--quiet``: no progress bar (or less output, as the help says)."""
+    p.add_argument("--quiet", action="store_true", help=help)
+
+
+def load_params_arg(path: str | None) -> Params:
+    """The parameters of ``--params`` (Table 1 when not given)."""
+    return load_params(path) if path else Params()
+
+
+def default_scenario() -> str:
+    """scenarios/paper_fig3.toml: in the working directory if there, else in this checkout."""
+    local = Path("scenarios/paper_fig3.toml")
+    if local.exists():
+        return str(local)
+    return str(Path(__file__).resolve().parents[2] / "scenarios" / "paper_fig3.toml")
+
+
+def scenario_path(arg: str) -> Path:
+    """A scenario TOML as given, or a run folder's scenario.toml."""
+    p = Path(arg)
+    return p / "scenario.toml" if p.is_dir() else p
+
+
+def overrides(items: list[str] | None) -> dict[str, Any]:
+    """``--set`` items (KEY=VALUE) as dotted key -> parsed value."""
+    from tensegrity_sim.scenario import parse_override
+
+    return dict(parse_override(s) for s in items or [])
+
+
+def load_scenario_arg(args: argparse.Namespace) -> Scenario:
+    """The scenario of ``args.scenario`` with the ``--set`` overrides of ``args.set``."""
+    from tensegrity_sim.scenario import load_scenario
+
+    return load_scenario(scenario_path(args.scenario), overrides(args.set))
+
+
+def batch_events(quiet: bool) -> Callable[[str, str, dict | None], None]:
+    """The ``on_event`` callback of ``batch.run_points``: one line per finished point."""
+
+    def on_event(event: str, name: str, s: dict | None) -> None:
+        if quiet:
+            return
+        if event == "skip":
+            print(f"  {name}: already done (same scenario hash), kept", flush=True)
+        elif event == "done":
+            err = f" — {s.get('error')}" if s and s.get("error") else ""
+            radius = s.get("mean_radius_error_mm") if s else None
+            more = f", mean radius error {radius:.4f} mm" if radius is not None else ""
+            print(f"  {name}: {s.get('status') if s else '?'}{more}{err}", flush=True)
+        elif event == "error":
+            print(f"  {name}: ERROR {s['error'] if s else ''}", flush=True)
+
+    return on_event
+
+
+def batch_exit(result: BatchResult) -> int:
+    """Print what is missing, in error or failed; exit code 130, 1 or 0 (in that order)."""
+    if result.missing:
+        print(f"missing (interrupted; rerun the same command to do only these): "
+              f"{', '.join(result.missing)}")  # fmt: skip
+    if result.errors:
+        print(f"errors: {', '.join(result.errors)}")
+    failed = [n for n, s in result.summaries.items() if s.get("status") != "ok"]
+    if failed:
+        print(f"failed runs: {', '.join(failed)}")
+    if result.missing:
+        return 130
+    return 1 if (result.errors or failed) else 0

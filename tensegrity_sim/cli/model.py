@@ -1,0 +1,27 @@
+"""``tensegrity-sim model``: write the generated MJCF (robot and scene)."""
+
+from __future__ import annotations
+
+import argparse
+
+from tensegrity_sim.cli.common import add_out, add_params, load_params_arg
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``model`` sub-command (func = ``run``)."""
+    p = subparsers.add_parser("model", help="generate models/tensegrity.xml and models/scene.xml")
+    add_params(p)
+    add_out(p, "output folder (default: models)", default="models")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write tensegrity.xml and scene.xml into ``--out``; returns 0."""
+    from tensegrity_sim.mjcf import write_models
+
+    for f in write_models(args.out, load_params_arg(args.params)):
+        print(f"wrote {f}")
+    return 0

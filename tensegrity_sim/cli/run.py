@@ -1,0 +1,62 @@
+"""``tensegrity-sim run``: a scenario's closed loop, written as a run folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tensegrity_sim.cli.common import add_out, add_quiet, add_scenario, add_set, load_scenario_arg
+
+__all__ = ["add_parser", "print_summary", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``run`` sub-command (func = ``run``)."""
+    p = subparsers.add_parser("run", help="run a scenario's closed loop and write a run folder")
+    add_scenario(p, "scenario TOML (or a run folder)")
+    add_set(p)
+    add_out(p, "output folder (default results/<name>)")
+    add_quiet(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, write the run folder, print its summary; exit code 0 ok, 1 failed, 130."""
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.results import write_run
+
+    scenario = load_scenario_arg(args)
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
+    log = simulate(scenario, progress=not args.quiet)
+    summary = write_run(out, scenario, log)
+    print_summary(summary)
+    print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
+    return {"ok": 0, "failed": 1, "interrupted": 130}[log.status]
+
+
+def print_summary(s: dict) -> None:
+    """The headline figures of a run's summary.json (mm, degrees, N, s)."""
+    sat = ", ".join(f"{100 * v:.2f} %" for v in s.get("saturation_fraction", []))
+    print(f"  status            {s['status']}" + (f": {s['error']}" if s.get("error") else ""))
+    if "mean_radius_error_mm" not in s:
+        return
+    print(
+        f"  radius error      mean {s['mean_radius_error_mm']:.4f} mm   "
+        f"max {s['max_radius_error_mm']:.4f} mm"
+    )
+    print(
+        f"  angle error       mean {s['mean_angle_error_deg']:.4f} deg  "
+        f"max {s['max_angle_error_deg']:.4f} deg"
+    )
+    print(f"  tool-axis error   mean {s['mean_axis_error_deg']:.4f} deg")
+    print(f"  saturation        b1, b2, c1, c2: {sat}")
+    print(
+        f"  min cable tension {s['min_cable_tension_N']:.3f} N;  spring-range violations "
+        f"{100 * s['spring_range_violations']['any_fraction']:.2f} % of ticks"
+    )
+    print(
+        f"  time              {s['sim_time_s']:.2f} s simulated in {s['wall_time_s']:.2f} s "
+        f"(x{s['real_time_factor']:.1f} real time)"
+    )

@@ -1,0 +1,86 @@
+"""``tensegrity-sim sweep``: the Cartesian product of overrides, one table of metrics."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from controllers.errors import ConfigError
+from tensegrity_sim.cli.common import (
+    add_jobs,
+    add_out,
+    add_quiet,
+    add_scenario,
+    add_set,
+    batch_events,
+    batch_exit,
+    load_scenario_arg,
+)
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``sweep`` sub-command (func = ``run``)."""
+    p = subparsers.add_parser("sweep", help="Cartesian product of overrides, one table of metrics")
+    add_scenario(p)
+    p.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a swept key and its values, e.g. controller.k=0,1e4,1e5,1e6",
+    )
+    p.add_argument(
+        "--backend",
+        choices=["local", "dask"],
+        default="local",
+        help="local process pool, or Dask distributed (optional extra)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running Dask scheduler (default: a local cluster of --jobs workers)",
+    )
+    add_jobs(p)
+    p.add_argument("--metric", default="mean_radius_error_mm", help="metric to plot")
+    p.add_argument("--x", metavar="KEY", help="swept key on the plot's x axis (default first)")
+    add_out(p, "output folder (default results/<name>_sweep)")
+    add_set(p)
+    add_quiet(p, "less output")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every point, write sweep.csv, summary.json and the plot; exit code as ``batch_exit``."""
+    from tensegrity_sim.batch import (
+        grid_points,
+        parse_grid,
+        rows_csv,
+        run_points,
+        sweep_rows,
+        write_batch_index,
+    )
+    from tensegrity_sim.plots import sweep_figure
+    from tensegrity_sim.store import atomic_write_text
+
+    base = load_scenario_arg(args)
+    grid = parse_grid(args.grid)
+    points = grid_points(base, grid)  # every point validated before anything runs
+    out = Path(args.out) if args.out else Path("results") / f"{base.name}_sweep"
+    print(f"sweep {base.name}: {len(points)} points over {', '.join(grid)} -> {out} "
+          f"(backend {args.backend})")  # fmt: skip
+    result = run_points(points, out, jobs=args.jobs, backend=args.backend,
+                        scheduler=args.scheduler, on_event=batch_events(args.quiet))  # fmt: skip
+    index = write_batch_index(out, "sweep", base, points, result)
+    rows = sweep_rows(index, list(grid))
+    atomic_write_text(out / "sweep.csv", rows_csv(rows))
+    x_key = args.x or next(iter(grid))
+    if x_key not in grid:
+        raise ConfigError(f"--x {x_key}: not a swept key; swept: {', '.join(grid)}")
+    figs = sweep_figure(out, rows, x_key, args.metric, [k for k in grid if k != x_key])
+    print(rows_csv(rows))
+    print(f"wrote {out}/sweep.csv, {out}/summary.json, {figs[0]} (and .svg)")
+    print(f"batch wall time {result.wall_time:.1f} s")
+    return batch_exit(result)

@@ -1,0 +1,58 @@
+"""``tensegrity-sim validate``: settled MuJoCo poses against the analytic forward model."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from tensegrity_sim.cli.common import add_params, add_quiet, load_params_arg
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``validate`` sub-command (func = ``run``)."""
+    p = subparsers.add_parser("validate", help="settled MuJoCo poses vs the analytic forward model")
+    p.add_argument("--samples", type=int, default=100, help="random configurations (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_params(p)
+    add_quiet(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate and print the errors against their bounds; exit code 0 (PASS) or 1 (FAIL)."""
+    from tensegrity_sim.validate import BOUNDS, validate
+
+    p = load_params_arg(args.params)
+    r = validate(p, samples=args.samples, seed=args.seed, progress=not args.quiet)
+    ok = np.isfinite(r.position_error)
+    print(
+        f"static validation: {len(r.q)} samples, seed {args.seed}, "
+        f"params {args.params or 'Table 1'}"
+    )
+    if ok.any():
+        print(
+            f"  position error  max {r.position_error[ok].max() * 1e3:.6f} mm   "
+            f"mean {r.position_error[ok].mean() * 1e3:.6f} mm   "
+            f"(bound {BOUNDS['position_m'] * 1e3:g} mm)"
+        )
+        print(
+            f"  angle error     max {np.degrees(r.angle_error[ok].max()):.7f} deg  "
+            f"mean {np.degrees(r.angle_error[ok].mean()):.7f} deg  "
+            f"(bound {np.degrees(BOUNDS['angle_rad']):g} deg)"
+        )
+        print(
+            f"  actuator tracking |measured - commanded|  max "
+            f"{r.tracking_error[ok].max() * 1e3:.4f} mm  mean "
+            f"{r.tracking_error[ok].mean() * 1e3:.4f} mm (servo compliance)"
+        )
+        print(f"  min cable tension {r.min_cable_tension.min():.4f} N (must be > 0)")
+    print(f"  failures (warnings, flips): {len(r.failures)}")
+    for f in r.failures[:10]:
+        print(f"    {f}")
+    passed = r.passed()
+    print("PASS" if passed else "FAIL")
+    return 0 if passed else 1

@@ -1,0 +1,152 @@
+"""The public render functions: a run folder, a scenario (run first), a compare folder."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from tensegrity_sim.render.gl import dispatch
+from tensegrity_sim.render.job import make_job
+from tensegrity_sim.render.replay import (
+    COMPARE_SIZE,
+    DEFAULT_FPS,
+    DEFAULT_SIZE,
+    GIF_FPS,
+    GIF_SIZE,
+    check_size,
+    check_timing,
+    compare_runs,
+    output_path,
+)
+
+__all__ = ["render_compare", "render_run", "render_scenario"]
+
+
+def _defaults(fps, size, gif: bool, compare: bool) -> tuple[float, tuple[int, int]]:
+    if fps is None:
+        fps = GIF_FPS if gif else DEFAULT_FPS
+    if size is None:
+        size = GIF_SIZE if gif else (COMPARE_SIZE if compare else DEFAULT_SIZE)
+    return fps, tuple(size)
+
+
+def render_run(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    fps: float | None = None,
+    size: tuple[int, int] | None = None,
+    speed: float = 1.0,
+    camera: str = "front",
+    progress: bool | None = None,
+    gif: bool = False,
+    *,
+    shadows: bool = False,
+) -> Path:
+    """Replay a finished run folder as a video.
+
+    Args:
+        run_dir: The run folder (scenario.toml, states.npy, timeseries.csv; summary.json
+            optional: its status is shown).
+        out: The video file (.mp4 or .gif); ``run_dir/video.mp4`` (``video.gif``) if None.
+        fps: Frames per second of the video [1/s]; 30 (MP4) or 10 (GIF) if None.
+        size: (width, height) [px], at most ``MAX_SIZE``, even for MP4; 1280x720 (MP4) or
+            640x360 (GIF) if None.
+        speed: Simulated seconds per second of video (2: twice as fast as real time).
+        camera: A named camera of the scene (``front`` frames the mechanism and the RCM,
+            ``close`` the upper cross), or ``fit``: the front view, framed in code to the
+            mechanism, path and RCM over the run (closer than ``front``).
+        progress: Show a progress bar over frames; by default when stderr is a terminal.
+        gif: Write a looping GIF (also implied by an ``out`` ending in .gif).
+        shadows: Draw shadows and the floor reflection (about 4x slower on a CPU).
+
+    Returns:
+        The path of the video written (atomically).
+
+    Raises:
+        RenderError: on bad input (folder, camera, size, fps) or when no GL backend works.
+    """
+    run_dir = Path(run_dir)
+    path, gif = output_path(out, run_dir / "video", gif)
+    fps, size = _defaults(fps, size, gif, compare=False)
+    progress = sys.stderr.isatty() if progress is None else progress
+    runs = [(None, run_dir)]
+    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows))
+
+
+def render_scenario(
+    scenario_path: str | Path,
+    out: str | Path | None = None,
+    fps: float | None = None,
+    size: tuple[int, int] | None = None,
+    speed: float = 1.0,
+    camera: str = "front",
+    progress: bool | None = None,
+    gif: bool = False,
+    *,
+    overrides: dict[str, Any] | None = None,
+    run_dir: str | Path | None = None,
+    shadows: bool = False,
+) -> Path:
+    """Run a scenario's closed loop, write its run folder, then render it.
+
+    Args:
+        scenario_path: The scenario TOML.
+        out: The video file; ``<run_dir>/video.mp4`` (``.gif``) if None.
+        fps, size, speed, camera, progress, gif, shadows: As for ``render_run``.
+        overrides: Dotted scenario keys -> values (``--set``), e.g. ``{"path.speed": 0.02}``.
+        run_dir: Where the run folder goes; next to the video (``<out's folder>/<name>``)
+            when ``out`` is given, else ``results/<name>``.
+
+    Returns:
+        The path of the video. A run that failed is still rendered up to where it stopped.
+    """
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.results import write_run
+    from tensegrity_sim.scenario import load_scenario
+
+    scenario = load_scenario(scenario_path, overrides)
+    if run_dir is None:
+        run_dir = (Path(out).parent if out is not None else Path("results")) / scenario.name
+    path, gif = output_path(out, Path(run_dir) / "video", gif)
+    fps, size = _defaults(fps, size, gif, compare=False)
+    # Fail on bad video settings before simulating (the camera is checked with the model).
+    check_timing(fps, speed, gif)
+    check_size(size, gif)
+    write_run(run_dir, scenario, simulate(scenario, progress=progress))
+    return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows)
+
+
+def render_compare(
+    compare_dir: str | Path,
+    out: str | Path | None = None,
+    fps: float | None = None,
+    size: tuple[int, int] | None = None,
+    speed: float = 1.0,
+    camera: str = "front",
+    progress: bool | None = None,
+    gif: bool = False,
+    *,
+    shadows: bool = False,
+) -> Path:
+    """Render a compare folder's runs side by side, synchronised in simulated time.
+
+    Each panel is one variant (order: ``compare_runs``), labelled with the variant's name,
+    control law and k; a run that ended early holds its last state.
+
+    Args:
+        compare_dir: Folder with one run folder per variant and a top-level summary.json.
+        out: The video file; ``compare_dir/compare.mp4`` (``.gif``) if None.
+        fps, speed, camera, progress, gif, shadows: As for ``render_run``.
+        size: (width, height) of each panel [px]; the video is n_variants x width wide.
+            960x720 (MP4) or 640x360 (GIF) if None.
+
+    Returns:
+        The path of the video.
+    """
+    compare_dir = Path(compare_dir)
+    runs = compare_runs(compare_dir)
+    path, gif = output_path(out, compare_dir / "compare", gif)
+    fps, size = _defaults(fps, size, gif, compare=True)
+    progress = sys.stderr.isatty() if progress is None else progress
+    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows))
