@@ -16,7 +16,7 @@ import numpy as np
 from tensegrity_sim.render.overlays import AXIS_RGBA, RCM_RGBA, REF_RGBA, SLACK_RGBA, TRACE_RGBA
 
 if TYPE_CHECKING:
-    from tensegrity_sim.render.panels import Panel
+    from tensegrity_sim.render.overlays import Panel
     from tensegrity_sim.render.replay import Run
     from tensegrity_sim.scenario import Scenario
 

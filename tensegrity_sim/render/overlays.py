@@ -1,4 +1,4 @@
-"""What is drawn into the renderer's scene over the mechanism, and one panel's frame.
+"""What is drawn into the renderer's scene over the mechanism: a ``Panel`` and its frame.
 
 Added after ``update_scene`` as decor geoms: the reference path (the scenario's ``RcmPath``
 mapped to poses; the paper's (x, y) plane is MuJoCo's x-z plane), the end-effector trace so far
@@ -10,14 +10,15 @@ convention)`` up to R0* + 4 cm, through the RCM; the RCM crosshair. Slack cables
 from __future__ import annotations
 
 import itertools
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tensegrity_sim.render.replay import set_replay_state
 
 if TYPE_CHECKING:
-    from tensegrity_sim.render.panels import Panel
+    from tensegrity_sim.render.replay import Run
 
 __all__ = [
     "AXIS_BEYOND",
@@ -29,6 +30,7 @@ __all__ = [
     "SLACK_RGBA",
     "SLACK_TENSION",
     "TRACE_RGBA",
+    "Panel",
     "decimate",
     "draw_panel",
     "style_cables",
@@ -51,6 +53,63 @@ _REF_PX, _TRACE_PX, _AXIS_PX, _RCM_PX, _MARK_PX, _CROSS_PX = 5.0, 2.5, 2.5, 2.5,
 # the same pixels; each layer a few mm nearer than the one it covers (no z-fighting).
 SHIFT_REF, SHIFT_TRACE, _SHIFT_AXIS, _SHIFT_MARK = 0.030, 0.034, 0.032, 0.038
 AXIS_BEYOND = 0.04  # the tool axis is drawn to R0* + this, past the RCM [m]
+
+
+@dataclass
+class Panel:
+    """One run as drawn: its model, camera, overlays and caption (no GL until ``open``).
+
+    Attributes:
+        run: The run folder's content.
+        model: Its replay model (tool stub hidden; cable styles changed per frame).
+        data: The replay data.
+        view: The camera drawn from: a model camera id, or a free ``MjvCamera`` (``fit``).
+        size: (width, height) [px].
+        shadows: Shadows and reflections on.
+        ref_pts: Reference path, world coordinates moved towards the camera [m], (n, 3).
+        trace_pts: Decimated logged O_m positions, likewise [m], (n, 3).
+        trace_t: Their times [s], (n,).
+        cam_pos: Camera position [m], (3,).
+        m_per_px: Metres per pixel in the plane of the RCM [m].
+        cables: Tendon ids of cables c1, c2.
+        cable_rgba: The model's cable colours, (2, 4).
+        cable_width: The model's cable widths [m], (2,).
+        renderer: The mujoco.Renderer once opened.
+    """
+
+    run: Run
+    model: Any
+    data: Any
+    view: Any
+    size: tuple[int, int]
+    shadows: bool
+    ref_pts: np.ndarray
+    trace_pts: np.ndarray
+    trace_t: np.ndarray
+    cam_pos: np.ndarray
+    m_per_px: float
+    cables: tuple[int, int]
+    cable_rgba: np.ndarray
+    cable_width: np.ndarray
+    renderer: Any = None
+
+    def open(self) -> None:
+        """Create the renderer (needs a working GL backend)."""
+        import mujoco
+
+        w, h = self.size
+        self.renderer = mujoco.Renderer(self.model, h, w)
+        flags = self.renderer.scene.flags
+        # Shadows cost ~4x the frame time with Mesa on the CPU and clutter the floor; the
+        # mirror-like floor reflection doubles the mechanism: both off unless asked for.
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.shadows
+
+    def close(self) -> None:
+        """Free the renderer's GL context."""
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
 
 
 def xz(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Panels: one run as drawn, with its replay model, camera and overlay geometry (no GL).
+"""Setting up the panels: one per run, with its replay model, camera and overlay geometry (no GL).
 
 The camera is one of the scene's named cameras (``front``, ``close``) or a front view framed in
 code (``FIT``) to the mechanism, path and RCM over the runs; overlay widths are given in pixels,
@@ -8,7 +8,6 @@ so each panel knows its metres per pixel in the plane of the RCM.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,6 +16,7 @@ from tensegrity_sim.render.overlays import (
     AXIS_BEYOND,
     SHIFT_REF,
     SHIFT_TRACE,
+    Panel,
     decimate,
     towards,
     xz,
@@ -29,66 +29,9 @@ from tensegrity_sim.render.replay import (
     set_replay_state,
 )
 
-__all__ = ["FIT", "Panel", "make_panels"]
+__all__ = ["FIT", "make_panels"]
 
 _MAX_TRACE = 600  # most trace segments per panel (a 150 s run logs 37 500 rows)
-
-
-@dataclass
-class Panel:
-    """One run as drawn: its model, camera, overlays and caption (no GL until ``open``).
-
-    Attributes:
-        run: The run folder's content.
-        model: Its replay model (tool stub hidden; cable styles changed per frame).
-        data: The replay data.
-        view: The camera drawn from: a model camera id, or a free ``MjvCamera`` (``fit``).
-        size: (width, height) [px].
-        shadows: Shadows and reflections on.
-        ref_pts: Reference path, world coordinates moved towards the camera [m], (n, 3).
-        trace_pts: Decimated logged O_m positions, likewise [m], (n, 3).
-        trace_t: Their times [s], (n,).
-        cam_pos: Camera position [m], (3,).
-        m_per_px: Metres per pixel in the plane of the RCM [m].
-        cables: Tendon ids of cables c1, c2.
-        cable_rgba: The model's cable colours, (2, 4).
-        cable_width: The model's cable widths [m], (2,).
-        renderer: The mujoco.Renderer once opened.
-    """
-
-    run: Run
-    model: Any
-    data: Any
-    view: Any
-    size: tuple[int, int]
-    shadows: bool
-    ref_pts: np.ndarray
-    trace_pts: np.ndarray
-    trace_t: np.ndarray
-    cam_pos: np.ndarray
-    m_per_px: float
-    cables: tuple[int, int]
-    cable_rgba: np.ndarray
-    cable_width: np.ndarray
-    renderer: Any = None
-
-    def open(self) -> None:
-        """Create the renderer (needs a working GL backend)."""
-        import mujoco
-
-        w, h = self.size
-        self.renderer = mujoco.Renderer(self.model, h, w)
-        flags = self.renderer.scene.flags
-        # Shadows cost ~4x the frame time with Mesa on the CPU and clutter the floor; the
-        # mirror-like floor reflection doubles the mechanism: both off unless asked for.
-        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
-        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.shadows
-
-    def close(self) -> None:
-        """Free the renderer's GL context."""
-        if self.renderer is not None:
-            self.renderer.close()
-            self.renderer = None
 
 
 def _name2id(model, kind: str, name: str) -> int:
