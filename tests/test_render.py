@@ -241,3 +241,46 @@ def test_many_panels_are_laid_out_in_a_grid() -> None:
     frame = render_job.side_by_side(imgs)
     assert frame.shape == (40, 90, 3)
     assert (frame[25:35, 65:85] == 200).all()  # the empty sixth cell
+
+
+def test_parallel_frames_equal_one_process(run_dir: Path, tmp_path: Path) -> None:
+    """Two rendering processes give the same video, frame for frame, as one."""
+    one = render.render_run(run_dir, tmp_path / "one.mp4", fps=FPS, size=SIZE, progress=False,
+                            workers=1)  # fmt: skip
+    two = render.render_run(run_dir, tmp_path / "two.mp4", fps=FPS, size=SIZE, progress=False,
+                            workers=2)  # fmt: skip
+    a, b = iio.imread(one), iio.imread(two)
+    assert a.shape == b.shape == (_expected_frames(run_dir, FPS), SIZE[1], SIZE[0], 3)
+    assert np.array_equal(a, b)
+    gif = render.render_run(run_dir, tmp_path / "two.gif", fps=5, size=(160, 120),
+                            progress=False, workers=2)  # fmt: skip
+    assert iio.imread(gif, index=None).shape[:3] == (_expected_frames(run_dir, 5), 120, 160)
+
+
+def test_a_failing_worker_fails_the_video(run_dir: Path, tmp_path: Path) -> None:
+    """A rendering process that dies reports its error; no partial video is left."""
+    from tensegrity_sim.render import parallel
+
+    out = tmp_path / "bad.mp4"
+    job = render_job.make_job([(None, run_dir)], out, FPS, SIZE, 1.0, "front", False, False,
+                              False, 2)  # fmt: skip
+    ps = render_job.check_job(job)
+    plan = render_job.frame_plan(job, ps)
+    env = dict(os.environ, MUJOCO_GL="no-such-backend")  # mujoco refuses to import
+    with pytest.raises(render.RenderError, match="MUJOCO_GL"):
+        parallel.render_parallel(job, ps, plan, 2, env)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_default_speed_and_worker_count() -> None:
+    """Default speed: the run in about 20 s, whole, >= 1; workers: cores, >= 60 frames each."""
+    from tensegrity_sim.render import parallel
+
+    assert render.auto_speed(120.29) == 6.0  # the paper run: a 20 s video
+    assert render.auto_speed(2.0) == 1.0  # never slow motion
+    assert render.auto_speed(35.0) == 2.0
+    cores = parallel.available_cores()
+    assert parallel.worker_count(50, None) == 1
+    assert parallel.worker_count(602, None) == min(cores, 10)
+    assert parallel.worker_count(602, 3) == 3
+    assert parallel.worker_count(2, 8) == 2  # never more processes than frames

@@ -51,9 +51,10 @@ def add_out(p: argparse.ArgumentParser, help: str, metavar: str = "DIR", **kw: A
     p.add_argument("--out", metavar=metavar, help=help, **kw)
 
 
-def add_jobs(p: argparse.ArgumentParser) -> None:
-    """``--jobs N``: worker processes (None: one per core)."""
-    p.add_argument("--jobs", type=int, help="worker processes (default one per core)")
+def add_jobs(p: argparse.ArgumentParser, help: str = "worker processes (default one per core)"
+             ) -> None:  # fmt: skip
+    """``--jobs N``: worker processes (None: one per core, or as the help says)."""
+    p.add_argument("--jobs", type=int, help=help)
 
 
 def add_params(p: argparse.ArgumentParser) -> None:

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_out, add_quiet, add_set, overrides
+from tensegrity_sim.cli.common import add_jobs, add_out, add_quiet, add_set, overrides
 
 __all__ = ["add_parser", "run"]
 
@@ -18,7 +18,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="video (MP4 or GIF) of a run folder, a scenario, or a comparison",
         description=(
             "Replay a run folder as a video; a scenario TOML is run first (run folder "
-            "results/<name>); --compare DIR puts the variants' runs side by side."
+            "results/<name>); --compare DIR puts the variants' runs side by side. Defaults, "
+            "chosen for a video a person watches to the end: the whole run in about 20 s "
+            "(--speed auto; the paper's 120 s run at x6, the tool moving 30 mm/s on screen), "
+            "30 frames/s, 720 pixels high (captions legible, a two-run comparison 1920x720), "
+            "frames rendered by one process per core (the paper comparison in about a minute "
+            "on 2 cores)."
         ),
     )
     p.add_argument(
@@ -32,17 +37,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--fps", type=float, help="frames per second (default 30; GIF 10)")
     p.add_argument("--size", metavar="WxH", help="frame size per run (default 1280x720; "
                    "compare 960x720 per panel; GIF 640x360), at most 1920x1080")  # fmt: skip
-    p.add_argument("--speed", type=float, default=1.0,
-                   help="simulated seconds per video second (default 1)")  # fmt: skip
+    p.add_argument("--speed", type=_speed, default=None, metavar="X|auto",
+                   help="simulated seconds per video second (default auto: the whole run in "
+                   "about 20 s, a whole number >= 1)")  # fmt: skip
     p.add_argument("--camera", default="front",
                    help="camera: front (default), close, or fit (framed to the run)")  # fmt: skip
     p.add_argument("--gif", action="store_true", help="write a looping GIF (for slides)")
     p.add_argument("--compare", metavar="DIR", help="a compare folder: runs side by side")
+    add_jobs(p, "rendering processes (default one per core, at most one per 60 "
+             "frames); the frames are the same")  # fmt: skip
     add_set(p)
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
     add_quiet(p)
     p.set_defaults(func=run)
     return p
+
+
+def _speed(text: str) -> float | None:
+    """``--speed``: a number, or ``auto`` (None: ``render.auto_speed``)."""
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number or auto") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -65,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         "progress": progress,
         "gif": args.gif,
         "shadows": getattr(args, "shadows", False),
+        "workers": getattr(args, "jobs", None),
     }
     sets = getattr(args, "set", None)
     t0 = time.perf_counter()

@@ -18,8 +18,12 @@ to the renderer's scene after ``update_scene``:
 
 Modules: ``replay`` (run folders, checks, replaying states.npy), ``panels`` (model and camera
 of each run), ``overlays`` (what is drawn into the scene), ``captions`` (text on the image),
-``encode`` (MP4/GIF writers), ``job`` (the frame loop), ``gl`` (OpenGL backends and the
-subprocess fallback), ``api`` (the functions below).
+``encode`` (MP4/GIF writers), ``job`` (the frame loop), ``parallel`` (one video rendered by
+several processes), ``gl`` (OpenGL backends and the subprocess fallback), ``api`` (the
+functions below).
+
+Defaults: the whole run in about 20 s of video (``auto_speed``), 30 frames/s, 1280x720 (a
+comparison 960x720 per panel), rendered by one process per core (``parallel``).
 
 OpenGL: ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU without a GPU).
 The backend is fixed when ``mujoco`` is first imported, so when the renderer cannot be created
@@ -45,7 +49,9 @@ from tensegrity_sim.render.replay import (
     GIF_FPS,
     GIF_SIZE,
     MAX_SIZE,
+    VIDEO_SECONDS,
     RenderError,
+    auto_speed,
     compare_runs,
     parse_size,
     replay_model,
@@ -61,7 +67,9 @@ __all__ = [
     "GIF_SIZE",
     "MAX_SIZE",
     "SLACK_TENSION",
+    "VIDEO_SECONDS",
     "RenderError",
+    "auto_speed",
     "compare_runs",
     "parse_size",
     "render_compare",

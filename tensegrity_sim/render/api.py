@@ -36,12 +36,13 @@ def render_run(
     out: str | Path | None = None,
     fps: float | None = None,
     size: tuple[int, int] | None = None,
-    speed: float = 1.0,
+    speed: float | None = None,
     camera: str = "front",
     progress: bool | None = None,
     gif: bool = False,
     *,
     shadows: bool = False,
+    workers: int | None = None,
 ) -> Path:
     """Replay a finished run folder as a video.
 
@@ -52,13 +53,16 @@ def render_run(
         fps: Frames per second of the video [1/s]; 30 (MP4) or 10 (GIF) if None.
         size: (width, height) [px], at most ``MAX_SIZE``, even for MP4; 1280x720 (MP4) or
             640x360 (GIF) if None.
-        speed: Simulated seconds per second of video (2: twice as fast as real time).
+        speed: Simulated seconds per second of video (2: twice as fast as real time); None:
+            ``auto_speed``, the whole run in about 20 s (``VIDEO_SECONDS``), at least x1.
         camera: A named camera of the scene (``front`` frames the mechanism and the RCM,
             ``close`` the upper cross), or ``fit``: the front view, framed in code to the
             mechanism, path and RCM over the run (closer than ``front``).
         progress: Show a progress bar over frames; by default when stderr is a terminal.
         gif: Write a looping GIF (also implied by an ``out`` ending in .gif).
         shadows: Draw shadows and the floor reflection (about 4x slower on a CPU).
+        workers: Rendering processes; None: one per core, fewer for short videos
+            (``render.parallel.worker_count``). The frames are the same either way.
 
     Returns:
         The path of the video written (atomically).
@@ -71,7 +75,7 @@ def render_run(
     fps, size = _defaults(fps, size, gif, compare=False)
     progress = sys.stderr.isatty() if progress is None else progress
     runs = [(None, run_dir)]
-    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows))
+    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows, workers))
 
 
 def render_scenario(
@@ -79,7 +83,7 @@ def render_scenario(
     out: str | Path | None = None,
     fps: float | None = None,
     size: tuple[int, int] | None = None,
-    speed: float = 1.0,
+    speed: float | None = None,
     camera: str = "front",
     progress: bool | None = None,
     gif: bool = False,
@@ -87,13 +91,14 @@ def render_scenario(
     overrides: dict[str, Any] | None = None,
     run_dir: str | Path | None = None,
     shadows: bool = False,
+    workers: int | None = None,
 ) -> Path:
     """Run a scenario's closed loop, write its run folder, then render it.
 
     Args:
         scenario_path: The scenario TOML.
         out: The video file; ``<run_dir>/video.mp4`` (``.gif``) if None.
-        fps, size, speed, camera, progress, gif, shadows: As for ``render_run``.
+        fps, size, speed, camera, progress, gif, shadows, workers: As for ``render_run``.
         overrides: Dotted scenario keys -> values (``--set``), e.g. ``{"path.speed": 0.02}``.
         run_dir: Where the run folder goes; next to the video (``<out's folder>/<name>``)
             when ``out`` is given, else ``results/<name>``.
@@ -111,10 +116,11 @@ def render_scenario(
     path, gif = output_path(out, Path(run_dir) / "video", gif)
     fps, size = _defaults(fps, size, gif, compare=False)
     # Fail on bad video settings before simulating (the camera is checked with the model).
-    check_timing(fps, speed, gif)
+    check_timing(fps, 1.0 if speed is None else speed, gif)
     check_size(size, gif)
     write_run(run_dir, scenario, simulate(scenario, progress=progress))
-    return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows)
+    return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows,
+                      workers=workers)  # fmt: skip
 
 
 def render_compare(
@@ -122,12 +128,13 @@ def render_compare(
     out: str | Path | None = None,
     fps: float | None = None,
     size: tuple[int, int] | None = None,
-    speed: float = 1.0,
+    speed: float | None = None,
     camera: str = "front",
     progress: bool | None = None,
     gif: bool = False,
     *,
     shadows: bool = False,
+    workers: int | None = None,
 ) -> Path:
     """Render a compare folder's runs side by side, synchronised in simulated time.
 
@@ -137,7 +144,7 @@ def render_compare(
     Args:
         compare_dir: Folder with one run folder per variant and a top-level summary.json.
         out: The video file; ``compare_dir/compare.mp4`` (``.gif``) if None.
-        fps, speed, camera, progress, gif, shadows: As for ``render_run``.
+        fps, speed, camera, progress, gif, shadows, workers: As for ``render_run``.
         size: (width, height) of each panel [px]; the video is n_variants x width wide.
             960x720 (MP4) or 640x360 (GIF) if None.
 
@@ -149,4 +156,4 @@ def render_compare(
     path, gif = output_path(out, compare_dir / "compare", gif)
     fps, size = _defaults(fps, size, gif, compare=True)
     progress = sys.stderr.isatty() if progress is None else progress
-    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows))
+    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows, workers))

@@ -4,7 +4,8 @@
 backend is fixed when ``mujoco`` is first imported, so when the renderer cannot be created in
 this process, the other backends are probed in a subprocess and the job runs in a subprocess
 with the first that works (``python -m tensegrity_sim.render --worker JOB``); when none works,
-``RenderError`` says what to install.
+``RenderError`` says what to install. Several rendering processes (``render.parallel``) are
+started with the backend found to work.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from controllers.errors import TensegrityError
-from tensegrity_sim.render.job import check_job, execute
+from tensegrity_sim.render.job import check_job, execute, frame_plan
+from tensegrity_sim.render.parallel import render_parallel, worker_count
 from tensegrity_sim.render.replay import RenderError
 
 __all__ = ["dispatch", "run_in_subprocess", "worker"]
@@ -124,22 +126,41 @@ def run_in_subprocess(job: dict[str, Any], backend: str) -> Path:
 
 
 def dispatch(job: dict[str, Any]) -> Path:
-    """Render here if GL works in this process, else validate and render in a subprocess."""
+    """Render the job: here, in worker processes, or in a subprocess with a backend that works.
+
+    One process (``job["workers"] == 1``, or a short video) renders here when GL works in this
+    process, else in a subprocess with the first fallback backend that works; more processes
+    (``render.parallel``) use this process's backend if it works, else that fallback.
+    """
     ok, why = _gl_in_process()
-    if ok:
+    workers = job.get("workers", 1)
+    if ok and workers == 1:
         return execute(job)  # validates every input before it opens a GL context
     try:
-        check_job(job)  # bad input fails here, with its own message, not as a GL problem
+        panels = check_job(job)  # bad input fails here, with its own message, not as GL's
     except TensegrityError:
         raise
     except Exception:  # mujoco itself does not import here (bad MUJOCO_GL): the worker checks
-        pass
+        panels = None
+    backend = _backend() if ok else _working_fallback(why)
+    if panels is not None:
+        plan = frame_plan(job, panels)
+        n = worker_count(len(plan.times), workers)
+        if n > 1:
+            return render_parallel(job, panels, plan, n, _child_env(backend))
+        if ok:
+            return execute(job, panels)
+    return run_in_subprocess(job, backend)
+
+
+def _working_fallback(why: str) -> str:
+    """The first other backend that renders in a subprocess; RenderError when none does."""
     current = _backend()
     reasons = [f"MUJOCO_GL={current}: {why}"]
     for backend in _fallbacks(current):
         ok, why_b = _probe_backend(backend)
         if ok:
-            return run_in_subprocess(job, backend)
+            return backend
         reasons.append(f"MUJOCO_GL={backend}: {why_b}")
     raise RenderError("no OpenGL backend works (" + "; ".join(reasons) + "): " + _INSTALL)
 

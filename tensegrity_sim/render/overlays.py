@@ -9,9 +9,8 @@ convention)`` up to R0* + 4 cm, through the RCM; the RCM crosshair. Slack cables
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -31,10 +30,17 @@ __all__ = [
     "SLACK_TENSION",
     "TRACE_RGBA",
     "Panel",
+    "Ribbons",
+    "add_geom",
+    "add_ribbons",
     "decimate",
+    "draw_overlays",
     "draw_panel",
+    "panel_ribbons",
+    "ribbons",
     "style_cables",
     "towards",
+    "width_scale",
     "xz",
 ]
 
@@ -75,6 +81,7 @@ class Panel:
         cable_rgba: The model's cable colours, (2, 4).
         cable_width: The model's cable widths [m], (2,).
         renderer: The mujoco.Renderer once opened.
+        ribbons: The reference path's and the trace's ribbons (``panel_ribbons``), once drawn.
     """
 
     run: Run
@@ -92,6 +99,7 @@ class Panel:
     cable_rgba: np.ndarray
     cable_width: np.ndarray
     renderer: Any = None
+    ribbons: tuple[Ribbons, Ribbons] | None = None
 
     def open(self) -> None:
         """Create the renderer (needs a working GL backend)."""
@@ -135,8 +143,8 @@ def decimate(x: np.ndarray, y: np.ndarray, spacing: float, most: int) -> np.ndar
     return np.unique(np.concatenate([keep, [len(x) - 1]]))
 
 
-def _add_geom(scene, kind: int, rgba, pos, size, mat=None) -> bool:
-    """Append a decor geom to the renderer's scene; False (nothing added) when it is full."""
+def add_geom(scene, kind: int, rgba, pos, size, mat=None) -> bool:
+    """Append a decor geom to a scene (``MjvScene``); False (nothing added) when it is full."""
     import mujoco
 
     if scene.ngeom >= scene.maxgeom:
@@ -156,35 +164,68 @@ def _add_geom(scene, kind: int, rgba, pos, size, mat=None) -> bool:
     return True
 
 
-def _ribbon(scene, a: np.ndarray, b: np.ndarray, width: float, rgba, cam: np.ndarray) -> bool:
-    """A flat box from a to b [m], ``width`` wide [m], its broad face towards the camera.
+class Ribbons(NamedTuple):
+    """The flat boxes of a polyline (``ribbons``), one per drawn segment.
 
-    Why not mjGEOM_LINE: with Mesa (llvmpipe) wide GL lines get wrong depths (the skybox and
-    sites showed through them, bars hid them); and capsules cost ~900 triangles each.
+    Attributes:
+        pos: Box centres [m], shape (n, 3).
+        mat: Orientations, row-major 3x3 (columns: along, towards the camera, across), (n, 9).
+        size: Half sizes [m], shape (n, 3).
+        segment: Index of each box's segment in the polyline (zero-length segments and
+            segments seen end-on are left out), shape (n,).
     """
+
+    pos: np.ndarray
+    mat: np.ndarray
+    size: np.ndarray
+    segment: np.ndarray
+
+
+def ribbons(pts: np.ndarray, width: float, cam: np.ndarray) -> Ribbons:
+    """Flat boxes along the polyline pts [m], (n, 3), ``width`` wide [m], facing cam [m].
+
+    Each box runs from one point to the next with its broad face towards the camera. Why not
+    mjGEOM_LINE: with Mesa (llvmpipe) wide GL lines get wrong depths (the skybox and sites
+    showed through them, bars hid them); and capsules cost ~900 triangles each.
+    """
+    pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+    a, b = pts[:-1], pts[1:]
+    d = b - a
+    length = np.linalg.norm(d, axis=-1)
+    e1 = d / np.maximum(length, 1e-300)[:, None]
+    v = np.asarray(cam, dtype=float) - 0.5 * (a + b)
+    e2 = v - np.sum(v * e1, axis=-1, keepdims=True) * e1
+    n2 = np.linalg.norm(e2, axis=-1)
+    keep = np.flatnonzero((length > 0.0) & (n2 > 0.0))  # else nothing to draw
+    e1, e2 = e1[keep], e2[keep] / n2[keep, None]
+    mat = np.stack([e1, e2, np.cross(e1, e2)], axis=-1).reshape(-1, 9)
+    # Half a width of overlap at each end closes the joints of a polyline.
+    size = np.column_stack([0.5 * (length[keep] + width), np.full(len(keep), 1e-4),
+                            np.full(len(keep), 0.5 * width)])  # fmt: skip
+    return Ribbons(0.5 * (a + b)[keep], mat, size, keep)
+
+
+def add_ribbons(scene, rib: Ribbons, rgba, count: int | None = None) -> bool:
+    """Append the first ``count`` (all if None) boxes of rib; False when the scene filled up."""
     import mujoco
 
-    d = b - a
-    length = float(np.linalg.norm(d))
-    if length <= 0.0:
-        return True
-    e1 = d / length
-    v = cam - 0.5 * (a + b)
-    e2 = v - np.dot(v, e1) * e1
-    n2 = float(np.linalg.norm(e2))
-    if n2 <= 0.0:
-        return True  # seen end-on: nothing to draw
-    e2 /= n2
-    mat = np.column_stack([e1, e2, np.cross(e1, e2)]).ravel()
-    # Half a width of overlap at each end closes the joints of a polyline.
-    size = [0.5 * (length + width), 1e-4, 0.5 * width]
-    return _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, rgba, 0.5 * (a + b), size, mat)
+    box = mujoco.mjtGeom.mjGEOM_BOX
+    for k in range(len(rib.pos) if count is None else count):
+        if not add_geom(scene, box, rgba, rib.pos[k], rib.size[k], rib.mat[k]):
+            return False
+    return True
 
 
-def _polyline(scene, pts: np.ndarray, width: float, rgba, cam: np.ndarray) -> None:
-    for a, b in itertools.pairwise(pts):
-        if not _ribbon(scene, a, b, width, rgba, cam):
-            return
+def width_scale(p: Panel) -> float:
+    """Metres per overlay pixel: widths are given in pixels at 720 px image height [m]."""
+    return max(p.size[1] / 720.0, 0.5) * p.m_per_px
+
+
+def panel_ribbons(p: Panel) -> tuple[Ribbons, Ribbons]:
+    """The reference path's and the whole trace's ribbons, facing the panel's camera."""
+    px = width_scale(p)
+    return (ribbons(p.ref_pts, _REF_PX * px, p.cam_pos),
+            ribbons(p.trace_pts, _TRACE_PX * px, p.cam_pos))  # fmt: skip
 
 
 def style_cables(p: Panel, j: int) -> None:
@@ -198,37 +239,57 @@ def style_cables(p: Panel, j: int) -> None:
 
 def draw_panel(p: Panel, i: int, j: int) -> np.ndarray:
     """Render states row i (timeseries row j) of the panel's run -> (h, w, 3) uint8."""
+    set_replay_state(p.model, p.data, p.run.states[i])
+    style_cables(p, j)
+    r = p.renderer
+    r.update_scene(p.data, camera=p.view)
+    if p.ribbons is None:
+        p.ribbons = panel_ribbons(p)
+    ref, trace = p.ribbons
+    draw_overlays(r.scene, p, ref, trace, p.run.series, j, p.cam_pos)
+    return r.render()
+
+
+def draw_overlays(scene, p: Panel, ref: Ribbons, trace: Ribbons, s, j: int, cam) -> None:
+    """Add the overlays of timeseries row j to a scene (a renderer's or a viewer's).
+
+    Args:
+        scene: The ``MjvScene`` to add decor geoms to.
+        p: The panel (run, trace points and times, metres per pixel).
+        ref: The reference path's ribbons (``panel_ribbons``), facing cam.
+        trace: The whole trace's ribbons, facing cam: those of the trace up to row j's time
+            are drawn, then the last segment to the logged O_m of row j.
+        s: The time series: columns t, x, y, phi, R0_ref and, if present, x_ref, y_ref.
+        j: The row shown.
+        cam: The camera's position [m], (3,).
+    """
     import mujoco
 
     from tensegrity_sim.path import tool_axis
 
-    run, s = p.run, p.run.series
-    set_replay_state(p.model, p.data, run.states[i])
-    style_cables(p, j)
-
-    r = p.renderer
-    r.update_scene(p.data, camera=p.view)
-    scene, cam = r.scene, p.cam_pos
-    px = max(p.size[1] / 720.0, 0.5) * p.m_per_px  # widths are given in pixels at 720 p
-    _polyline(scene, p.ref_pts, _REF_PX * px, REF_RGBA, cam)
-    done = p.trace_pts[p.trace_t <= s["t"][j]]
-    now = towards(cam, xz([s["x"][j]], [s["y"][j]]), SHIFT_TRACE)
-    _polyline(scene, np.concatenate([done, now]), _TRACE_PX * px, TRACE_RGBA, cam)
+    px = width_scale(p)
+    add_ribbons(scene, ref, REF_RGBA)
+    m = int(np.searchsorted(p.trace_t, s["t"][j], side="right"))  # trace points done
+    if m > 0:
+        full = int(np.searchsorted(trace.segment, m - 1))  # segments between done points
+        now = towards(cam, xz([s["x"][j]], [s["y"][j]]), SHIFT_TRACE)
+        last = ribbons(np.concatenate([p.trace_pts[m - 1 : m], now]), _TRACE_PX * px, cam)
+        if add_ribbons(scene, trace, TRACE_RGBA, full):
+            add_ribbons(scene, last, TRACE_RGBA)
     # Reference point x*(t): a small dark sphere on the path.
     if "x_ref" in s and "y_ref" in s:
         ref_now = towards(cam, xz([s["x_ref"][j]], [s["y_ref"][j]]), _SHIFT_MARK)[0]
         sphere = mujoco.mjtGeom.mjGEOM_SPHERE
-        _add_geom(scene, sphere, REF_RGBA, ref_now, [_MARK_PX * px] * 3)
+        add_geom(scene, sphere, REF_RGBA, ref_now, [_MARK_PX * px] * 3)
     # Tool axis from O_m towards (and a little past) the RCM.
     om = np.array([s["x"][j], s["y"][j]])
-    axis = tool_axis(s["phi"][j], run.scenario.path.convention)
+    axis = tool_axis(s["phi"][j], p.run.scenario.path.convention)
     tip = om + (s["R0_ref"][j] + AXIS_BEYOND) * axis
-    a, b = towards(cam, xz([om[0], tip[0]], [om[1], tip[1]]), _SHIFT_AXIS)
-    _ribbon(scene, a, b, _AXIS_PX * px, AXIS_RGBA, cam)
+    ends = towards(cam, xz([om[0], tip[0]], [om[1], tip[1]]), _SHIFT_AXIS)
+    add_ribbons(scene, ribbons(ends, _AXIS_PX * px, cam), AXIS_RGBA)
     # RCM crosshair (the scene's red site marks the point itself).
-    rcm = run.scenario.path.rcm
+    rcm = p.run.scenario.path.rcm
     c = towards(cam, xz([rcm[0]], [rcm[1]]), _SHIFT_MARK)[0]
     for d in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])):
         arm = _CROSS_PX * px * d
-        _ribbon(scene, c - arm, c + arm, _RCM_PX * px, RCM_RGBA, cam)
-    return r.render()
+        add_ribbons(scene, ribbons(np.stack([c - arm, c + arm]), _RCM_PX * px, cam), RCM_RGBA)

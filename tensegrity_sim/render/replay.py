@@ -31,8 +31,10 @@ __all__ = [
     "GIF_FPS",
     "GIF_SIZE",
     "MAX_SIZE",
+    "VIDEO_SECONDS",
     "RenderError",
     "Run",
+    "auto_speed",
     "check_size",
     "check_timing",
     "compare_runs",
@@ -51,6 +53,10 @@ COMPARE_SIZE = (960, 720)
 """Default MP4 size of each panel of a comparison [px] (two runs: 1920 x 720)."""
 DEFAULT_FPS = 30.0
 """Default MP4 frame rate [1/s]."""
+VIDEO_SECONDS = 20.0
+"""Length of a video at the default speed [s]: a clip people watch to the end (and fit on a
+slide), long enough to follow the motion; the paper's 120 s run plays at x6, i.e. O_m moves
+30 mm/s on screen instead of 5 mm/s."""
 GIF_SIZE = (640, 360)
 """Default GIF size of one run or of each panel [px]."""
 GIF_FPS = 10.0
@@ -241,6 +247,18 @@ def check_timing(fps: float, speed: float, gif: bool) -> tuple[float, float]:
     if gif:
         fps = 100.0 / max(1, round(100.0 / fps))  # GIF delays are whole centiseconds
     return float(fps), float(speed)
+
+
+def auto_speed(t_end: float) -> float:
+    """The default playback speed: the whole run in about ``VIDEO_SECONDS`` of video.
+
+    Args:
+        t_end: Simulated time the video covers [s].
+
+    Returns:
+        Simulated seconds per video second: a whole number, at least 1 (never slow motion).
+    """
+    return float(max(1, round(t_end / VIDEO_SECONDS)))
 
 
 def output_path(out: str | Path | None, default: Path, gif: bool) -> tuple[Path, bool]:
