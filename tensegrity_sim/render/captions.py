@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from tensegrity_sim.render.replay import Run
     from tensegrity_sim.scenario import Scenario
 
-__all__ = ["annotate"]
+__all__ = ["annotate", "k_text", "law_text"]
 
 _FONTS: dict[int, Any] = {}
 
@@ -40,7 +40,8 @@ def _font(size: int):
     return _FONTS[size]
 
 
-def _k_text(scenario: Scenario) -> str:
+def k_text(scenario: Scenario) -> str:
+    """The null-space gain as the caption shows it, in the scenario's units."""
     c = scenario.controller
     if c.law == "pinv":
         return "no k (no null-space term)"
@@ -57,7 +58,8 @@ def _k_text(scenario: Scenario) -> str:
     return f"k = {k} {unit}"
 
 
-def _law_text(scenario: Scenario) -> str:
+def law_text(scenario: Scenario) -> str:
+    """The control law as the caption names it (with its equation number)."""
     law = scenario.controller.law
     if law == "gradient_projection" and scenario.controller.k == 0:
         return "gradient projection with k = 0 = Eq. 13"
@@ -92,7 +94,7 @@ def annotate(img: np.ndarray, p: Panel, j: int, t: float, legend: bool) -> np.nd
     lines = [
         f"{run.name}{status}",
         f"t = {t:.2f} s" + (f"  (run ended at {run.states[-1, 0]:.2f} s)" if ended else ""),
-        f"{_law_text(run.scenario)},  {_k_text(run.scenario)}",
+        f"{law_text(run.scenario)},  {k_text(run.scenario)}",
         f"radius error {s['radius_error'][j] * 1e3:.3f} mm,  "
         f"angle error {math.degrees(s['angle_error'][j]):.3f}°",
     ]

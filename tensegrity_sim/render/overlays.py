@@ -29,6 +29,7 @@ __all__ = [
     "SLACK_RGBA",
     "SLACK_TENSION",
     "TRACE_RGBA",
+    "Marks",
     "Panel",
     "Ribbons",
     "add_geom",
@@ -237,6 +238,26 @@ def style_cables(p: Panel, j: int) -> None:
         m.tendon_width[tid] = 0.5 * p.cable_width[k] if slack else p.cable_width[k]
 
 
+class Marks(NamedTuple):
+    """What one instant draws over the paths (``draw_overlays``).
+
+    Attributes:
+        om: O_m, the end-effector point (x, y) [m]: the trace's end and the tool axis' start.
+        phi: The platform angle [rad] (the tool axis' direction).
+        R0_ref: The reference tool distance [m] (the axis is drawn to R0* + ``AXIS_BEYOND``).
+        ref: The reference point x*(t) (x, y) [m], or None.
+        rcm: O_RCM (x, y) [m].
+        convention: The RCM convention (``paper`` or ``normal``).
+    """
+
+    om: tuple[float, float]
+    phi: float
+    R0_ref: float
+    ref: tuple[float, float] | None
+    rcm: tuple[float, float]
+    convention: str
+
+
 def draw_panel(p: Panel, i: int, j: int) -> np.ndarray:
     """Render states row i (timeseries row j) of the panel's run -> (h, w, 3) uint8."""
     set_replay_state(p.model, p.data, p.run.states[i])
@@ -246,50 +267,55 @@ def draw_panel(p: Panel, i: int, j: int) -> np.ndarray:
     if p.ribbons is None:
         p.ribbons = panel_ribbons(p)
     ref, trace = p.ribbons
-    draw_overlays(r.scene, p, ref, trace, p.run.series, j, p.cam_pos)
+    s = p.run.series
+    m = int(np.searchsorted(p.trace_t, s["t"][j], side="right"))  # trace points done
+    full = int(np.searchsorted(trace.segment, m - 1))  # the segments between them
+    ref_now = (s["x_ref"][j], s["y_ref"][j]) if "x_ref" in s and "y_ref" in s else None
+    path = p.run.scenario.path
+    marks = Marks((s["x"][j], s["y"][j]), s["phi"][j], s["R0_ref"][j], ref_now,
+                  tuple(path.rcm), path.convention)  # fmt: skip
+    draw_overlays(r.scene, ref, trace, full, p.trace_pts[max(m - 1, 0)], marks,
+                  width_scale(p), p.cam_pos)  # fmt: skip
     return r.render()
 
 
-def draw_overlays(scene, p: Panel, ref: Ribbons, trace: Ribbons, s, j: int, cam) -> None:
-    """Add the overlays of timeseries row j to a scene (a renderer's or a viewer's).
+def draw_overlays(
+    scene, ref: Ribbons, trace: Ribbons, full: int, last: np.ndarray, marks: Marks, px: float,
+    cam: np.ndarray,
+) -> None:  # fmt: skip
+    """Add the overlays of one instant to a scene (a renderer's, or a live viewer's).
 
     Args:
         scene: The ``MjvScene`` to add decor geoms to.
-        p: The panel (run, trace points and times, metres per pixel).
-        ref: The reference path's ribbons (``panel_ribbons``), facing cam.
-        trace: The whole trace's ribbons, facing cam: those of the trace up to row j's time
-            are drawn, then the last segment to the logged O_m of row j.
-        s: The time series: columns t, x, y, phi, R0_ref and, if present, x_ref, y_ref.
-        j: The row shown.
+        ref: The reference path's ribbons, facing cam.
+        trace: The trace's ribbons, facing cam; the first ``full`` are drawn, then one from
+            ``last`` (the last trace point drawn, moved towards the camera [m], (3,)) to O_m.
+        full: How many of the trace's ribbons are drawn.
+        last: See ``trace``.
+        marks: O_m, the tool axis, x*(t), the RCM.
+        px: Metres per overlay pixel (``width_scale``) [m].
         cam: The camera's position [m], (3,).
     """
     import mujoco
 
     from tensegrity_sim.path import tool_axis
 
-    px = width_scale(p)
     add_ribbons(scene, ref, REF_RGBA)
-    m = int(np.searchsorted(p.trace_t, s["t"][j], side="right"))  # trace points done
-    if m > 0:
-        full = int(np.searchsorted(trace.segment, m - 1))  # segments between done points
-        now = towards(cam, xz([s["x"][j]], [s["y"][j]]), SHIFT_TRACE)
-        last = ribbons(np.concatenate([p.trace_pts[m - 1 : m], now]), _TRACE_PX * px, cam)
-        if add_ribbons(scene, trace, TRACE_RGBA, full):
-            add_ribbons(scene, last, TRACE_RGBA)
+    om = np.asarray(marks.om, dtype=float)
+    now = towards(cam, xz([om[0]], [om[1]]), SHIFT_TRACE)
+    if add_ribbons(scene, trace, TRACE_RGBA, full):
+        seg = np.concatenate([np.reshape(last, (1, 3)), now])
+        add_ribbons(scene, ribbons(seg, _TRACE_PX * px, cam), TRACE_RGBA)
     # Reference point x*(t): a small dark sphere on the path.
-    if "x_ref" in s and "y_ref" in s:
-        ref_now = towards(cam, xz([s["x_ref"][j]], [s["y_ref"][j]]), _SHIFT_MARK)[0]
-        sphere = mujoco.mjtGeom.mjGEOM_SPHERE
-        add_geom(scene, sphere, REF_RGBA, ref_now, [_MARK_PX * px] * 3)
+    if marks.ref is not None:
+        ref_now = towards(cam, xz([marks.ref[0]], [marks.ref[1]]), _SHIFT_MARK)[0]
+        add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, REF_RGBA, ref_now, [_MARK_PX * px] * 3)
     # Tool axis from O_m towards (and a little past) the RCM.
-    om = np.array([s["x"][j], s["y"][j]])
-    axis = tool_axis(s["phi"][j], p.run.scenario.path.convention)
-    tip = om + (s["R0_ref"][j] + AXIS_BEYOND) * axis
+    tip = om + (marks.R0_ref + AXIS_BEYOND) * tool_axis(marks.phi, marks.convention)
     ends = towards(cam, xz([om[0], tip[0]], [om[1], tip[1]]), _SHIFT_AXIS)
     add_ribbons(scene, ribbons(ends, _AXIS_PX * px, cam), AXIS_RGBA)
     # RCM crosshair (the scene's red site marks the point itself).
-    rcm = p.run.scenario.path.rcm
-    c = towards(cam, xz([rcm[0]], [rcm[1]]), _SHIFT_MARK)[0]
+    c = towards(cam, xz([marks.rcm[0]], [marks.rcm[1]]), _SHIFT_MARK)[0]
     for d in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])):
         arm = _CROSS_PX * px * d
         add_ribbons(scene, ribbons(np.stack([c - arm, c + arm]), _RCM_PX * px, cam), RCM_RGBA)

@@ -29,7 +29,7 @@ from tensegrity_sim.render.replay import (
     set_replay_state,
 )
 
-__all__ = ["FIT", "make_panels"]
+__all__ = ["FIT", "hide_tool_stub", "make_panels"]
 
 _MAX_TRACE = 600  # most trace segments per panel (a 150 s run logs 37 500 rows)
 
@@ -50,6 +50,18 @@ _FIT_MARGIN = 0.06  # of the framed extent, each side
 _FIT_TOP = 0.22  # extra room above (of the extent) for the caption [-]
 
 
+def hide_tool_stub(model) -> None:
+    """Hide the model's tool stub (group 5 is not drawn by default).
+
+    The stub lies along the platform normal, the tool only in the ``normal`` convention; the
+    overlays draw the convention's tool axis instead.
+    """
+    for kind, name in (("GEOM", "tool"), ("SITE", "tool_tip")):
+        i = _name2id(model, kind, name)
+        if i >= 0:
+            getattr(model, f"{kind.lower()}_group")[i] = 5
+
+
 def _prepare_model(run: Run) -> tuple[Any, Any]:
     """The run's replay model and data (tool stub hidden), checked against states.npy."""
     import mujoco
@@ -60,12 +72,7 @@ def _prepare_model(run: Run) -> tuple[Any, Any]:
             f"{run.folder / 'states.npy'}: rows of {run.states.shape[1]} values; the model "
             f"needs 1 + nq = {1 + model.nq} (t, qpos): written by a different model version"
         )
-    # The model's tool stub is the platform normal: hide it (group 5 is not drawn by default),
-    # the convention's tool axis is drawn instead.
-    for kind, name in (("GEOM", "tool"), ("SITE", "tool_tip")):
-        i = _name2id(model, kind, name)
-        if i >= 0:
-            getattr(model, f"{kind.lower()}_group")[i] = 5
+    hide_tool_stub(model)
     data = mujoco.MjData(model)
     set_replay_state(model, data, run.states[0])
     return model, data

@@ -1,0 +1,252 @@
+"""A live view of a closed loop: MuJoCo's passive viewer, paced at real time (or x speed).
+
+``LiveViewer`` is a per-tick observer of ``loop.simulate`` (``on_tick``): after each tick it
+sleeps until the wall clock has caught up with simulated time / speed, and at most 60 times a
+second it shows the plant's state in the viewer window with the videos' overlays (reference
+path, trace, reference point, tool axis, RCM; slack cables grey) and a caption (time, control
+law, RCM errors). It draws a copy of the state into its own model (the scene around the robot,
+as the videos), so neither the window nor a mouse in it can change the run: the numbers are
+those of a run without the viewer.
+
+Without a display it fails at once (``ViewerError``), before anything is simulated.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import warnings
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from tensegrity_sim.render.captions import k_text, law_text
+from tensegrity_sim.render.overlays import (
+    SHIFT_REF,
+    SHIFT_TRACE,
+    SLACK_RGBA,
+    SLACK_TENSION,
+    Marks,
+    draw_overlays,
+    ribbons,
+    towards,
+    xz,
+)
+from tensegrity_sim.render.replay import RenderError
+
+if TYPE_CHECKING:
+    from tensegrity_sim.scenario import Scenario
+    from tensegrity_sim.tick import ClosedLoop, TickRecord
+
+__all__ = ["SYNC_RATE", "LiveViewer", "ViewerError", "display_problem"]
+
+SYNC_RATE = 60.0
+"""Most window updates per second of wall time [1/s]."""
+_REF_PX, _TRACE_PX = 5.0, 2.5  # widths as in the videos at 720 px [px]
+_MAX_LAG = 0.25  # behind the wall clock by more than this [s]: pace from here on
+_HOW = (
+    "run it on a desktop, under a virtual display (`xvfb-run -a tensegrity-sim run SCENARIO "
+    "--viewer`), or without --viewer (`tensegrity-sim render RUN_DIR` makes a video of the "
+    "run afterwards)"
+)
+
+
+class ViewerError(RenderError):
+    """The live viewer cannot open (no display, no GLFW); the message says what to do."""
+
+
+def display_problem() -> str | None:
+    """Why no viewer window can open in this process, or None when one can.
+
+    Checks the display variables (Linux and other X11/Wayland systems), that GLFW imports and
+    initialises, and that it can create a (hidden) window with an OpenGL context.
+    """
+    if sys.platform not in ("darwin", "win32") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return "no display: neither DISPLAY nor WAYLAND_DISPLAY is set"
+    try:
+        import glfw
+    except ImportError as e:
+        return f"glfw does not import ({e}); `pip install glfw`"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if not glfw.init():
+            why = str(caught[-1].message) if caught else "glfw.init() failed"
+            return f"GLFW cannot start: {why}"
+        glfw.window_hint(glfw.VISIBLE, glfw.FALSE)
+        window = glfw.create_window(16, 16, "probe", None, None)
+        if not window:
+            why = str(caught[-1].message) if caught else "no window"
+            return f"GLFW cannot open an OpenGL window: {why}"
+        glfw.destroy_window(window)
+        glfw.default_window_hints()
+    return None
+
+
+class LiveViewer:
+    """MuJoCo's passive viewer following a closed loop, paced at ``speed`` x real time.
+
+    Use as ``with LiveViewer(scenario) as v: simulate(scenario, on_tick=v)``. The window opens
+    on construction; closing it lets the run finish at full speed without it.
+
+    Args:
+        scenario: The scenario run (its robot, path, RCM and controller for the caption).
+        speed: Simulated seconds per second of wall time (1: real time). When the loop cannot
+            keep up it runs as fast as it can.
+
+    Raises:
+        ViewerError: at once, without a display or when GLFW cannot open a window.
+    """
+
+    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
+        if not (isinstance(speed, int | float) and math.isfinite(speed) and speed > 0):
+            raise ViewerError(f"--speed {speed!r}: allowed a finite playback speed > 0")
+        problem = display_problem()
+        if problem is not None:
+            raise ViewerError(f"--viewer needs a window: {problem}; {_HOW}")
+        import mujoco
+        import mujoco.viewer
+
+        from tensegrity_sim.path import pose_from_rcm
+        from tensegrity_sim.render.panels import hide_tool_stub
+        from tensegrity_sim.render.replay import replay_model
+
+        self.scenario, self.speed = scenario, float(speed)
+        self.model = replay_model(scenario)
+        hide_tool_stub(self.model)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._cables = (m.tendon("cable_c1").id, m.tendon("cable_c2").id)
+        self._cable_rgba = m.tendon_rgba[list(self._cables)].copy()
+        self._cable_width = m.tendon_width[list(self._cables)].copy()
+        path = scenario.path
+        rp = path.points(2e-3)
+        ref = pose_from_rcm(rp[:, 0], rp[:, 1], path.rcm, path.convention)
+        self._ref_xz = xz(ref[:, 0], ref[:, 1])
+        self._rcm = (float(path.rcm[0]), float(path.rcm[1]))
+        # Overlay widths as in a 720 px video from the front camera (metres per pixel in the
+        # RCM's plane), and the window's first view: the front camera, as a free camera.
+        mujoco.mj_forward(m, self.data)
+        front = m.camera("front").id
+        cam_pos = self.data.cam_xpos[front].copy()
+        forward = -self.data.cam_xmat[front].reshape(3, 3)[:, 2]
+        depth = float(np.dot(np.array([self._rcm[0], 0.0, self._rcm[1]]) - cam_pos, forward))
+        self.px = 2.0 * depth * math.tan(math.radians(float(m.cam_fovy[front])) / 2) / 720.0
+        self._trace: list[np.ndarray] = []  # O_m, in the x-z plane, ~3 px apart [m]
+        self._wall0: float | None = None
+        self._last_sync = -math.inf
+        self._closed_noted = False
+        try:
+            self.handle = mujoco.viewer.launch_passive(m, self.data, show_left_ui=False,
+                                                       show_right_ui=False)  # fmt: skip
+        except Exception as e:  # e.g. macOS without mjpython
+            raise ViewerError(f"--viewer: the viewer did not open: {e}; {_HOW}") from None
+        cam = self.handle.cam
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = cam_pos + depth * forward
+        cam.distance = depth
+        cam.azimuth, cam.elevation = 90.0, 0.0  # looking along +y, as the front camera
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the window."""
+        self.handle.close()
+
+    @property
+    def running(self) -> bool:
+        """Whether the window is open."""
+        return self.handle.is_running()
+
+    def __call__(self, loop: ClosedLoop, rec: TickRecord) -> None:
+        """After a tick: pace to the wall clock, and show the state at most ``SYNC_RATE``/s.
+
+        Reads the loop's plant and the tick's record only; changes neither.
+        """
+        if not self.running:
+            if not self._closed_noted:
+                self._closed_noted = True
+                print("viewer closed: the run goes on without it", file=sys.stderr)
+            return
+        r = rec.obs.reading
+        om = xz([r.pose[0]], [r.pose[1]])[0]
+        if not self._trace or np.linalg.norm(om - self._trace[-1]) >= 3.0 * self.px:
+            self._trace.append(om)
+        t = loop.plant.time  # the state shown: after the tick
+        now = time.perf_counter()
+        if self._wall0 is None or now - (self._wall0 + t / self.speed) > _MAX_LAG:
+            self._wall0 = now - t / self.speed  # start, or fell behind: pace from here
+        lead = self._wall0 + t / self.speed - now
+        if lead > 1e-3:
+            time.sleep(lead)
+            now += lead
+        if now - self._last_sync >= 1.0 / SYNC_RATE:
+            self._last_sync = now
+            self._show(loop, rec, t)
+
+    def _camera_position(self) -> np.ndarray:
+        import mujoco
+
+        cam = self.handle.cam
+        if cam.type == mujoco.mjtCamera.mjCAMERA_FIXED and cam.fixedcamid >= 0:
+            return self.data.cam_xpos[cam.fixedcamid].copy()
+        az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
+        forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az),
+                            math.sin(el)])  # fmt: skip
+        return np.asarray(cam.lookat) - cam.distance * forward
+
+    def _show(self, loop: ClosedLoop, rec: TickRecord, t: float) -> None:
+        import mujoco
+
+        from tensegrity_sim.metrics import rcm_errors
+
+        obs = rec.obs
+        pose, ref = obs.reading.pose, obs.ref
+        path = self.scenario.path
+        pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
+        e = rcm_errors(np.array([pose]), [ref.R0], [ref.phi], path.rcm, path.convention)
+        h = self.handle
+        with h.lock():
+            self.data.time = t
+            self.data.qpos[:] = loop.plant.data.qpos
+            mujoco.mj_forward(self.model, self.data)
+            for k, tid in enumerate(self._cables):
+                slack = pull[k] <= SLACK_TENSION
+                self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]
+                w = self._cable_width[k]
+                self.model.tendon_width[tid] = 0.5 * w if slack else w
+            cam = self._camera_position()
+            trace = towards(cam, np.array(self._trace), SHIFT_TRACE)
+            scn = h.user_scn
+            scn.ngeom = 0
+            marks = Marks((pose[0], pose[1]), pose[2], ref.R0, (ref.x[0], ref.x[1]), self._rcm,
+                          path.convention)  # fmt: skip
+            ref_rib = ribbons(towards(cam, self._ref_xz, SHIFT_REF), _REF_PX * self.px, cam)
+            trace_rib = ribbons(trace, _TRACE_PX * self.px, cam)
+            draw_overlays(scn, ref_rib, trace_rib, len(trace_rib.pos), trace[-1], marks,
+                          self.px, cam)  # fmt: skip
+        h.set_texts(self._caption(t, float(e.radius[0]), float(e.angle[0])))
+        h.sync()
+
+    def _caption(self, t: float, radius: float, angle: float) -> tuple[Any, ...]:
+        import mujoco
+
+        sc = self.scenario
+        speed = "real time" if self.speed == 1 else f"x{self.speed:g} real time"
+        labels = "\n".join((sc.name, "t", "law", "radius error", "angle error"))
+        values = "\n".join((
+            speed,
+            f"{t:.2f} s",
+            f"{law_text(sc)}, {k_text(sc)}",
+            f"{radius * 1e3:.3f} mm",
+            f"{math.degrees(angle):.3f} deg",
+        ))  # fmt: skip
+        return (mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT, labels,
+                values)  # fmt: skip
