@@ -16,6 +16,15 @@ may be given in the paper's units, converted once by ``controllers.units``)::
     [[compare.variant]] name, set = { "dotted.key" = value, ... }
     [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
 
+A file may start from another: ``extends = "base.toml"`` (path relative to the extending
+file; the base may extend a third, and so on). The extending file's values are merged into
+the base's: where both hold a table (``[rcm]``, ``[published.k0]``, an inline table), the
+tables merge key by key, recursively; any other value (a number, a string, an array, an array
+of tables such as ``[[path.waypoint]]`` or ``[[compare.variant]]``) replaces the base's as a
+whole. A missing base or a cycle is a ConfigError naming the chain of files. The resolved
+scenario (``Scenario.to_dict``, the run folder's ``scenario.toml``) holds no ``extends``, and
+its hash is that of the equivalent flat file.
+
 Every problem is a ConfigError naming the file, the dotted key, the value and what is allowed.
 """
 
@@ -538,18 +547,67 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any], where
     return out
 
 
+def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    """``top`` merged into ``base``: tables merge key by key, anything else replaces."""
+    out = copy.deepcopy(dict(base))
+    for k, v in top.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _resolve_extends(
+    path: Path, chain: tuple[Path, ...] = ()
+) -> tuple[dict[str, Any], tuple[Path, ...]]:
+    """The file's data with its ``extends`` chain resolved (no ``extends`` key left).
+
+    Args:
+        path: The scenario file.
+        chain: The files that extend this one, outermost first (for cycles and messages).
+
+    Returns:
+        The merged data, and every file of the chain (this one first, the last base last).
+    """
+    chain = (*chain, path)
+    data = tomlio.read_toml(path, "scenario")
+    base = data.pop("extends", None)
+    if base is None:
+        return data, chain
+    if not isinstance(base, str) or not base:
+        raise ConfigError(f"{path}: extends = {base!r}: allowed the name of a scenario file "
+                          "(a path relative to this file)")  # fmt: skip
+    base_path = path.parent / base
+    names = " -> ".join(str(p) for p in (*chain, base_path))
+    if base_path.resolve() in [p.resolve() for p in chain]:
+        raise ConfigError(f"{path}: extends = {base!r}: the files extend each other in a "
+                          f"cycle: {names}")  # fmt: skip
+    if not base_path.is_file():
+        raise ConfigError(f"{path}: extends = {base!r}: no such scenario file {base_path} "
+                          f"(chain: {names})")  # fmt: skip
+    base_data, files = _resolve_extends(base_path, chain)
+    return _merge(base_data, data), files
+
+
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """Read, override and validate a scenario file.
+    """Read (resolving ``extends``), override and validate a scenario file.
 
     Args:
         path: The TOML file.
         overrides: Dotted keys -> values (``--set``), applied before validation.
     """
     path = Path(path)
-    data = tomlio.read_toml(path, "scenario")
+    data, files = _resolve_extends(path)
     if overrides:
         data = apply_overrides(data, overrides, str(path))
-    return scenario_from_dict(data, str(path))
+    try:
+        return scenario_from_dict(data, str(path))
+    except ConfigError as e:
+        if len(files) == 1:
+            raise
+        chain = " -> ".join(str(f) for f in files)
+        raise ConfigError(f"{e} (the key may come from a base file: {chain})") from None
 
 
 def check_scenario(scenario: Scenario) -> None:

@@ -66,7 +66,7 @@ def test_overrides_change_the_hash_and_parse_toml_values():
 
 def _bad(tmp_path, text: str) -> str:
     f = tmp_path / "bad.toml"
-    f.write_text(PAPER.read_text() + "\n" + text)
+    f.write_text(load_scenario(PAPER).to_toml() + "\n" + text)  # flat: no extends to resolve
     with pytest.raises(ConfigError) as e:
         load_scenario(f)
     return str(e.value)
