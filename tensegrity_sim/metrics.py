@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -11,7 +11,13 @@ from controllers.costs import JointLimitCost
 from controllers.params import Params
 from tensegrity_sim.path import rcm_from_pose, tool_axis
 
-__all__ = ["RcmErrors", "rcm_errors", "summary_metrics"]
+if TYPE_CHECKING:
+    from tensegrity_sim.loop import RunLog
+    from tensegrity_sim.scenario import Scenario
+
+__all__ = ["RcmErrors", "log_metrics", "rcm_errors", "summary_metrics"]
+
+ACT = ("b1", "b2", "c1", "c2")
 
 
 class RcmErrors(NamedTuple):
@@ -58,6 +64,7 @@ def summary_metrics(
     rcm,
     convention: str,
     q: np.ndarray | None = None,
+    t: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
@@ -73,6 +80,9 @@ def summary_metrics(
         convention: RCM convention.
         q: Measured actuator lengths [m], shape (n, 4): adds the distance to the joint limits,
             the mean h_a (Eq. 15, p1 = p2 = 1) and the mean spring energy U1 + U2.
+        t: Times of the samples [s], shape (n,): adds when the actuators saturated, when the
+            distance to the joint limits was smallest (with ``q``) and the time integrals of
+            h_a and of U1 + U2 (trapezoidal rule, with ``q``).
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
     ranges = kinematics.spring_ranges(params)
@@ -87,6 +97,7 @@ def summary_metrics(
         "mean_axis_error_deg": float(np.degrees(np.mean(e.axis))),
         "max_axis_error_deg": float(np.degrees(np.max(e.axis))),
         "saturation_fraction": [float(v) for v in np.mean(saturated, axis=0)],
+        "saturation_any_fraction": float(np.mean(np.any(saturated, axis=1))),
         "min_cable_tension_N": float(np.min(cable_tension)),
         "spring_range_violations": {
             "fraction_below_l0": {n: float(v) for n, v in zip(names, below.mean(0), strict=True)},
@@ -96,9 +107,60 @@ def summary_metrics(
             "any_fraction": float(np.mean(np.any(below | above, axis=1))),
         },
     }
+    if t is not None:
+        t = np.asarray(t, dtype=float)
+        any_sat = np.any(saturated, axis=1)
+        out["saturation_t_range_s"] = (
+            [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
+        )
     if q is not None:
-        margin = np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q)
+        margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
+        ha = JointLimitCost(params).value(q)
+        U = statics.potential_energy(q, params)
         out["min_joint_margin_mm"] = float(np.min(margin) * 1e3)
-        out["mean_h_a"] = float(np.mean(JointLimitCost(params).value(q)))
-        out["mean_spring_energy_J"] = float(np.mean(statics.potential_energy(q, params)))
+        out["mean_h_a"] = float(np.mean(ha))
+        out["mean_spring_energy_J"] = float(np.mean(U))
+        if t is not None:
+            w = _trapezoid_weights(t)
+            out["t_min_joint_margin_s"] = float(t[int(np.argmin(margin))])
+            out["h_a_integral_s"] = float(np.sum(w * ha))
+            out["spring_energy_integral_Js"] = float(np.sum(w * U))
     return out
+
+
+def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """w_k with sum_k w_k f_k = the trapezoidal integral of f over t.
+
+    Args:
+        t: Sample times [s], shape (n,).
+
+    Returns:
+        Weights [s], shape (n,).
+    """
+    t = np.asarray(t, dtype=float)
+    w = np.zeros(len(t))
+    d = np.diff(t)
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    return w
+
+
+def log_metrics(scenario: Scenario, log: RunLog) -> dict[str, Any]:
+    """``summary_metrics`` of a closed-loop log (what a run folder's summary.json holds).
+
+    Args:
+        scenario: The scenario that was run.
+        log: ``loop.RunLog`` with at least one row.
+    """
+    from tensegrity_sim.loop import COLUMNS
+
+    col = {n: i for i, n in enumerate(COLUMNS)}
+    D = log.data
+    return summary_metrics(
+        D[:, 1:4], D[:, col["R0_ref"]], D[:, col["phi_ref"]],
+        D[:, [col[f"sat_{a}"] for a in ACT]],
+        D[:, [col["tension_c1"], col["tension_c2"]]],
+        D[:, [col[c] for c in COLUMNS if c.startswith("spring_")]], scenario.params,
+        scenario.path.rcm, scenario.path.convention,
+        q=D[:, [col[f"rho_{a}"] for a in ACT]], t=D[:, 0],
+    )  # fmt: skip

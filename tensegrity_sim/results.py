@@ -46,7 +46,7 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     """
     from tensegrity_sim import __version__
     from tensegrity_sim.loop import COLUMNS
-    from tensegrity_sim.metrics import summary_metrics
+    from tensegrity_sim.metrics import log_metrics
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -56,7 +56,6 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     np.save(buf, log.states, allow_pickle=False)
     atomic_write_bytes(out / "states.npy", buf.getvalue())
 
-    col = {n: i for i, n in enumerate(COLUMNS)}
     D = log.data
     sim_time = float(D[-1, 0]) if len(D) else 0.0
     summary: dict[str, Any] = {
@@ -75,14 +74,7 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         "scenario": scenario.to_dict(),
     }
     if len(D):
-        sat = D[:, [col[f"sat_{a}"] for a in ("b1", "b2", "c1", "c2")]]
-        springs = D[:, [col[c] for c in COLUMNS if c.startswith("spring_")]]
-        summary |= summary_metrics(
-            D[:, 1:4], D[:, col["R0_ref"]], D[:, col["phi_ref"]], sat,
-            D[:, [col["tension_c1"], col["tension_c2"]]], springs, scenario.params,
-            scenario.path.rcm, scenario.path.convention,
-            q=D[:, [col[f"rho_{a}"] for a in ("b1", "b2", "c1", "c2")]],
-        )  # fmt: skip
+        summary |= log_metrics(scenario, log)
     atomic_write_json(out / "summary.json", summary)
     return summary
 

@@ -1,12 +1,18 @@
 """The redundancy study (docs/redundancy-study.md): Eqs. 13/14, energy, global plan, SNS.
 
-Runs the real closed loop (``loop.simulate``: MuJoCo plant, 250 Hz control) on the paper's
-path in both RCM conventions, with every controller of ``controllers.redundancy.CONTROLLERS``,
-and reduces each run to the same figures: RCM errors, saturation, distance to the actuator
-limits, h_a and spring energy along the run, and (SNS) where the task had to be scaled.
+The study's cases are the variants of two scenario files, ``scenarios/redundancy_paper.toml``
+and ``scenarios/redundancy_normal.toml`` (the paper's path in both RCM conventions, every
+controller and setting as a ``[[compare.variant]]``). They run through the batch runner
+(``batch.run_points``: worker processes, resumable: a case whose run folder holds an ``ok``
+summary of the same scenario hash is not run again) into ``DIR/<path>/<case>/``, each exactly
+as ``tensegrity-sim run`` would, and ``DIR/<path>/`` gets the compare index and table
+(``summary.json``, ``summary.md``) as ``tensegrity-sim compare`` writes them.
 
-Every case is a scenario plus dotted-key overrides (``controller.law``, ``controller.margin``,
-``controller.cost``...), run by ``loop.simulate`` exactly as ``tensegrity-sim run`` would.
+The study's tables are then written from the run folders alone: every figure of a run is in
+its ``summary.json`` (``metrics.summary_metrics``), plus what only the study looks at: for a
+global plan, the run's largest distance from its plan (the plan recomputed from the folder's
+``scenario.toml``, the run from its ``timeseries.csv``); for SNS, where the task was scaled
+(the controller's report) and where no configuration of the workspace keeps the margin.
 
 Command: ``python -m tensegrity_sim.study [--out DIR] [--only NAME ...]`` prints one line per
 case and writes ``study.json`` (every figure) and ``study.md`` (the tables of
@@ -20,115 +26,183 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controllers import costs
+from controllers.errors import ConfigError, TensegrityError
+from tensegrity_sim.batch import (
+    BatchResult,
+    Point,
+    run_points,
+    summary_markdown,
+    variant_points,
+    write_batch_index,
+)
+from tensegrity_sim.results import read_summary, read_timeseries
 from tensegrity_sim.scenario import Scenario, load_scenario
+from tensegrity_sim.store import atomic_write_text
 
-__all__ = ["CASES", "case_scenario", "main", "markdown", "run_case", "run_metrics"]
+__all__ = [
+    "STUDY",
+    "case_figures",
+    "case_line",
+    "main",
+    "markdown",
+    "run_study",
+    "study",
+    "study_points",
+    "study_results",
+    "write_study",
+]
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "scenarios" / "paper_fig3.toml"
-NORMAL = ROOT / "scenarios" / "fig3_normal_tool.toml"
+STUDY = {
+    "paper": ROOT / "scenarios" / "redundancy_paper.toml",
+    "normal": ROOT / "scenarios" / "redundancy_normal.toml",
+}
+"""The study's scenario files by path tag; a case is named "<tag>/<variant>"."""
 ACT = ("b1", "b2", "c1", "c2")
 
 
-def run_metrics(scenario: Scenario, log: Any) -> dict[str, Any]:
-    """The study's figures of one run (mm, degrees, J, s), from the loop's log.
+def study_points(only: Sequence[str] | None = None) -> dict[str, tuple[Scenario, list[Point]]]:
+    """The study's cases as batch points, by path tag (validated before anything runs).
 
     Args:
-        scenario: The scenario that was run.
-        log: ``loop.RunLog`` (its controller report and plan summary are included).
+        only: Case names ("paper/eq13", ...) to keep; None keeps every case.
+
+    Raises:
+        ConfigError: for a name that is no case, listing the cases.
     """
-    from tensegrity_sim.loop import COLUMNS
-
-    col = {c: i for i, c in enumerate(COLUMNS)}
-    D = log.data
-    p = scenario.params
-    t = D[:, 0]
-    q = D[:, [col[f"rho_{a}"] for a in ACT]]
-    sat = D[:, [col[f"sat_{a}"] for a in ACT]] > 0
-    lo, hi = np.asarray(p.q_min), np.asarray(p.q_max)
-    margin = np.min(np.minimum(q - lo, hi - q), axis=1)
-    ha = costs.JointLimitCost(p, scenario.controller.p1, scenario.controller.p2).value(q)
-    U = costs.SpringEnergyCost(p).value(q)
-    w = np.zeros(len(t))
-    d = np.diff(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
-    rad, ang = D[:, col["radius_error"]], D[:, col["angle_error"]]
-    axis = D[:, col["axis_error"]]
-    ten = D[:, [col["tension_c1"], col["tension_c2"]]]
-    any_sat = sat.any(axis=1)
-    out: dict[str, Any] = {
-        "status": log.status,
-        "error": log.error,
-        "sim_time_s": float(t[-1]) if len(t) else 0.0,
-        "wall_time_s": log.wall_time,
-        "mean_radius_error_mm": float(rad.mean() * 1e3),
-        "max_radius_error_mm": float(rad.max() * 1e3),
-        "mean_angle_error_deg": float(np.degrees(ang.mean())),
-        "max_angle_error_deg": float(np.degrees(ang.max())),
-        "mean_axis_error_deg": float(np.degrees(axis.mean())),
-        "max_axis_error_deg": float(np.degrees(axis.max())),
-        "saturation_fraction": [float(v) for v in sat.mean(axis=0)],
-        "saturation_any_fraction": float(any_sat.mean()),
-        "saturation_t_range_s": [float(t[any_sat].min()), float(t[any_sat].max())]
-        if any_sat.any()
-        else None,
-        "min_joint_margin_mm": float(margin.min() * 1e3),
-        "t_min_joint_margin_s": float(t[int(np.argmin(margin))]),
-        "h_a_integral": float(np.sum(w * ha)),
-        "mean_h_a": float(np.sum(w * ha) / (t[-1] - t[0])),
-        "mean_spring_energy_J": float(np.sum(w * U) / (t[-1] - t[0])),
-        "spring_energy_integral_Js": float(np.sum(w * U)),
-        "min_cable_tension_N": float(ten.min()),
-        "q0_mm": [float(v * 1e3) for v in log.q0],
-    }
-    if log.controller_report is not None:
-        out["controller_report"] = log.controller_report
-    if log.plan is not None:
-        out["plan"] = log.plan
-    return out
+    out = {}
+    for tag, file in STUDY.items():
+        base = load_scenario(file)
+        out[tag] = (base, variant_points(base))
+    names = [f"{tag}/{p.name}" for tag, (_, pts) in out.items() for p in pts]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise ConfigError(f"--only {unknown[0]}: no such case; cases: {', '.join(names)}")
+    if only is not None:
+        keep = set(only)
+        out = {tag: (base, [p for p in pts if f"{tag}/{p.name}" in keep])
+               for tag, (base, pts) in out.items()}  # fmt: skip
+    return {tag: v for tag, v in out.items() if v[1]}
 
 
-def case_scenario(case: dict[str, Any]) -> Scenario:
-    """The scenario of a case: its file with the case's overrides (law, margin, cost, ...)."""
-    over = dict(case.get("set", {}))
-    if "law" in case:
-        over["controller.law"] = case["law"]
-    for key in ("margin", "cost", "k_q"):
-        if key in case:
-            over[f"controller.{key}"] = case[key]
-    return load_scenario(case["scenario"], over)
+def run_study(
+    out: str | Path,
+    only: Sequence[str] | None = None,
+    *,
+    jobs: int | None = None,
+    on_event: Callable[[str, str, dict[str, Any] | None], None] | None = None,
+) -> dict[str, BatchResult]:
+    """Run the study's cases not already done into ``out/<tag>/<case>/`` (batch runner).
+
+    Each path's folder also gets the compare index and table (summary.json, summary.md).
+
+    Args:
+        out: The study folder.
+        only: Case names to run (default: every case).
+        jobs: Worker processes (default: one per core).
+        on_event: Called with (event, case name "<tag>/<variant>", summary) for "skip",
+            "done" and "error" (``batch.run_points``).
+
+    Returns:
+        The batch result of each path tag.
+    """
+    results = {}
+    for tag, (base, points) in study_points(only).items():
+        folder = Path(out) / tag
+        emit = None if on_event is None else (
+            lambda event, name, s, tag=tag: on_event(event, f"{tag}/{name}", s)
+        )  # fmt: skip
+        result = run_points(points, folder, jobs=jobs, on_event=emit)
+        index = write_batch_index(folder, "compare", base, points, result)
+        atomic_write_text(folder / "summary.md", summary_markdown(index))
+        results[tag] = result
+    return results
 
 
-def run_case(case: dict[str, Any]) -> dict[str, Any]:
-    """Run one case of ``CASES`` through ``loop.simulate`` and reduce it to its figures."""
-    from tensegrity_sim.loop import COLUMNS, simulate
+def case_figures(run_dir: str | Path) -> dict[str, Any]:
+    """The study's figures of one case, from its run folder (mm, degrees, J, s).
 
-    s = case_scenario(case)
-    t0 = time.perf_counter()
-    log = simulate(s, progress=False)
-    m = run_metrics(s, log) | {"wall_time_total_s": time.perf_counter() - t0}
+    Args:
+        run_dir: The case's run folder (summary.json, scenario.toml, timeseries.csv).
+
+    Returns:
+        The run's summary (without the resolved scenario, which is in scenario.toml) plus,
+        for ``global_plan``, the plan's wall time and the run's largest distance from the plan,
+        and for ``sns``, where the task was scaled and where the margin cannot be kept.
+    """
+    run_dir = Path(run_dir)
+    m = {k: v for k, v in read_summary(run_dir).items() if k != "scenario"}
+    s = load_scenario(run_dir / "scenario.toml")
     if s.controller.law == "global_plan":  # distance of the run from its plan
         from tensegrity_sim.plan import plan_scenario
 
         t1 = time.perf_counter()
         plan = plan_scenario(s)
         m["plan"] = dict(m.get("plan") or {}) | {"wall_time_s": time.perf_counter() - t1}
-        col = {c: i for i, c in enumerate(COLUMNS)}
-        qr = log.data[:, [col[f"rho_{a}"] for a in ACT]]
-        qp = np.stack([np.interp(log.data[:, 0], plan.t, plan.q[:, i]) for i in range(4)], 1)
+        ts = read_timeseries(run_dir / "timeseries.csv")
+        qr = np.stack([ts[f"rho_{a}"] for a in ACT], 1)
+        qp = np.stack([np.interp(ts["t"], plan.t, plan.q[:, i]) for i in range(4)], 1)
         m["max_plan_deviation_mm"] = float(np.abs(qr - qp).max() * 1e3)
     if s.controller.law == "sns":
-        iv = (log.controller_report or {}).get("infeasible_intervals_s", [])
+        iv = (m.get("controller_report") or {}).get("infeasible_intervals_s", [])
         m["infeasible_where"] = _merged_intervals(s, iv)
         m["geometric_infeasible_where"] = _geometric_intervals(s, s.controller.margin)
     return m
+
+
+def study_results(out: str | Path, only: Sequence[str] | None = None) -> dict[str, Any]:
+    """Every case's figures from the study folder, by case name (in the study's order).
+
+    A case without a finished run folder is left out (``run_study`` reports it missing).
+    """
+    results: dict[str, Any] = {}
+    for tag, (_, points) in study_points(only).items():
+        for p in points:
+            d = Path(out) / tag / p.name
+            try:
+                figures = case_figures(d)
+            except TensegrityError:  # no summary: the run did not finish
+                continue
+            file = STUDY[tag]
+            file = file.relative_to(ROOT) if file.is_relative_to(ROOT) else file
+            case = {"scenario": str(file), "variant": p.name, "set": dict(p.overrides),
+                    "run_dir": str(d)}  # fmt: skip
+            results[f"{tag}/{p.name}"] = {"case": case} | figures
+    return results
+
+
+def _mean_energy(r: dict[str, Any]) -> float:
+    """Time average of U1 + U2 over a run [J]: its integral over the run's time (runs start at
+    t = 0). The study's tables show this one; summary.json's ``mean_spring_energy_J`` is the
+    mean over the control ticks (it differs by the trapezoid's end weights, < 1e-3 J here)."""
+    return r["spring_energy_integral_Js"] / r["sim_time_s"]
+
+
+def case_line(name: str, r: dict[str, Any]) -> str:
+    """One line of a case's figures (what the study prints per case)."""
+    if "mean_radius_error_mm" not in r:
+        return f"{name:28s} {r.get('status')!s:6s} {r.get('error') or ''}"
+    sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
+    rep = r.get("controller_report") or {}
+    inf = (
+        f"  infeasible {rep['infeasible_ticks']} ticks (min scale {rep['min_scale']:.3f})"
+        if "infeasible_ticks" in rep
+        else ""
+    )
+    return (
+        f"{name:28s} {r['status']:6s} radius {r['mean_radius_error_mm']:.3f}/"
+        f"{r['max_radius_error_mm']:.3f} mm  angle {r['mean_angle_error_deg']:.4f}/"
+        f"{r['max_angle_error_deg']:.3f} deg  axis {r['mean_axis_error_deg']:.3f}/"
+        f"{r['max_axis_error_deg']:.3f} deg  sat [{sat}] %  margin "
+        f"{r['min_joint_margin_mm']:.2f} mm  h_a int {r['h_a_integral_s']:.2f}  U "
+        f"{_mean_energy(r):.3f} J{inf}"
+    )
 
 
 def _where(s: Scenario, t: float) -> str:
@@ -167,73 +241,6 @@ def _geometric_intervals(s: Scenario, margin: float) -> list[dict[str, Any]]:
     return out
 
 
-K_ENERGY_PAPER = (0.1, 1.0, 10.0, 100.0, 300.0)
-"""k for h = U1 + U2 in the paper's units [mm/(N s)] (``units.k_from_paper``: x 1e-3 -> SI).
-300 gives the null-space time constant of the paper's k = 1e6 with h_a (about 23 ms): along
-the self-motion manifold U'' ~ 140 N/m against h_a'' ~ 44 1/m^2."""
-
-K_SNS_ENERGY_PAPER = 10.0  # [mm/(N s)]: SNS with U1 + U2 (results do not change above ~10)
-INFEASIBLE_MARGINS = {"paper": (9e-3, 10e-3), "normal": (5e-3, 6e-3)}  # [m], around the
-# best margin the workspace allows on each path (9.4 mm and 5.3 mm): feasible, infeasible
-
-
-def _cases() -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {}
-    for tag, scen in (("paper", PAPER), ("normal", NORMAL)):
-        ff = {"controller.feedforward": True}
-        energy = {"controller.cost": "spring_energy"}
-        out[f"{tag}/eq13"] = {"scenario": scen, "set": {"controller.k": 0.0}}
-        out[f"{tag}/eq14_h_a"] = {"scenario": scen, "set": {}}
-        out[f"{tag}/eq14_h_a_ff"] = {"scenario": scen, "set": ff}
-        for k in K_ENERGY_PAPER:
-            out[f"{tag}/eq14_energy_k{k:g}"] = {
-                "scenario": scen,
-                "set": energy | {"controller.k": k},
-            }
-        out[f"{tag}/sns_h_a"] = {"scenario": scen, "law": "sns", "margin": 1e-3}
-        out[f"{tag}/sns_h_a_ff"] = {"scenario": scen, "law": "sns", "margin": 1e-3, "set": ff}
-        out[f"{tag}/sns_energy_k{K_SNS_ENERGY_PAPER:g}"] = {
-            "scenario": scen,
-            "law": "sns",
-            "margin": 1e-3,
-            "set": energy | {"controller.k": K_SNS_ENERGY_PAPER},
-        }
-        for m in INFEASIBLE_MARGINS[tag]:
-            out[f"{tag}/sns_h_a_margin{m * 1e3:g}"] = {"scenario": scen, "law": "sns", "margin": m}
-        m = INFEASIBLE_MARGINS[tag][1]  # the infeasible one, without the lag of Eq. 13's P
-        out[f"{tag}/sns_h_a_margin{m * 1e3:g}_ff"] = {
-            "scenario": scen,
-            "law": "sns",
-            "margin": m,
-            "set": ff,
-        }
-        out[f"{tag}/plan_h_a"] = {"scenario": scen, "law": "global_plan", "margin": 0.0}
-        out[f"{tag}/plan_h_a_margin2"] = {"scenario": scen, "law": "global_plan", "margin": 2e-3}
-        out[f"{tag}/plan_h_a_margin2_ff"] = {
-            "scenario": scen,
-            "law": "global_plan",
-            "margin": 2e-3,
-            "set": ff,
-        }
-        out[f"{tag}/plan_distance"] = {
-            "scenario": scen,
-            "law": "global_plan",
-            "cost": "distance_to_limits",
-            "margin": 0.0,
-        }
-        out[f"{tag}/plan_energy_margin2"] = {
-            "scenario": scen,
-            "law": "global_plan",
-            "cost": "spring_energy",
-            "margin": 2e-3,
-        }
-    return out
-
-
-CASES: dict[str, dict[str, Any]] = _cases()
-"""Every case of the study by name ("<path>/<controller>")."""
-
-
 def _jsonable(o: Any) -> Any:
     if isinstance(o, dict):
         return {k: _jsonable(v) for k, v in o.items()}
@@ -262,7 +269,7 @@ def markdown(results: dict[str, Any]) -> str:
             if not name.startswith(tag + "/"):
                 continue
             sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
-            rep = r.get("controller_report", {})
+            rep = r.get("controller_report") or {}
             scaled = (
                 f"{rep['infeasible_ticks']}, {rep['min_scale']:.3f}"
                 if "infeasible_ticks" in rep
@@ -272,8 +279,8 @@ def markdown(results: dict[str, Any]) -> str:
                 f"| {name.split('/', 1)[1]} | {r['mean_radius_error_mm']:.3f} / "
                 f"{r['max_radius_error_mm']:.3f} | {r['mean_angle_error_deg']:.4f} / "
                 f"{r['max_angle_error_deg']:.3f} | {r['mean_axis_error_deg']:.3f} | {sat} | "
-                f"{r['min_joint_margin_mm']:.2f} | {r['h_a_integral']:.3f} | "
-                f"{r['mean_spring_energy_J']:.3f} | {r['min_cable_tension_N']:.2f} | {scaled} |"
+                f"{r['min_joint_margin_mm']:.2f} | {r['h_a_integral_s']:.3f} | "
+                f"{_mean_energy(r):.3f} | {r['min_cable_tension_N']:.2f} | {scaled} |"
             )
         lines.append("")
     lines += [
@@ -319,40 +326,51 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_study(out: str | Path, results: dict[str, Any]) -> tuple[Path, Path]:
+    """Write ``out/study.json`` (every figure) and ``out/study.md`` (the tables)."""
+    out = Path(out)
+    atomic_write_text(out / "study.json", json.dumps(_jsonable(results), indent=2) + "\n")
+    atomic_write_text(out / "study.md", markdown(results))
+    return out / "study.json", out / "study.md"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the study's cases, print one line per case and write study.json."""
+    """Run the study's cases (resuming), print one line per case and write study.json/md."""
     ap = argparse.ArgumentParser(prog="python -m tensegrity_sim.study", description=__doc__)
     ap.add_argument("--out", default="results/redundancy-study", help="output folder")
     ap.add_argument("--only", nargs="*", help="case names (default: all)")
     args = ap.parse_args(argv)
-    names = args.only or list(CASES)
-    results: dict[str, Any] = {}
-    for name in names:
-        r = run_case(CASES[name])
-        results[name] = {"case": CASES[name]} | r
-        sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
-        rep = r.get("controller_report", {})
-        inf = (
-            f"  infeasible {rep['infeasible_ticks']} ticks (min scale {rep['min_scale']:.3f})"
-            if "infeasible_ticks" in rep
-            else ""
-        )
-        print(
-            f"{name:28s} {r['status']:6s} radius {r['mean_radius_error_mm']:.3f}/"
-            f"{r['max_radius_error_mm']:.3f} mm  angle {r['mean_angle_error_deg']:.4f}/"
-            f"{r['max_angle_error_deg']:.3f} deg  axis {r['mean_axis_error_deg']:.3f}/"
-            f"{r['max_axis_error_deg']:.3f} deg  sat [{sat}] %  margin "
-            f"{r['min_joint_margin_mm']:.2f} mm  h_a int {r['h_a_integral']:.2f}  U "
-            f"{r['mean_spring_energy_J']:.3f} J{inf}",
-            flush=True,
-        )
-    out = Path(args.out)
-    from tensegrity_sim.store import atomic_write_text
+    return study(args.out, args.only)
 
-    atomic_write_text(out / "study.json", json.dumps(_jsonable(results), indent=2) + "\n")
-    atomic_write_text(out / "study.md", markdown(results))
-    print(f"wrote {out / 'study.json'} and {out / 'study.md'}")
-    return 0
+
+def study(out: str | Path, only: Sequence[str] | None = None, jobs: int | None = None) -> int:
+    """The study's command: run what is missing (printing each case as it finishes), then
+    write study.json and study.md from the run folders.
+
+    Args:
+        out: The study folder (rerunning into it redoes only what is missing or changed).
+        only: Case names to run and tabulate (default: every case).
+        jobs: Worker processes (default: one per core).
+
+    Returns:
+        The exit status: 0 when every case finished ``ok``, 1 otherwise.
+    """
+
+    def on_event(event: str, name: str, s: dict[str, Any] | None) -> None:
+        if event == "error":
+            print(f"{name:28s} ERROR {s['error'] if s else ''}", flush=True)
+        else:  # "done", or "skip": already done (same scenario hash), kept
+            print(case_line(name, s or {}) + ("  (kept)" if event == "skip" else ""), flush=True)
+
+    batches = run_study(out, only, jobs=jobs, on_event=on_event)
+    results = study_results(out, only)
+    json_path, md_path = write_study(out, results)
+    print(f"wrote {json_path} and {md_path}")
+    incomplete = [f"{tag}/{n}" for tag, b in batches.items() for n in [*b.missing, *b.errors]]
+    if incomplete:
+        print(f"not finished (rerun the same command to do only these): {', '.join(incomplete)}")
+    ok = all(r.get("status") == "ok" for r in results.values())
+    return 0 if ok and not incomplete else 1
 
 
 if __name__ == "__main__":

@@ -298,12 +298,13 @@ def test_sns_closed_loop_with_the_plant_on_the_normal_path():
     saturates and keeps the errors of Eq. 14 on the paper path (mean radius < 0.31 mm, max
     < 2.6 mm), where Eq. 14 itself saturates the bars."""
     from tensegrity_sim.loop import simulate
-    from tensegrity_sim.study import run_metrics
+    from tensegrity_sim.metrics import log_metrics
 
     s = load_scenario(NORMAL, {"controller.law": "sns", "controller.margin": 1e-3})
-    m = run_metrics(s, simulate(s, progress=False))
-    assert m["saturation_any_fraction"] == 0.0 and m["controller_report"]["infeasible_ticks"] == 0
+    log = simulate(s, progress=False)
+    m = log_metrics(s, log)
+    assert m["saturation_any_fraction"] == 0.0 and log.controller_report["infeasible_ticks"] == 0
     assert m["mean_radius_error_mm"] < 0.31 and m["max_radius_error_mm"] < 2.6
     s14 = load_scenario(NORMAL)  # Eq. 14, the scenario as written
-    m14 = run_metrics(s14, simulate(s14, progress=False))
+    m14 = log_metrics(s14, simulate(s14, progress=False))
     assert m14["saturation_any_fraction"] > 0.1 and m14["max_radius_error_mm"] > 3.5

@@ -374,11 +374,11 @@ def test_global_plan_full_normal_path_in_loop_simulate():
     2 mm plan margin): no saturation, min joint margin > 0.5 mm, and the RCM errors of Eq. 14
     on the paper path (mean radius error < 0.31 mm, max < 2.6 mm)."""
     from tensegrity_sim.loop import simulate
-    from tensegrity_sim.study import run_metrics
+    from tensegrity_sim.metrics import log_metrics
 
     s = load_scenario(NORMAL, {"controller.law": "global_plan", "controller.margin": 2e-3})
     log = simulate(s, progress=False)
-    m = run_metrics(s, log)
+    m = log_metrics(s, log)
     assert log.status == "ok" and m["saturation_any_fraction"] == 0.0
     assert m["min_joint_margin_mm"] > 0.5
     assert m["mean_radius_error_mm"] < 0.31 and m["max_radius_error_mm"] < 2.6
