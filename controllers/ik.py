@@ -3,8 +3,8 @@
 The manipulator has 4 actuators for a 3-DOF pose, so the configurations reaching one pose x*
 form a 1-D curve, the self-motion manifold {q : forward(q) = x*}. ``self_motion_optimum``
 finds the admissible point of that curve where a secondary objective h (``controllers.costs``)
-is smallest, e.g. the h_a-optimal initial configuration at the start of the path (NOTES
-Section 2, "Initial configuration").
+is smallest, e.g. the h_a-optimal initial configuration at the start of the path (the paper
+does not state its initial configuration; docs/paper-notes.md, "Reproduction of Fig. 3").
 
 Method, all in Python floats on the closed-form model:
 

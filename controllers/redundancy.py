@@ -8,7 +8,7 @@ Linear algebra of a full-row-rank 3x4 Jacobian in closed form, and the two contr
   so that I - J^+ J = n n^T. Both have a pure-Python-float twin (``*_fast``) on the flat
   row-major 12 entries of J; the equations are written once and evaluated on floats or arrays.
 * ``PseudoInverseController`` (Eq. 13) and ``GradientProjectionController`` (Eq. 14), read as
-  (NOTES Section 2; P = -diag(gains) is 3x3 and acts on the task error):
+  (docs/paper-notes.md (c), (d); P = -diag(gains) is 3x3 and acts on the task error):
 
       qdot = J^+(q) [P (x - x*) + xdot*] - k (I - J^+(q) J(q)) grad h(q)^T,
 

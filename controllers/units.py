@@ -1,4 +1,4 @@
-"""The paper's units, converted to SI once (Section 3, Table 1; NOTES Section 2).
+"""The paper's units, converted to SI once (Section 3, Table 1; docs/paper-notes.md (h)).
 
 Everything in code is SI: lengths [m], angles [rad], forces [N], energies [J]. The paper works
 in millimetres and degrees (Table 1: mm, N/mm), and its control settings only make sense in
@@ -7,7 +7,7 @@ those units. This module is the one place where they are converted.
 **Gains P = -diag(2, 2, 0.1).** Eq. 13 reads qdot = J^+ P (x - x*), with J in the paper's
 units: the position rows in [mm/mm] and the angle row in [rad/mm] (Eqs. 7-10 give phi in
 radians). The published angle errors (0.22 deg / 0.19 deg) are reproduced only when the task
-error is fed in [mm] for positions and in [deg] for phi (NOTES Section 2). Then
+error is fed in [mm] for positions and in [deg] for phi (docs/paper-notes.md (h)). Then
 
 * position rows: xdot [mm/s] = -g [1/s] * e [mm], i.e. xdot [m/s] = -g * e [m]: g_SI = g;
 * angle row: the commanded phidot, in the [rad/s] of J's angle row, is -g * e_deg =

@@ -376,7 +376,7 @@ def _comments(p: Params, o: ModelOptions) -> dict[tuple[str, str | None], str]:
         ("option", None): (
             f" timestep {dt:g} s: kp and the tendon springs/dampers between light nodes are "
             "integrated explicitly; 1 ms oscillated for ever in some configurations, 0.5 ms "
-            "settles (shared/NOTES.md s.3). implicitfast: joint damping implicit. "
+            "settles (measured by settling the plant). implicitfast: joint damping implicit. "
         ),
         ("flag", None): " contacts off: the bars of a Snelson cross cross each other ",
         ("connect", "close_a2"): (

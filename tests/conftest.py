@@ -74,7 +74,7 @@ def circle_intersection(P, r1: float, Q, r2: float) -> np.ndarray:
 
 
 def independent_nodes(q, params: Params) -> dict[str, np.ndarray]:
-    """Node positions of one configuration from first principles (paper Section 2, NOTES §1).
+    """Node positions of one configuration from first principles (paper Section 2).
 
     Bar cross: A1 = (-s/2, 0), B1 = (s/2, 0) with s from Eq. 1; A2 is where the side A1A2 = s
     meets the bar B1A2 = rho_b2, B2 where the bar A1B2 = rho_b1 meets the side B1B2 = s.

@@ -35,7 +35,7 @@ def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
 
 
 def rcm_pose(R0: float, phi_deg: float, convention: str = "paper") -> np.ndarray:
-    """Pose on the RCM arc (NOTES Section 2): O_m = O_RCM - R0 (+-sin phi, cos phi)."""
+    """Pose on the RCM arc (tensegrity_sim.path): O_m = O_RCM - R0 (+-sin phi, cos phi)."""
     phi = math.radians(phi_deg)
     sx = math.sin(phi) if convention == "paper" else -math.sin(phi)
     return np.array([O_RCM[0] - R0 * sx, O_RCM[1] - R0 * math.cos(phi), phi])
@@ -198,7 +198,7 @@ def test_optimum_on_an_active_limit(x_target):
 
 @pytest.mark.parametrize("phi_deg", [-20.0, 20.0])
 def test_normal_convention_needs_a_bar_at_its_limit(phi_deg):
-    """NOTES §2: 'normal' tool axis, R0 235 mm, phi +-20 deg: h_a optimum has a bar at 200 mm."""
+    """'normal' tool axis, R0 235 mm, phi +-20 deg: the h_a optimum has a bar at 200 mm."""
     x_target = rcm_pose(0.235, phi_deg, convention="normal")
     q = self_motion_optimum(x_target, P, JointLimitCost(P))
     assert_on_manifold(q, x_target, P)
