@@ -100,7 +100,8 @@ def run_study(
 ) -> dict[str, BatchResult]:
     """Run the study's cases not already done into ``out/<tag>/<case>/`` (batch runner).
 
-    Each path's folder also gets the compare index and table (summary.json, summary.md).
+    When every case of a path is run, its folder also gets the compare index and table
+    (summary.json, summary.md), as ``tensegrity-sim compare`` writes them.
 
     Args:
         out: The study folder.
@@ -112,6 +113,7 @@ def run_study(
     Returns:
         The batch result of each path tag.
     """
+    every = {tag: len(points) for tag, (_, points) in study_points().items()}
     results = {}
     for tag, (base, points) in study_points(only).items():
         folder = Path(out) / tag
@@ -119,8 +121,9 @@ def run_study(
             lambda event, name, s, tag=tag: on_event(event, f"{tag}/{name}", s)
         )  # fmt: skip
         result = run_points(points, folder, jobs=jobs, on_event=emit)
-        index = write_batch_index(folder, "compare", base, points, result)
-        atomic_write_text(folder / "summary.md", summary_markdown(index))
+        if len(points) == every[tag]:  # a partial index would hide the other cases
+            index = write_batch_index(folder, "compare", base, points, result)
+            atomic_write_text(folder / "summary.md", summary_markdown(index))
         results[tag] = result
     return results
 

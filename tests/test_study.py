@@ -87,6 +87,11 @@ def test_study_runs_its_cases_in_the_batch_runner_resumes_and_tabulates(tmp_path
         "skip"
     }
 
+    md_all = (out / "paper" / "summary.md").read_text()
+    one = study.run_study(out, ["paper/eq13"], jobs=1)  # a subset keeps the full index
+    assert one["paper"].skipped == ["eq13"] and (out / "paper" / "summary.md").read_text() == md_all
+    assert list(study.study_results(out, ["paper/eq13"])) == ["paper/eq13"]
+
     results = study.study_results(out)
     assert list(results) == ["paper/eq13", "paper/sns_h_a", "paper/plan_h_a"]
     run = out / "paper" / "eq13"
