@@ -32,6 +32,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="instead: a sweep of --points points on --jobs workers vs one run",
     )
     p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
+    p.add_argument(
+        "--render",
+        metavar="COMPARE_DIR",
+        help="instead: a compare folder's default video with one process and with one per "
+        "core, against bare mujoco.Renderer frames of the same size",
+    )
     add_jobs(p)
     p.set_defaults(func=run)
     return p
@@ -44,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     from tensegrity_sim.bench import bench_closed_loop, bench_throughput
 
+    if args.render:
+        return _render(args.render)
     scenario = load_scenario_arg(args)
     if args.throughput:
         jobs = args.jobs or os.cpu_count() or 1
@@ -79,4 +87,20 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.5)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+    return 0
+
+
+def _render(compare_dir: str) -> int:
+    from tensegrity_sim.render.bench import bench_render
+
+    b = bench_render(compare_dir, progress=True)
+    w, h = b.frame_size
+    print(f"render --compare {compare_dir}: default video {b.frames} frames of {w}x{h} "
+          f"(x{b.speed:g}, {b.video_seconds:.1f} s)")  # fmt: skip
+    pw, ph = b.panel_size
+    print(f"  bare mujoco.Renderer {w}x{h}: {b.bare_fps:6.2f} frames/s; at one panel's "
+          f"{pw}x{ph}: {b.bare_panel_fps:.2f} frames/s")  # fmt: skip
+    for label, wall, cpu in (("1 process", b.one_process, b.one_process_cpu),
+                             (f"{b.workers} processes", b.default, b.default_cpu)):  # fmt: skip
+        print(f"  {label:12s} {wall:7.1f} s  ({b.frames / wall:5.2f} frames/s, CPU {cpu:.1f} s)")
     return 0
