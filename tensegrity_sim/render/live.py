@@ -9,6 +9,8 @@ as the videos), so neither the window nor a mouse in it can change the run: the 
 those of a run without the viewer.
 
 Without a display it fails at once (``ViewerError``), before anything is simulated.
+``LiveScene`` (the copy of the state, the trace, the overlays) also serves ``OffscreenView``,
+the RGB frames of an environment's ``render()``.
 """
 
 from __future__ import annotations
@@ -40,7 +42,14 @@ if TYPE_CHECKING:
     from tensegrity_sim.scenario import Scenario
     from tensegrity_sim.tick import ClosedLoop, TickRecord
 
-__all__ = ["SYNC_RATE", "LiveViewer", "ViewerError", "display_problem"]
+__all__ = [
+    "SYNC_RATE",
+    "LiveScene",
+    "LiveViewer",
+    "OffscreenView",
+    "ViewerError",
+    "display_problem",
+]
 
 SYNC_RATE = 60.0
 """Most window updates per second of wall time [1/s]."""
@@ -86,6 +95,112 @@ def display_problem() -> str | None:
     return None
 
 
+class LiveScene:
+    """The scene around a scenario's robot, following a running closed loop.
+
+    Holds a copy of the plant's state in its own model (the videos' scene: floor, lights, RCM
+    site, cameras; the tool stub hidden), the trace of O_m so far, and draws the videos'
+    overlays into any ``MjvScene`` (a viewer's ``user_scn``, a renderer's scene).
+
+    Args:
+        scenario: Its robot, path and RCM.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        import mujoco
+
+        from tensegrity_sim.path import pose_from_rcm
+        from tensegrity_sim.render.panels import hide_tool_stub
+        from tensegrity_sim.render.replay import replay_model
+
+        self.scenario = scenario
+        self.model = m = replay_model(scenario)
+        hide_tool_stub(m)
+        self.data = mujoco.MjData(m)
+        self._cables = (m.tendon("cable_c1").id, m.tendon("cable_c2").id)
+        self._cable_rgba = m.tendon_rgba[list(self._cables)].copy()
+        self._cable_width = m.tendon_width[list(self._cables)].copy()
+        path = scenario.path
+        rp = path.points(2e-3)
+        ref = pose_from_rcm(rp[:, 0], rp[:, 1], path.rcm, path.convention)
+        self._ref_xz = xz(ref[:, 0], ref[:, 1])
+        self.rcm = (float(path.rcm[0]), float(path.rcm[1]))
+        mujoco.mj_forward(m, self.data)
+        front = m.camera("front").id
+        self.front_pos = self.data.cam_xpos[front].copy()
+        self.front_forward = -self.data.cam_xmat[front].reshape(3, 3)[:, 2]
+        rcm3 = np.array([self.rcm[0], 0.0, self.rcm[1]])
+        self.front_depth = float(np.dot(rcm3 - self.front_pos, self.front_forward))
+        # Overlay widths as in a 720 px video from the front camera (metres per pixel in the
+        # RCM's plane).
+        fovy = math.radians(float(m.cam_fovy[front]))
+        self.px = 2.0 * self.front_depth * math.tan(fovy / 2) / 720.0
+        self._trace: list[np.ndarray] = []  # O_m in the x-z plane, ~3 px apart [m]
+        self._marks: Marks | None = None
+
+    def reset(self) -> None:
+        """Forget the trace (a new episode)."""
+        self._trace = []
+        self._marks = None
+
+    def follow(self, loop: ClosedLoop, rec: TickRecord) -> None:
+        """Extend the trace with a tick's pose (called every tick; cheap)."""
+        pose = rec.obs.reading.pose
+        om = np.array([pose[0], 0.0, pose[1]])
+        if not self._trace or np.linalg.norm(om - self._trace[-1]) >= 3.0 * self.px:
+            self._trace.append(om)
+
+    def update(self, loop: ClosedLoop, rec: TickRecord) -> None:
+        """Copy the loop's current state into this model and note the tick's marks.
+
+        Reads the loop's plant and the record only; changes neither.
+        """
+        import mujoco
+
+        obs = rec.obs
+        pose, ref = obs.reading.pose, obs.ref
+        if not self._trace:
+            self.follow(loop, rec)
+        self.data.time = loop.plant.time
+        self.data.qpos[:] = loop.plant.data.qpos
+        mujoco.mj_forward(self.model, self.data)
+        pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
+        for k, tid in enumerate(self._cables):
+            slack = pull[k] <= SLACK_TENSION
+            self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]
+            w = self._cable_width[k]
+            self.model.tendon_width[tid] = 0.5 * w if slack else w
+        self._marks = Marks((pose[0], pose[1]), pose[2], ref.R0, (ref.x[0], ref.x[1]),
+                            self.rcm, self.scenario.path.convention)  # fmt: skip
+
+    def draw(self, scene, cam: np.ndarray) -> None:
+        """Add the overlays (as of the last ``update``) to scene, facing a camera at cam [m]."""
+        if self._marks is None:
+            return
+        px = self.px
+        trace = towards(cam, np.array(self._trace), SHIFT_TRACE)
+        ref_rib = ribbons(towards(cam, self._ref_xz, SHIFT_REF), _REF_PX * px, cam)
+        trace_rib = ribbons(trace, _TRACE_PX * px, cam)
+        draw_overlays(scene, ref_rib, trace_rib, len(trace_rib.pos), trace[-1], self._marks,
+                      px, cam)  # fmt: skip
+
+    def caption(self, rec: TickRecord) -> tuple[str, str]:
+        """(labels, values): time, control law, radius and angle errors, one per line."""
+        from tensegrity_sim.metrics import rcm_errors
+
+        sc, path = self.scenario, self.scenario.path
+        r, ref = rec.obs.reading, rec.obs.ref
+        e = rcm_errors(np.array([r.pose]), [ref.R0], [ref.phi], path.rcm, path.convention)
+        labels = "\n".join(("t", "law", "radius error", "angle error"))
+        values = "\n".join((
+            f"{r.t:.2f} s",
+            f"{law_text(sc)}, {k_text(sc)}",
+            f"{e.radius[0] * 1e3:.3f} mm",
+            f"{math.degrees(e.angle[0]):.3f} deg",
+        ))  # fmt: skip
+        return labels, values
+
+
 class LiveViewer:
     """MuJoCo's passive viewer following a closed loop, paced at ``speed`` x real time.
 
@@ -110,44 +225,20 @@ class LiveViewer:
         import mujoco
         import mujoco.viewer
 
-        from tensegrity_sim.path import pose_from_rcm
-        from tensegrity_sim.render.panels import hide_tool_stub
-        from tensegrity_sim.render.replay import replay_model
-
-        self.scenario, self.speed = scenario, float(speed)
-        self.model = replay_model(scenario)
-        hide_tool_stub(self.model)
-        self.data = mujoco.MjData(self.model)
-        m = self.model
-        self._cables = (m.tendon("cable_c1").id, m.tendon("cable_c2").id)
-        self._cable_rgba = m.tendon_rgba[list(self._cables)].copy()
-        self._cable_width = m.tendon_width[list(self._cables)].copy()
-        path = scenario.path
-        rp = path.points(2e-3)
-        ref = pose_from_rcm(rp[:, 0], rp[:, 1], path.rcm, path.convention)
-        self._ref_xz = xz(ref[:, 0], ref[:, 1])
-        self._rcm = (float(path.rcm[0]), float(path.rcm[1]))
-        # Overlay widths as in a 720 px video from the front camera (metres per pixel in the
-        # RCM's plane), and the window's first view: the front camera, as a free camera.
-        mujoco.mj_forward(m, self.data)
-        front = m.camera("front").id
-        cam_pos = self.data.cam_xpos[front].copy()
-        forward = -self.data.cam_xmat[front].reshape(3, 3)[:, 2]
-        depth = float(np.dot(np.array([self._rcm[0], 0.0, self._rcm[1]]) - cam_pos, forward))
-        self.px = 2.0 * depth * math.tan(math.radians(float(m.cam_fovy[front])) / 2) / 720.0
-        self._trace: list[np.ndarray] = []  # O_m, in the x-z plane, ~3 px apart [m]
+        self.speed = float(speed)
+        self.scene = sc = LiveScene(scenario)
         self._wall0: float | None = None
         self._last_sync = -math.inf
         self._closed_noted = False
         try:
-            self.handle = mujoco.viewer.launch_passive(m, self.data, show_left_ui=False,
+            self.handle = mujoco.viewer.launch_passive(sc.model, sc.data, show_left_ui=False,
                                                        show_right_ui=False)  # fmt: skip
         except Exception as e:  # e.g. macOS without mjpython
             raise ViewerError(f"--viewer: the viewer did not open: {e}; {_HOW}") from None
-        cam = self.handle.cam
+        cam = self.handle.cam  # the front camera's view, as a free camera the mouse can move
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        cam.lookat[:] = cam_pos + depth * forward
-        cam.distance = depth
+        cam.lookat[:] = sc.front_pos + sc.front_depth * sc.front_forward
+        cam.distance = sc.front_depth
         cam.azimuth, cam.elevation = 90.0, 0.0  # looking along +y, as the front camera
 
     def __enter__(self) -> LiveViewer:
@@ -175,10 +266,7 @@ class LiveViewer:
                 self._closed_noted = True
                 print("viewer closed: the run goes on without it", file=sys.stderr)
             return
-        r = rec.obs.reading
-        om = xz([r.pose[0]], [r.pose[1]])[0]
-        if not self._trace or np.linalg.norm(om - self._trace[-1]) >= 3.0 * self.px:
-            self._trace.append(om)
+        self.scene.follow(loop, rec)
         t = loop.plant.time  # the state shown: after the tick
         now = time.perf_counter()
         if self._wall0 is None or now - (self._wall0 + t / self.speed) > _MAX_LAG:
@@ -189,64 +277,73 @@ class LiveViewer:
             now += lead
         if now - self._last_sync >= 1.0 / SYNC_RATE:
             self._last_sync = now
-            self._show(loop, rec, t)
+            self._show(loop, rec)
 
     def _camera_position(self) -> np.ndarray:
         import mujoco
 
         cam = self.handle.cam
         if cam.type == mujoco.mjtCamera.mjCAMERA_FIXED and cam.fixedcamid >= 0:
-            return self.data.cam_xpos[cam.fixedcamid].copy()
+            return self.scene.data.cam_xpos[cam.fixedcamid].copy()
         az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
         forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az),
                             math.sin(el)])  # fmt: skip
         return np.asarray(cam.lookat) - cam.distance * forward
 
-    def _show(self, loop: ClosedLoop, rec: TickRecord, t: float) -> None:
+    def _show(self, loop: ClosedLoop, rec: TickRecord) -> None:
         import mujoco
 
-        from tensegrity_sim.metrics import rcm_errors
-
-        obs = rec.obs
-        pose, ref = obs.reading.pose, obs.ref
-        path = self.scenario.path
-        pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
-        e = rcm_errors(np.array([pose]), [ref.R0], [ref.phi], path.rcm, path.convention)
         h = self.handle
         with h.lock():
-            self.data.time = t
-            self.data.qpos[:] = loop.plant.data.qpos
-            mujoco.mj_forward(self.model, self.data)
-            for k, tid in enumerate(self._cables):
-                slack = pull[k] <= SLACK_TENSION
-                self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]
-                w = self._cable_width[k]
-                self.model.tendon_width[tid] = 0.5 * w if slack else w
-            cam = self._camera_position()
-            trace = towards(cam, np.array(self._trace), SHIFT_TRACE)
+            self.scene.update(loop, rec)
             scn = h.user_scn
             scn.ngeom = 0
-            marks = Marks((pose[0], pose[1]), pose[2], ref.R0, (ref.x[0], ref.x[1]), self._rcm,
-                          path.convention)  # fmt: skip
-            ref_rib = ribbons(towards(cam, self._ref_xz, SHIFT_REF), _REF_PX * self.px, cam)
-            trace_rib = ribbons(trace, _TRACE_PX * self.px, cam)
-            draw_overlays(scn, ref_rib, trace_rib, len(trace_rib.pos), trace[-1], marks,
-                          self.px, cam)  # fmt: skip
-        h.set_texts(self._caption(t, float(e.radius[0]), float(e.angle[0])))
+            self.scene.draw(scn, self._camera_position())
+        labels, values = self.scene.caption(rec)
+        sc = self.scene.scenario
+        speed = "real time" if self.speed == 1 else f"x{self.speed:g} real time"
+        h.set_texts((mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                     f"{sc.name}\n{labels}", f"{speed}\n{values}"))  # fmt: skip
         h.sync()
 
-    def _caption(self, t: float, radius: float, angle: float) -> tuple[Any, ...]:
+
+class OffscreenView:
+    """RGB frames of a running closed loop (an environment's ``render()``): the front camera
+    of the videos' scene with their overlays, drawn by ``mujoco.Renderer``.
+
+    Args:
+        scenario: Its robot, path and RCM.
+        size: (width, height) [px], at most ``MAX_SIZE``.
+    """
+
+    def __init__(self, scenario: Scenario, size: tuple[int, int] = (640, 480)) -> None:
+        self.scene = LiveScene(scenario)
+        self.size = (int(size[0]), int(size[1]))
+        self._renderer: Any = None
+
+    def frame(self, loop: ClosedLoop, rec: TickRecord | None) -> np.ndarray:
+        """The current state, (height, width, 3) uint8 (overlays once a tick was made)."""
         import mujoco
 
-        sc = self.scenario
-        speed = "real time" if self.speed == 1 else f"x{self.speed:g} real time"
-        labels = "\n".join((sc.name, "t", "law", "radius error", "angle error"))
-        values = "\n".join((
-            speed,
-            f"{t:.2f} s",
-            f"{law_text(sc)}, {k_text(sc)}",
-            f"{radius * 1e3:.3f} mm",
-            f"{math.degrees(angle):.3f} deg",
-        ))  # fmt: skip
-        return (mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT, labels,
-                values)  # fmt: skip
+        if self._renderer is None:
+            w, h = self.size
+            self._renderer = mujoco.Renderer(self.scene.model, h, w)
+            flags = self._renderer.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # as the videos: ~4x faster
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        sc = self.scene
+        if rec is not None:
+            sc.update(loop, rec)
+        else:
+            sc.data.qpos[:] = loop.plant.data.qpos
+            mujoco.mj_forward(sc.model, sc.data)
+        r = self._renderer
+        r.update_scene(sc.data, camera="front")
+        sc.draw(r.scene, sc.front_pos)
+        return r.render()
+
+    def close(self) -> None:
+        """Free the renderer's GL context."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,260 @@
+"""The RCM path-tracking task on a scenario's closed loop: what both environments share.
+
+One environment step is one control tick of ``tick.ClosedLoop`` — the tick ``tensegrity-sim
+run`` makes — with the agent's action in place of the controller's output: the action is the
+actuator velocities qdot [m/s], integrated over the tick and clipped to the joint limits
+(a clipped set-point is saturation), the physics advances ``sim.substeps`` steps, the plant is
+checked. The episode is logged as a run is (``episode_log``), so its summary numbers are
+``tensegrity-sim run``'s when the policy is the scenario's controller.
+
+Observation (``OBSERVATION``, SI units): the measured actuator lengths, the fed-back pose, the
+reference x*(t) and its rate, and the progress along the path in [0, 1]. Reward (per step, of
+the state reached): minus the weighted radius error [mm] and angle error [deg] on the RCM
+constraint, minus a penalty per saturated actuator and per slack cable, and ``failure`` once
+on a divergence. An episode terminates on a failure (MuJoCo warning, non-finite state, branch
+flip) and is truncated at the end of the scenario's duration (the path's end, unless
+``sim.duration`` says otherwise).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from controllers.errors import ConfigError
+from tensegrity_sim.scenario import Scenario
+
+__all__ = [
+    "OBSERVATION",
+    "RcmTracking",
+    "RewardWeights",
+    "StepResult",
+    "action_bound",
+    "load_env_scenario",
+]
+
+OBSERVATION = (
+    *("rho_b1", "rho_b2", "rho_c1", "rho_c2"),  # measured actuator lengths [m]
+    *("x_fb", "y_fb", "phi_fb"),  # the pose fed back [m, m, rad]
+    *("x_ref", "y_ref", "phi_ref"),  # the reference x*(t)
+    *("xdot_ref", "ydot_ref", "phidot_ref"),  # its rate [m/s, m/s, rad/s]
+    "progress",  # along the path, 0 at the start, 1 at its end [-]
+)
+"""Names of the observation's entries, in order (shape (14,))."""
+DEFAULT_MAX_SPEED = 0.05
+"""Action bound without a scenario speed limit [m/s]: ten times the fastest the paper's
+controllers ask for on its path (5.3 mm/s), so they are never clipped by it."""
+SLACK_PULL = 1e-6
+"""A cable whose pull is at or below this counts as slack [N] (as in the videos)."""
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward's terms (each term is a cost; the reward is minus their sum).
+
+    Attributes:
+        radius: Per mm of radius error |‖O_m − O_RCM‖ − R0*| [1/mm].
+        angle: Per degree of angle error |φ − φ*| [1/deg].
+        saturation: Per actuator whose set-point was clipped this step.
+        slack: Per slack cable (pull <= ``SLACK_PULL``) this step.
+        failure: Once, on the step the plant diverges (the episode then terminates).
+    """
+
+    radius: float = 1.0
+    angle: float = 1.0
+    saturation: float = 1.0
+    slack: float = 1.0
+    failure: float = 100.0
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "angle", "saturation", "slack", "failure"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"reward weight {name} = {v!r}: allowed a finite number >= 0")
+
+
+class StepResult(NamedTuple):
+    """One step of the task.
+
+    Attributes:
+        observation: ``OBSERVATION`` of the state reached, shape (14,).
+        reward: Minus the weighted costs of the step.
+        terminated: The plant diverged (``info["error"]`` says how).
+        truncated: The scenario's duration is over.
+        info: ``t`` [s] (of the observation), ``radius_error`` [m], ``angle_error`` [rad],
+            ``saturated`` and ``slack`` (counts), ``error`` (str or None).
+    """
+
+    observation: np.ndarray
+    reward: float
+    terminated: bool
+    truncated: bool
+    info: dict[str, Any]
+
+
+def action_bound(scenario: Scenario) -> np.ndarray:
+    """Largest |qdot| per actuator [m/s], shape (4,): the scenario's speed limit, if any, else
+    ``DEFAULT_MAX_SPEED``."""
+    v = scenario.controller.speed_limit_si()
+    return np.broadcast_to(np.asarray(DEFAULT_MAX_SPEED if v is None else v, float), (4,)).copy()
+
+
+def load_env_scenario(
+    scenario: str | Path | Scenario, overrides: dict[str, Any] | None = None
+) -> Scenario:
+    """A scenario object, a scenario TOML (with dotted-key ``overrides``), or a run folder."""
+    if isinstance(scenario, Scenario):
+        if overrides:
+            raise ConfigError("overrides apply to a scenario file, not to a Scenario object")
+        return scenario
+    from tensegrity_sim.scenario import load_scenario
+
+    path = Path(scenario)
+    return load_scenario(path / "scenario.toml" if path.is_dir() else path, overrides)
+
+
+class RcmTracking:
+    """RCM path tracking of a scenario, one step per control tick of its closed loop.
+
+    Args:
+        scenario: The robot, path, feedback (kind, noise), seed and timing.
+        weights: The reward's weights.
+        record: Log every step as a run does (``episode_log``); off saves the copying.
+
+    Attributes:
+        loop: The closed loop (``tick.ClosedLoop``): its plant is the environment's physics.
+        q0: The initial configuration [m], shape (4,) (the scenario's rule, as ``run``).
+        plan: For ``global_plan`` scenarios, the plan (as ``run`` makes it), else None.
+        high: The action bound [m/s], shape (4,) (actions are clipped to [-high, high]).
+        steps: Steps of an episode (the run's rows).
+        last_record: The last step's ``tick.TickRecord`` (None after reset).
+    """
+
+    def __init__(
+        self, scenario: Scenario, weights: RewardWeights | None = None, *, record: bool = True
+    ) -> None:
+        from tensegrity_sim.loop import initial_configuration
+        from tensegrity_sim.tick import ClosedLoop
+
+        self.scenario = scenario
+        self.weights = weights or RewardWeights()
+        self.record = record
+        self.loop = ClosedLoop(scenario)
+        # As ``run``: a global_plan run starts on its plan (kept for the controller policy).
+        self.plan = None
+        if scenario.controller.law == "global_plan":
+            from tensegrity_sim.plan import plan_scenario
+
+            self.plan = plan_scenario(scenario)
+        self.q0 = initial_configuration(scenario, self.plan)
+        self.high = action_bound(scenario)
+        self.steps = self.loop.ticks
+        path = scenario.path
+        self._rcm = (float(path.rcm[0]), float(path.rcm[1]))
+        self._start, self._speed_len = path.start_time, path.speed / path.length
+        self._hi = self.high.tolist()
+        act = self.loop.plant.ids.actuator
+        self._cables = (int(act[2]), int(act[3]))  # servo forces of c1, c2: minus their pulls
+        self._first_reset = True
+        self._count = 0
+        self._done = True
+        self._error: str | None = None
+        self.last_record = None
+        self._log = None
+        self._wall = 0.0
+
+    # --- episode ---------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode at q0 (at rest, servos preloaded); returns (observation, info).
+
+        Args:
+            seed: Seeds the feedback noise (the task's only randomness). None: the scenario's
+                seed on the first reset, afterwards the generator goes on.
+        """
+        from tensegrity_sim.runlog import TickBuffer
+
+        if seed is None and self._first_reset:
+            seed = self.scenario.seed
+        self._first_reset = False
+        obs = self.loop.reset(self.q0, seed=seed)
+        self._count = 0
+        self._done = False
+        self._error = None
+        self._wall = 0.0
+        self.last_record = None
+        self._log = TickBuffer(self.steps, self.loop.plant.model) if self.record else None
+        return self._vector(obs), {"t": obs.reading.t}
+
+    def step(self, action) -> StepResult:
+        """Apply the actuator velocities ``action`` [m/s] (clipped to ±high) over one tick.
+
+        Raises:
+            ConfigError: if the episode is over (reset first) or the action is not 4 numbers.
+        """
+        if self._done:
+            raise ConfigError("step() after the episode ended: call reset() first")
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (4,):
+            raise ConfigError(f"action: expected 4 actuator velocities [m/s], got shape {a.shape}")
+        hi = self._hi
+        qdot = [min(max(v, -h), h) for v, h in zip(a.tolist(), hi, strict=True)]
+        t0 = time.perf_counter()
+        rec = self.last_record = self.loop.step(qdot)
+        if self._log is not None:
+            self._log.append(rec)
+        self._count += 1
+        f, (c1, c2) = rec.actuator_force, self._cables
+        slack = int(-f[c1] <= SLACK_PULL) + int(-f[c2] <= SLACK_PULL)
+        saturated = int(sum(rec.sat))
+        w = self.weights
+        cost = w.saturation * saturated + w.slack * slack
+        if rec.error is not None:
+            self._done, self._error = True, rec.error
+            self._wall += time.perf_counter() - t0
+            info = {"t": rec.obs.reading.t, "radius_error": math.nan, "angle_error": math.nan,
+                    "saturated": saturated, "slack": slack, "error": rec.error}  # fmt: skip
+            return StepResult(self._vector(rec.obs), -(cost + w.failure), True, False, info)
+        obs = self.loop.observe()
+        self._wall += time.perf_counter() - t0
+        x, y, phi = obs.reading.pose
+        ref = obs.ref
+        radius = abs(math.hypot(x - self._rcm[0], y - self._rcm[1]) - ref.R0)
+        angle = abs(phi - ref.phi)
+        cost += w.radius * radius * 1e3 + w.angle * math.degrees(angle)
+        truncated = self._count >= self.steps
+        self._done = truncated
+        info = {"t": obs.reading.t, "radius_error": radius, "angle_error": angle,
+                "saturated": saturated, "slack": slack, "error": None}  # fmt: skip
+        return StepResult(self._vector(obs), -cost, False, truncated, info)
+
+    def _vector(self, obs) -> np.ndarray:
+        r, ref = obs.reading, obs.ref
+        s = (r.t - self._start) * self._speed_len
+        progress = 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
+        return np.array([*r.q, *obs.feedback, *ref.x, *ref.xdot, progress])
+
+    # --- what the episode produced -------------------------------------------------------
+    def episode_log(self):
+        """The episode so far as a run's log (``runlog.RunLog``: the same columns, derived
+        ones included), for ``metrics.log_metrics`` or ``results.write_run``.
+
+        Raises:
+            ConfigError: if the task does not record, or no episode was started.
+        """
+        from tensegrity_sim.loop import derive_log
+        from tensegrity_sim.runlog import RunLog
+
+        if self._log is None:
+            raise ConfigError("episode_log(): the task was made with record=False, or not reset")
+        if self._error is not None:
+            status = "failed"
+        else:
+            status = "ok" if self._count >= self.steps else "interrupted"
+        return RunLog(derive_log(self.scenario, self.loop.plant, self._log),
+                      self._log.states[: self._log.rows], status, self._error, self._wall,
+                      np.asarray(self.q0, dtype=float))  # fmt: skip
