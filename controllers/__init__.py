@@ -1,26 +1,28 @@
 """The controllers' world: the analytic model, secondary costs and redundancy resolution.
 
-Numpy only; this package never imports MuJoCo (a test proves it).
+Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
+plug-ins: each registers itself in ``controllers.registry`` when its module is imported; the
+built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``).
 """
 
-from controllers import costs, ik, kinematics, redundancy, statics, units
+from controllers import costs, ik, kinematics, limits, planned, redundancy, registry, statics, units
+from controllers.base import Controller
 from controllers.costs import (
-    COSTS,
     DistanceToLimitsCost,
     JointLimitCost,
     SpringEnergyCost,
-    make_cost,
 )
 from controllers.ik import self_motion_optimum
 from controllers.kinematics import forward, jacobian
-from controllers.redundancy import (
+from controllers.linalg import null_vector, pinv_3x4
+from controllers.redundancy import GradientProjectionController, PseudoInverseController
+from controllers.registry import (
     CONTROLLERS,
-    Controller,
-    GradientProjectionController,
-    PseudoInverseController,
+    COSTS,
     make_controller,
-    null_vector,
-    pinv_3x4,
+    make_cost,
+    register_cost,
+    register_law,
 )
 
 __all__ = [
@@ -37,11 +39,16 @@ __all__ = [
     "ik",
     "jacobian",
     "kinematics",
+    "limits",
     "make_controller",
     "make_cost",
     "null_vector",
     "pinv_3x4",
+    "planned",
     "redundancy",
+    "register_cost",
+    "register_law",
+    "registry",
     "self_motion_optimum",
     "statics",
     "units",

@@ -6,35 +6,43 @@ Each cost is a small frozen dataclass with
 * ``gradient(q)`` -> dh/dq [unit/m], shape (4,) or (n, 4);
 * ``gradient_list(q)`` -> the same gradient for one configuration as a list of 4 Python floats,
   from a list of 4 floats: the control loop's fast path (no numpy per tick);
-* class attributes ``name`` (the registry key), ``unit`` (unit of h) and ``gradient_unit``.
+* class attributes ``name`` (the registry key), ``unit`` (unit of h), ``gradient_unit``,
+  ``h_paper_to_si`` (factor taking h from the paper's units to SI, ``controllers.units``) and
+  ``k_units`` (the unit of the null-space gain k in the paper's units and in SI).
 
-q = [rho_b1, rho_b2, rho_c1, rho_c2] [m] throughout. ``COSTS`` maps names to classes and
+Each cost has a settings dataclass (its scenario keys, e.g. ``p1``, ``p2`` for h_a) and is
+registered by name (``controllers.registry``): ``COSTS`` maps names to classes and
 ``make_cost(name, params, **settings)`` builds one, raising ConfigError on unknown names or
-settings.
+settings. q = [rho_b1, rho_b2, rho_c1, rho_c2] [m] throughout.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
 from controllers import statics
-from controllers.errors import ConfigError
 from controllers.kinematics import _as_q
 from controllers.params import Params
+from controllers.registry import COSTS, make_cost, register_cost
+from controllers.settings import CostSettings, Setting, setting
 
 __all__ = [
     "COSTS",
     "Cost",
     "DistanceToLimitsCost",
+    "DistanceToLimitsSettings",
     "JointLimitCost",
+    "JointLimitSettings",
     "SpringEnergyCost",
+    "SpringEnergySettings",
     "make_cost",
 ]
+
+_DIMENSIONLESS_K = ("mm²/s", "m²/s")  # k of a dimensionless h: [length^2/s]
 
 
 @runtime_checkable
@@ -57,10 +65,43 @@ class Cost(Protocol):
         ...
 
 
-def _check_weight(name: str, v: float) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v >= 0):
-        raise ConfigError(f"{name} = {v!r}: expected a finite number >= 0")
-    return float(v)
+_WEIGHT = Setting.number(lo=0.0, doc="weight in h_a (Eq. 15) [-]")
+_EPS = Setting.number(
+    lo=0.0, hi=0.5, lo_open=True, hi_open=True, doc="barrier's switch point, fraction of a stroke"
+)
+
+
+@dataclass(frozen=True)
+class JointLimitSettings(CostSettings):
+    """Scenario keys of h_a (Eq. 15).
+
+    Attributes:
+        p1: Weight of the bar actuators [-].
+        p2: Weight of the cable actuators [-].
+    """
+
+    p1: float = setting(1.0, _WEIGHT)
+    p2: float = setting(1.0, _WEIGHT)
+    symbol: ClassVar[str] = "h_a"
+
+
+@dataclass(frozen=True)
+class SpringEnergySettings(CostSettings):
+    """The spring energy has no settings of its own."""
+
+    symbol: ClassVar[str] = "U"
+
+
+@dataclass(frozen=True)
+class DistanceToLimitsSettings(CostSettings):
+    """Scenario keys of the barrier h_d.
+
+    Attributes:
+        eps: Where the barrier switches to its quadratic continuation, fraction of a stroke [-].
+    """
+
+    eps: float = setting(1e-3, _EPS)
+    symbol: ClassVar[str] = "barrier"
 
 
 @dataclass(frozen=True)
@@ -85,12 +126,14 @@ class JointLimitCost:
     name: ClassVar[str] = "joint_limits"
     unit: ClassVar[str] = "1"
     gradient_unit: ClassVar[str] = "1/m"
+    h_paper_to_si: ClassVar[float] = 1.0  # h_a is dimensionless
+    k_units: ClassVar[tuple[str, str]] = _DIMENSIONLESS_K
     _centre: tuple[float, ...] = field(init=False, repr=False, compare=False)
     _coef: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        p1 = _check_weight("p1", self.p1)
-        p2 = _check_weight("p2", self.p2)
+        p1 = _WEIGHT.check(self.p1, "p1")
+        p2 = _WEIGHT.check(self.p2, "p2")
         object.__setattr__(self, "p1", p1)
         object.__setattr__(self, "p2", p2)
         lo, hi = self.params.q_min, self.params.q_max
@@ -154,6 +197,8 @@ class SpringEnergyCost:
     name: ClassVar[str] = "spring_energy"
     unit: ClassVar[str] = "J"
     gradient_unit: ClassVar[str] = "N"
+    h_paper_to_si: ClassVar[float] = 1e-3  # [N mm] -> [J]
+    k_units: ClassVar[tuple[str, str]] = ("mm/(N s)", "m/(N s)")
 
     def value(self, q: np.ndarray) -> float | np.ndarray:
         """U1 + U2 [J] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
@@ -202,12 +247,11 @@ class DistanceToLimitsCost:
     name: ClassVar[str] = "distance_to_limits"
     unit: ClassVar[str] = "1"
     gradient_unit: ClassVar[str] = "1/m"
+    h_paper_to_si: ClassVar[float] = 1.0  # dimensionless
+    k_units: ClassVar[tuple[str, str]] = _DIMENSIONLESS_K
 
     def __post_init__(self) -> None:
-        eps = _check_weight("eps", self.eps)
-        if not 0 < eps < 0.5:
-            raise ConfigError(f"eps = {self.eps!r}: expected 0 < eps < 0.5")
-        object.__setattr__(self, "eps", eps)
+        object.__setattr__(self, "eps", _EPS.check(self.eps, "eps"))
 
     def _terms(self, q: np.ndarray, deriv: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """f (or f') at the distances to the lower and upper limits, and the strokes d."""
@@ -255,38 +299,6 @@ class DistanceToLimitsCost:
         return out
 
 
-COSTS: dict[str, type] = {
-    JointLimitCost.name: JointLimitCost,
-    SpringEnergyCost.name: SpringEnergyCost,
-    DistanceToLimitsCost.name: DistanceToLimitsCost,
-}
-
-
-def _settings_of(cls: type) -> list[str]:
-    return [f.name for f in dataclasses.fields(cls) if f.init and f.name != "params"]
-
-
-def make_cost(name: str, params: Params, **settings: Any) -> Cost:
-    """Build a secondary objective by registry name.
-
-    Args:
-        name: One of ``COSTS`` ("joint_limits", "spring_energy", "distance_to_limits").
-        params: Robot parameters.
-        **settings: The cost's own settings, e.g. ``p1``, ``p2`` for "joint_limits".
-
-    Raises:
-        ConfigError: unknown name (the message lists the valid names) or unknown setting (the
-            message lists the valid settings of that cost).
-    """
-    if name not in COSTS:
-        raise ConfigError(f"unknown cost {name!r}; valid costs: {', '.join(sorted(COSTS))}")
-    cls = COSTS[name]
-    valid = _settings_of(cls)
-    unknown = [k for k in settings if k not in valid]
-    if unknown:
-        listed = ", ".join(valid) if valid else "(none)"
-        raise ConfigError(
-            f"cost {name!r}: unknown setting(s) {', '.join(map(repr, unknown))}; "
-            f"valid settings: {listed}"
-        )
-    return cls(params, **settings)
+register_cost("joint_limits", JointLimitCost, JointLimitSettings)
+register_cost("spring_energy", SpringEnergyCost, SpringEnergySettings)
+register_cost("distance_to_limits", DistanceToLimitsCost, DistanceToLimitsSettings)

@@ -37,8 +37,8 @@ from controllers import kinematics
 from controllers.costs import Cost
 from controllers.errors import InadmissibleError
 from controllers.kinematics import _forward_terms, _jacobian_terms
+from controllers.linalg import null_terms, pinv_apply_terms
 from controllers.params import Params
-from controllers.redundancy import _null_terms, _pinv_apply
 from controllers.units import pose_to_paper
 
 __all__ = ["project_to_pose", "self_motion_optimum"]
@@ -81,7 +81,7 @@ def _project(
         if err < tol:
             return q
         try:
-            step = _pinv_apply(_jac(q, p), r[0], r[1], r[2], 0.0)
+            step = pinv_apply_terms(_jac(q, p), r[0], r[1], r[2], 0.0)
         except (ValueError, ZeroDivisionError):
             return None
         t = 1.0
@@ -169,7 +169,7 @@ def _feasible(
     for _ in range(max_iter):
         if v == 0.0 and kinematics.is_admissible(np.array(q), p):
             return q, 0.0
-        n = _null_terms(_jac(q, p), math.sqrt)
+        n = null_terms(_jac(q, p), math.sqrt)
         slope = sum(a * b for a, b in zip(n, gv, strict=True))
         if slope == 0.0 or not math.isfinite(v):
             break
@@ -286,7 +286,7 @@ def _descend(
 
     def slope(qq: list[float], ref: Sequence[float] | None) -> tuple[float, tuple, float]:
         g = cost.gradient_list(qq)
-        n = _null_terms(_jac(qq, p), math.sqrt)
+        n = null_terms(_jac(qq, p), math.sqrt)
         if ref is not None and sum(a * b for a, b in zip(n, ref, strict=True)) < 0:
             n = tuple(-a for a in n)
         return sum(a * b for a, b in zip(n, g, strict=True)), n, math.sqrt(sum(a * a for a in g))

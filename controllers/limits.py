@@ -33,31 +33,28 @@ problem has two unknowns and is solved in closed form:
    all be met), the position bounds are relaxed to "do not go further out" (lo_i <= 0 <= hi_i)
    and the tick is counted in ``relaxed_ticks``.
 
-Everything per tick is Python floats (about 10-15 us).
+Everything per tick is Python floats (about 10-15 us). The law is registered as "sns" with its
+scenario keys (``SnsSettings``).
 """
 
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
-import numpy as np
-
+from controllers import checks
 from controllers.costs import Cost, JointLimitCost
 from controllers.errors import ConfigError
+from controllers.linalg import null_terms, pinv_apply_terms
 from controllers.params import Params
-from controllers.redundancy import (
-    TaskSettings,
-    _check_damping,
-    _null_terms,
-    _pinv_apply,
-    _positive_floats,
-    register_controller,
-)
+from controllers.registry import register_law
+from controllers.settings import Setting, setting
+from controllers.task import MARGIN, NullSpaceSettings, TaskController, check_params
 from controllers.units import PAPER_GAINS_SI
 
-__all__ = ["DEFAULT_SPEED", "SnsController", "solve_scaled_task"]
+__all__ = ["DEFAULT_SPEED", "SnsController", "SnsSettings", "solve_scaled_task"]
 
 DEFAULT_SPEED = 0.02
 """Default hard bound on |qdot_i| of the SNS controller [m/s] (4x the paper's path speed; in
@@ -128,7 +125,7 @@ def solve_scaled_task(
     return lam, s, True
 
 
-class SnsController(TaskSettings):
+class SnsController(TaskController):
     """Eq. 14 with hard actuator limits and SNS task scaling (module docstring).
 
     qdot = lambda J^+ [P (x - x*) (+ xdot*)] + s n,  P = -diag(gains), with lambda = 1 and
@@ -187,8 +184,6 @@ class SnsController(TaskSettings):
         "ticks",
     )
 
-    name = "sns"
-
     def __init__(
         self,
         params: Params,
@@ -203,49 +198,23 @@ class SnsController(TaskSettings):
         spring_limits: bool = True,
         spring_margin: float = 1e-3,
     ) -> None:
-        if not isinstance(params, Params):
-            raise ConfigError(f"params = {params!r}: expected a Params")
-        for nm, v in (("feedforward", feedforward), ("spring_limits", spring_limits)):
-            if not isinstance(v, bool | np.bool_):
-                raise ConfigError(f"{nm} = {v!r}: expected true or false")
-        if (
-            isinstance(k, bool)
-            or not isinstance(k, numbers.Real)
-            or not (math.isfinite(k) and k >= 0)
-        ):
-            raise ConfigError(f"k = {k!r}: expected a finite number >= 0 [m^2/(s [h])]")
+        check_params(params)
+        spring_limits = checks.boolean(spring_limits, "spring_limits")
+        k = checks.nonnegative(k, "k", unit="m^2/(s [h])")
         if cost is None:
             cost = JointLimitCost(params)
         if not callable(getattr(cost, "gradient_list", None)):
             raise ConfigError(f"cost = {cost!r}: expected a cost object (see controllers.costs)")
+        # the margins must leave part of every stroke and spring range (depends on params)
         half = 0.5 * min(b - a for a, b in zip(params.q_min, params.q_max, strict=True))
-        if isinstance(margin, bool) or not isinstance(margin, numbers.Real):
-            raise ConfigError(f"margin = {margin!r}: expected a length in [0, {half:g}) m")
-        if not (math.isfinite(margin) and 0 <= margin < half):
-            raise ConfigError(f"margin = {margin!r}: expected a length in [0, {half:g}) m")
-        if (
-            isinstance(spring_margin, bool)
-            or not isinstance(spring_margin, numbers.Real)
-            or not (math.isfinite(spring_margin) and 0 <= spring_margin < 0.5 * params.delta_ec)
-        ):
-            raise ConfigError(
-                f"spring_margin = {spring_margin!r}: expected a length in "
-                f"[0, {0.5 * params.delta_ec:g}) m"
-            )
-        if isinstance(horizon, bool) or not isinstance(horizon, numbers.Real):
-            raise ConfigError(f"horizon = {horizon!r}: expected a duration > 0 [s]")
-        if not (math.isfinite(horizon) and horizon > 0):
-            raise ConfigError(f"horizon = {horizon!r}: expected a duration > 0 [s]")
-        self._params = params
-        self._gains = _positive_floats("gains", gains, 3, "[1/s]")
-        self._k = float(k)
+        margin = checks.real(margin, "margin", lo=0.0, hi=half, hi_open=True, unit="m")
+        spring_margin = checks.real(spring_margin, "spring_margin", lo=0.0,
+                                    hi=0.5 * params.delta_ec, hi_open=True, unit="m")  # fmt: skip
+        horizon = checks.positive(horizon, "horizon", unit="s")
+        self._setup_task(params, gains, feedforward, damping,
+                         DEFAULT_SPEED if speed_limit is None else speed_limit)  # fmt: skip
+        self._k = k
         self._cost = cost
-        self._ff = bool(feedforward)
-        self._lam = _check_damping(damping)
-        self._lam2 = self._lam * self._lam
-        self._vmax = _positive_floats(
-            "speed_limit", DEFAULT_SPEED if speed_limit is None else speed_limit, 4, "[m/s]"
-        )
         self._margin = float(margin)
         self._T = float(horizon)
         self._springs = bool(spring_limits)
@@ -364,11 +333,11 @@ class SnsController(TaskSettings):
             ValueError: feedforward without xdot_ref.
         """
         rb1, rb2, rc1, rc2 = q
-        v0, v1, v2 = self._task_velocity(x, x_ref, xdot_ref)
+        v0, v1, v2 = self.task_velocity(x, x_ref, xdot_ref)
         L = self._params.L
-        j = self._jacobian_flat(q)
-        p = _pinv_apply(j, v0, v1, v2, self._lam2)
-        n = _null_terms(j, _sqrt)
+        j = self.jacobian_flat(q)
+        p = pinv_apply_terms(j, v0, v1, v2, self._lam2)
+        n = null_terms(j, _sqrt)
         if self._k:
             gh = self._cost.gradient_list([rb1, rb2, rc1, rc2])
             s_h = -self._k * (n[0] * gh[0] + n[1] * gh[1] + n[2] * gh[2] + n[3] * gh[3])
@@ -427,4 +396,52 @@ class SnsController(TaskSettings):
         rows.append((-al, -be, (a - amin) / T))
 
 
-register_controller(SnsController)
+@dataclass(frozen=True)
+class SnsSettings(NullSpaceSettings):
+    """Scenario keys of law "sns": those of Eq. 14 (``NullSpaceSettings``) and the limits'.
+
+    ``speed_limit`` = 0 (none) gives the controller's own bound ``DEFAULT_SPEED``.
+
+    Attributes:
+        margin: Distance kept from the joint limits [m] (also < half the shortest stroke).
+        spring_margin: Distance kept from the spring ranges [m] (also < delta_ec / 2).
+        horizon: Time within which an actuator may reach its limit [s]; >= one control period.
+    """
+
+    margin: float = setting(1e-3, MARGIN)
+    spring_margin: float = setting(
+        1e-3, Setting.number(lo=0.0, hi=0.05, unit="m", doc="distance kept from the spring ranges")
+    )
+    horizon: float = setting(
+        0.02, Setting.number(lo=0.0, hi=10.0, lo_open=True, unit="s", doc="horizon T [s]")
+    )
+
+    def controller_settings(self) -> dict[str, Any]:
+        """Eq. 14's settings and margin, horizon, spring_margin (SI)."""
+        return super().controller_settings() | {
+            "margin": self.margin,
+            "horizon": self.horizon,
+            "spring_margin": self.spring_margin,
+        }
+
+    def check_context(self, params: Params, control_period: float, where: str = "") -> None:
+        """The horizon is at least one control period [s] (else q could cross a limit)."""
+        if self.horizon < control_period:
+            raise checks.fail(
+                self.qualified("horizon"),
+                self.horizon,
+                f">= one control period 1/control_rate = {control_period:g} s",
+                where,
+            )
+
+    def label(self) -> str:
+        """E.g. "hard limits, h_a, k = 1e+06"."""
+        k = f", k = {self.k:g}" if self.k else ""
+        return f"hard limits, {self.cost_settings.label()}{k}"
+
+    def caption(self) -> str:
+        """The law with its margin, and k in the scenario's units."""
+        return f"hard limits (SNS, {self.margin * 1e3:g} mm margin),  {self.k_text()}"
+
+
+register_law("sns", SnsController, SnsSettings)

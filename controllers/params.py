@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from controllers import checks
 from controllers.errors import ConfigError
 from controllers.tomlio import read_toml
 
@@ -57,12 +57,15 @@ class Params:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real):
-                raise ConfigError(
-                    f"params.{f.name} = {v!r}: expected a number, got {type(v).__name__}"
-                )
-            object.__setattr__(self, f.name, float(v))
+            v, unit = getattr(self, f.name), _UNITS[f.name]
+            key = f"params.{f.name}"
+            # dampers may be off; every length, stiffness and mass is > 0
+            v = (
+                checks.nonnegative(v, key, unit=unit)
+                if f.name == "damping"
+                else (checks.positive(v, key, unit=unit))
+            )
+            object.__setattr__(self, f.name, v)
         _validate(self)
 
     @property
@@ -84,29 +87,22 @@ class Params:
         return dataclasses.asdict(self)
 
 
-_POSITIVE = ("L", "K", "l0b", "delta_eb", "l0c", "delta_ec", "lp", "mb", "mp")
+_UNITS = {"L": "m", "K": "N/m", "l0b": "m", "delta_eb": "m", "l0c": "m", "delta_ec": "m",
+          "lp": "m", "mb": "kg", "mp": "kg", "rho_b_min": "m", "rho_b_max": "m",
+          "rho_c_min": "m", "rho_c_max": "m", "damping": "N s/m"}  # fmt: skip
 
 
-def _fail(key: str, value: float, allowed: str, where: str = "") -> ConfigError:
-    return ConfigError(f"{where}params.{key} = {value!r} is out of range: allowed {allowed}")
+def _fail(key: str, value: float, allowed: str) -> ConfigError:
+    return checks.fail(f"params.{key}", value, allowed)
 
 
-def _validate(p: Params, where: str = "") -> None:
-    """Raise ConfigError naming key, value and allowed range for a non-physical set."""
-    for k in _POSITIVE:
-        v = getattr(p, k)
-        if not (math.isfinite(v) and v > 0):
-            raise _fail(k, v, "a finite value > 0", where)
-    if not (math.isfinite(p.damping) and p.damping >= 0):
-        raise _fail("damping", p.damping, "a finite value >= 0", where)
-    for k in ("rho_b_min", "rho_b_max", "rho_c_min", "rho_c_max"):
-        v = getattr(p, k)
-        if not (math.isfinite(v) and v > 0):
-            raise _fail(k, v, "a finite length > 0 [m]", where)
+def _validate(p: Params) -> None:
+    """Relations between the fields (each is a finite number of the right sign already):
+    raise ConfigError naming key, value and the allowed range for a non-physical set."""
     if p.rho_b_min >= p.rho_b_max:
-        raise _fail("rho_b_min", p.rho_b_min, f"< rho_b_max = {p.rho_b_max} m", where)
+        raise _fail("rho_b_min", p.rho_b_min, f"< rho_b_max = {p.rho_b_max} m")
     if p.rho_c_min >= p.rho_c_max:
-        raise _fail("rho_c_min", p.rho_c_min, f"< rho_c_max = {p.rho_c_max} m", where)
+        raise _fail("rho_c_min", p.rho_c_min, f"< rho_c_max = {p.rho_c_max} m")
     # Bar cross: side s = |q_b| / 2 (Eq. 1) is smallest at the lower corner of the box. Springs
     # shorter than l0b would go slack, so rho_b_min must keep s >= l0b; the box's upper corner
     # may exceed l0b + delta_eb (Table 1 does), which is then a configuration-level limit.
@@ -116,7 +112,6 @@ def _validate(p: Params, where: str = "") -> None:
             "rho_b_min",
             p.rho_b_min,
             f">= sqrt(2)*l0b = {rb_lo:.6g} m (bar-cross springs must not go below l0b)",
-            where,
         )
     rb_hi = 2.0 * (p.l0b + p.delta_eb) / math.sqrt(2.0)
     if p.rho_b_min > rb_hi:
@@ -124,7 +119,6 @@ def _validate(p: Params, where: str = "") -> None:
             "rho_b_min",
             p.rho_b_min,
             f"<= sqrt(2)*(l0b + delta_eb) = {rb_hi:.6g} m (no admissible bar configuration)",
-            where,
         )
     # Cable cross: a = sqrt(L^2 - rho_c1 rho_c2) (Eq. 2) must exist and stay in
     # [l0c, l0c + delta_ec] over the whole box, and the cross must close: rho_c1 + rho_c2 < 2L.
@@ -134,7 +128,6 @@ def _validate(p: Params, where: str = "") -> None:
             "rho_c_max",
             p.rho_c_max,
             f"<= sqrt(L^2 - l0c^2) = {rc_hi:.6g} m (cable-cross springs must not go below l0c)",
-            where,
         )
     a_max = math.sqrt(p.L**2 - p.rho_c_min**2)
     if a_max > p.l0c + p.delta_ec + 1e-12:
@@ -144,7 +137,6 @@ def _validate(p: Params, where: str = "") -> None:
             p.rho_c_min,
             f">= sqrt(L^2 - (l0c + delta_ec)^2) = {lo:.6g} m "
             "(cable-cross springs must not exceed l0c + delta_ec)",
-            where,
         )
 
 
@@ -158,7 +150,7 @@ def params_from_mapping(data: Mapping[str, Any], where: str = "") -> Params:
     names = [f.name for f in dataclasses.fields(Params)]
     for k in data:
         if k not in names:
-            raise ConfigError(f"{where}params.{k}: unknown key; valid keys: {', '.join(names)}")
+            raise ConfigError(f"{where}{checks.unknown_key(f'params.{k}', names)}")
     try:
         return Params(**dict(data))
     except ConfigError as e:

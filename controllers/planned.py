@@ -11,30 +11,32 @@ velocity J qdot = P (x - x*) (+ xdot*) is unchanged by the second term, which on
 the self-motion manifold: towards the plan at the rate K_q, with the plan's own velocity as
 feed-forward. The plan is a table (t_k, q*_k, qdot*_k); ``set_time(t)`` interpolates it
 linearly (and holds its ends), and the closed loop calls it before every ``velocity_list``.
+
+Registered as law "global_plan" with its scenario keys (``PlanSettings``: the tracking gain and
+the plan's grid); the plan itself is computed on the plant side, which registers the law's
+preparation (``tensegrity_sim.laws``).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-import numbers
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from controllers import checks
 from controllers.errors import ConfigError
+from controllers.linalg import null_terms, pinv_apply_terms
 from controllers.params import Params
-from controllers.redundancy import (
-    TaskSettings,
-    _check_damping,
-    _null_terms,
-    _pinv_apply,
-    _positive_floats,
-    register_controller,
-)
+from controllers.registry import register_law
+from controllers.settings import Setting, setting
+from controllers.task import MARGIN, TaskController, TaskLawSettings, WithCost, check_params
 from controllers.units import PAPER_GAINS_SI
 
-__all__ = ["PlannedController"]
+__all__ = ["PlanSettings", "PlannedController"]
 
 _sqrt = math.sqrt
 
@@ -57,7 +59,7 @@ def _plan_arrays(
     return t, q, qd
 
 
-class PlannedController(TaskSettings):
+class PlannedController(TaskController):
     """Eq. 13 plus a null-space pull towards a planned joint trajectory q*(t).
 
     qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q*(t) - q) + qdot*(t)), then the optional
@@ -98,8 +100,6 @@ class PlannedController(TaskSettings):
         "_vmax",
     )
 
-    name = "global_plan"
-
     def __init__(
         self,
         params: Params,
@@ -112,28 +112,11 @@ class PlannedController(TaskSettings):
         damping: float = 0.0,
         speed_limit: float | Sequence[float] | None = None,
     ) -> None:
-        if not isinstance(params, Params):
-            raise ConfigError(f"params = {params!r}: expected a Params")
-        if not isinstance(feedforward, bool | np.bool_):
-            raise ConfigError(f"feedforward = {feedforward!r}: expected true or false")
-        if (
-            isinstance(k_q, bool)
-            or not isinstance(k_q, numbers.Real)
-            or not (math.isfinite(k_q) and k_q >= 0)
-        ):
-            raise ConfigError(f"k_q = {k_q!r}: expected a finite number >= 0 [1/s]")
+        check_params(params)
+        k_q = checks.nonnegative(k_q, "k_q", unit="1/s")
         t, q, qd = _plan_arrays(plan_t, plan_q, plan_qdot)
-        self._params = params
-        self._gains = _positive_floats("gains", gains, 3, "[1/s]")
-        self._k_q = float(k_q)
-        self._ff = bool(feedforward)
-        self._lam = _check_damping(damping)
-        self._lam2 = self._lam * self._lam
-        self._vmax = (
-            None
-            if speed_limit is None
-            else _positive_floats("speed_limit", speed_limit, 4, "[m/s]")
-        )
+        self._setup_task(params, gains, feedforward, damping, speed_limit)
+        self._k_q = k_q
         # Python floats: set_time and velocity_list run every control tick
         self._t = t.tolist()
         self._q = [tuple(r) for r in q.tolist()]
@@ -236,10 +219,10 @@ class PlannedController(TaskSettings):
             ValueError: feedforward without xdot_ref.
         """
         rb1, rb2, rc1, rc2 = q
-        v0, v1, v2 = self._task_velocity(x, x_ref, xdot_ref)
-        j = self._jacobian_flat(q)
-        qd = _pinv_apply(j, v0, v1, v2, self._lam2)
-        n0, n1, n2, n3 = _null_terms(j, _sqrt)
+        v0, v1, v2 = self.task_velocity(x, x_ref, xdot_ref)
+        j = self.jacobian_flat(q)
+        qd = pinv_apply_terms(j, v0, v1, v2, self._lam2)
+        n0, n1, n2, n3 = null_terms(j, _sqrt)
         r, rd, kq = self._q_ref, self._qdot_ref, self._k_q
         s = (
             n0 * (kq * (r[0] - rb1) + rd[0])
@@ -248,7 +231,50 @@ class PlannedController(TaskSettings):
             + n3 * (kq * (r[3] - rc2) + rd[3])
         )
         qd = [qd[0] + s * n0, qd[1] + s * n1, qd[2] + s * n2, qd[3] + s * n3]
-        return self._limit_speed(qd)
+        return self.limit_speed(qd)
 
 
-register_controller(PlannedController)
+@dataclass(frozen=True)
+class PlanSettings(WithCost, TaskLawSettings):
+    """Scenario keys of law "global_plan": the task settings, the cost h the plan minimises
+    (``WithCost``), the tracking gain and the plan's grid.
+
+    Attributes:
+        k_q: Null-space gain towards the planned q*(t) [1/s].
+        margin: Joint margin the plan keeps on every sample [m].
+        plan_dt: Time step of the plan's grid along the path [s].
+        plan_n_a: Grid points over the self-motion parameter a at each plan step.
+        plan_qdot_max: Largest actuator speed the plan's self-motion may ask for [m/s].
+    """
+
+    k_q: float = setting(
+        2.0, Setting.number(lo=0.0, hi=1e3, unit="1/s", doc="null-space gain towards q*(t)")
+    )
+    margin: float = setting(1e-3, MARGIN)
+    plan_dt: float = setting(
+        0.1, Setting.number(lo=0.0, hi=10.0, lo_open=True, unit="s", doc="plan time step")
+    )
+    plan_n_a: int = setting(
+        401, Setting.integer(lo=3, hi=100_000, doc="grid points over a per plan step")
+    )
+    plan_qdot_max: float = setting(
+        0.02,
+        Setting.number(lo=0.0, hi=1.0, lo_open=True, unit="m/s", doc="self-motion speed bound"),
+    )
+
+    def controller_settings(self) -> dict[str, Any]:
+        """The task settings and k_q; the plan arrays come from the plan (plant side)."""
+        return super().controller_settings() | {"k_q": self.k_q}
+
+    def label(self) -> str:
+        """E.g. "global plan, h_a"."""
+        return f"global plan, {self.cost_settings.label()}"
+
+    def caption(self) -> str:
+        """The law, its tracking gain and the planned cost."""
+        return (
+            f"global plan (DP over the self-motion),  k_q = {self.k_q:g} 1/s, plan on {self.cost}"
+        )
+
+
+register_law("global_plan", PlannedController, PlanSettings)

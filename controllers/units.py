@@ -27,17 +27,18 @@ positive SI gains used by ``controllers.redundancy`` (which sets P = -diag(gains
   k_SI = k_paper * 1e-6 / 1e-3 = k_paper * 1e-3 [m/(N s)].
 
 In general k_SI = k_paper * MM^2 / H_PAPER_TO_SI[cost], with H_PAPER_TO_SI the factor taking h
-from the paper's units to SI (1 for dimensionless costs, 1e-3 for an energy in N mm).
+from the paper's units to SI (1 for dimensionless costs, 1e-3 for an energy in N mm): each
+registered cost class declares it (``h_paper_to_si``), so a plug-in cost converts too.
 """
 
 from __future__ import annotations
 
 import math
-import numbers
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
+from controllers import checks, registry
 from controllers.errors import ConfigError
 
 __all__ = [
@@ -58,12 +59,23 @@ __all__ = [
 MM = 1e-3  # [m] per [mm]
 DEG = math.pi / 180.0  # [rad] per [deg]
 
-H_PAPER_TO_SI: dict[str, float] = {
-    "joint_limits": 1.0,  # h_a, Eq. 15: dimensionless
-    "distance_to_limits": 1.0,  # dimensionless
-    "spring_energy": 1e-3,  # [N mm] -> [J]
-}
-"""Factor taking each cost (``controllers.costs.COSTS`` names) from the paper's units to SI."""
+
+class _HFactors(Mapping[str, float]):
+    """Live view cost name -> the cost class's ``h_paper_to_si``."""
+
+    def __getitem__(self, name: str) -> float:
+        return float(registry.COSTS[name].h_paper_to_si)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(registry.COSTS)
+
+    def __len__(self) -> int:
+        return len(registry.COSTS)
+
+
+H_PAPER_TO_SI: Mapping[str, float] = _HFactors()
+"""Factor taking each registered cost from the paper's units to SI (h_a, the barrier: 1;
+the spring energy: 1e-3, [N mm] -> [J])."""
 
 PAPER_GAINS: tuple[float, float, float] = (2.0, 2.0, 0.1)
 """The paper's P = -diag(2, 2, 0.1): magnitudes, task error in (mm, mm, deg) [1/s]."""
@@ -74,15 +86,12 @@ PAPER_K: float = 1e6
 
 def _gains3(g: Sequence[float], name: str) -> tuple[float, float, float]:
     try:
-        vals = tuple(float(v) for v in g)
-    except (TypeError, ValueError):
-        vals = ()
-    if len(vals) != 3 or not all(math.isfinite(v) and v > 0 for v in vals):
+        return checks.vector(g, name, 3, lo=0.0, lo_open=True)  # type: ignore[return-value]
+    except ConfigError as e:
         raise ConfigError(
-            f"{name} = {g!r}: expected 3 finite numbers > 0, the magnitudes of P = -diag(...) "
-            "(e.g. the paper's P = -diag(2, 2, 0.1) is (2, 2, 0.1))"
-        )
-    return vals  # type: ignore[return-value]
+            f"{e}: the magnitudes of P = -diag(...) (e.g. the paper's P = -diag(2, 2, 0.1) "
+            "is (2, 2, 0.1))"
+        ) from None
 
 
 def gains_from_paper(P_diag_paper: Sequence[float]) -> tuple[float, float, float]:
@@ -114,17 +123,8 @@ PAPER_GAINS_SI: tuple[float, float, float] = gains_from_paper(PAPER_GAINS)
 
 
 def _k_factor(cost_name: str) -> float:
-    if cost_name not in H_PAPER_TO_SI:
-        raise ConfigError(
-            f"unknown cost {cost_name!r}; valid costs: {', '.join(sorted(H_PAPER_TO_SI))}"
-        )
+    registry.cost_entry(cost_name)  # ConfigError listing the valid names
     return MM * MM / H_PAPER_TO_SI[cost_name]
-
-
-def _k_value(k: float, name: str) -> float:
-    if isinstance(k, bool) or not isinstance(k, numbers.Real) or not math.isfinite(k) or k < 0:
-        raise ConfigError(f"{name} = {k!r}: expected a finite number >= 0")
-    return float(k)
 
 
 def k_from_paper(k_paper: float, cost_name: str) -> float:
@@ -138,12 +138,12 @@ def k_from_paper(k_paper: float, cost_name: str) -> float:
     Raises:
         ConfigError: unknown cost name (the message lists the valid names) or bad k.
     """
-    return _k_value(k_paper, "k_paper") * _k_factor(cost_name)
+    return checks.nonnegative(k_paper, "k_paper") * _k_factor(cost_name)
 
 
 def k_to_paper(k_si: float, cost_name: str) -> float:
     """Inverse of ``k_from_paper``: k_SI -> the paper's k (q in mm)."""
-    return _k_value(k_si, "k_si") / _k_factor(cost_name)
+    return checks.nonnegative(k_si, "k_si") / _k_factor(cost_name)
 
 
 def pose_from_paper(x_paper: Sequence[float]) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The closed loop: measure, compute qdot, integrate and clip the commands, step, log.
 
 This is the only place where the controllers' world and the plant's world meet. It knows no
-controller's internals: a controller is anything with ``velocity_list(q, x, x_ref, xdot_ref)``.
+controller's internals: a controller is a ``controllers.base.Controller`` (``velocity_list``,
+``set_time``, ``report``), built by name from the registry with the law's settings.
 The loop logs raw arrays only; every derived column is computed afterwards, vectorised.
 """
 
@@ -14,11 +15,13 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from controllers import costs, ik, kinematics, redundancy
+from controllers import costs, ik, kinematics, registry
+from controllers.base import Controller
 from controllers.errors import SimulationError
+from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
+from tensegrity_sim.laws import Preparation, prepare
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import pose_from_rcm
-from tensegrity_sim.plan import Plan, plan_scenario, planned_controller_settings
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.scenario import Scenario
@@ -60,7 +63,8 @@ class RunLog(NamedTuple):
         q0: Initial configuration [m], shape (4,).
         controller_report: What the controller reports about itself (e.g. ``sns``: ticks
             where the task was infeasible and scaled, and when), or None.
-        plan: For ``global_plan``: the plan's summary (cost integral, minimum margin), or None.
+        plan: The summary of the law's preparation (``global_plan``: its plan's cost integral,
+            minimum margin), or None.
     """
 
     data: np.ndarray
@@ -74,48 +78,48 @@ class RunLog(NamedTuple):
 
 
 def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
-    """The scenario's secondary cost (h_a takes the controller's p1, p2)."""
-    c = scenario.controller
-    name = name or c.cost
-    kw = {"p1": c.p1, "p2": c.p2} if name == "joint_limits" else {}
-    return costs.make_cost(name, scenario.params, **kw)
+    """A secondary cost of the scenario, with its settings from ``[controller]``.
+
+    Args:
+        scenario: The scenario.
+        name: A cost name (e.g. ``initial.cost``); None: the law's own cost, or for a law
+            without one the section's ``cost`` (else ``initial.cost``). The settings are the
+            law's when it uses that cost, else the cost's keys of the section (h_a takes the
+            controller's p1, p2).
+    """
+    if name is None:
+        own = scenario.controller.objective()
+        section = scenario.controller_section()
+        name = own.cost if own is not None else section.get("cost", scenario.initial.cost)
+    cs = scenario.cost_settings(name)
+    return registry.make_cost(name, scenario.params, **cs.to_dict())
 
 
-def build_controller(scenario: Scenario, plan: Plan | None = None) -> redundancy.Controller:
+def build_controller(scenario: Scenario, plan: Preparation | None = None) -> Controller:
     """The controller object of the scenario, with gains converted to SI once.
 
     Args:
         scenario: The scenario.
-        plan: For ``global_plan``: the plan (computed from the scenario when None).
+        plan: The law's preparation (``tensegrity_sim.laws``; for ``global_plan`` its plan),
+            computed from the scenario when None.
     """
     c = scenario.controller
-    if c.law == "global_plan":
-        plan = plan if plan is not None else plan_scenario(scenario)
-        return redundancy.make_controller(
-            "global_plan", scenario.params, **planned_controller_settings(scenario, plan)
-        )
-    settings: dict[str, Any] = {
-        "gains": c.gains_si(),
-        "feedforward": c.feedforward,
-        "damping": c.damping,
-        "speed_limit": c.speed_limit_si(),
-    }
-    if c.law in ("gradient_projection", "sns"):
-        settings |= {"k": c.k_si(), "cost": build_cost(scenario)}
-    if c.law == "sns":
-        settings |= {"margin": c.margin, "horizon": c.horizon, "spring_margin": c.spring_margin}
-    return redundancy.make_controller(c.law, scenario.params, **settings)
+    prep = plan if plan is not None else prepare(scenario)
+    extra = prep.controller_settings() if prep is not None else {}
+    return registry.make_controller(c.law, scenario.params, **c.controller_settings(), **extra)
 
 
-def initial_configuration(scenario: Scenario, plan: Plan | None = None) -> np.ndarray:
+def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -> np.ndarray:
     """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,).
 
-    A ``global_plan`` run starts on its plan, q*(0), unless q0 is given.
+    A run whose law has a preparation with a starting configuration (``global_plan``: on its
+    plan, q*(0)) starts there, unless q0 is given.
     """
     if scenario.initial.rule == "given":
         return np.asarray(scenario.initial.q, dtype=float)
-    if plan is not None:
-        return np.asarray(plan.q[0], dtype=float)
+    q0 = plan.initial_q() if plan is not None else None
+    if q0 is not None:
+        return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
     return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
@@ -136,7 +140,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     sim = scenario.sim
     plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
                   check_every_step=False)  # fmt: skip
-    plan = plan_scenario(scenario) if scenario.controller.law == "global_plan" else None
+    plan = prepare(scenario)  # the law's offline work (global_plan: its plan), or None
     q0 = initial_configuration(scenario, plan)
     plant.reset(q0)
     controller = build_controller(scenario, plan)
@@ -163,7 +167,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     fwd = kinematics._forward_terms
     cmd = d.ctrl.tolist()  # reset() preloads the servos
     velocity = controller.velocity_list
-    set_time = getattr(controller, "set_time", None)  # time-indexed controllers (plans)
+    set_time = controller.set_time  # a no-op but for time-indexed controllers (plans)
     status, error, i = "ok", None, 0
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
@@ -189,8 +193,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                 else:
                     fb = fwd(q[0], q[1], q[2], q[3], L, lp, math)
                 ref = path.reference(t)
-                if set_time is not None:
-                    set_time(t)
+                set_time(t)
                 qd = velocity(q, fb, ref.x, ref.xdot)
                 sat = [0.0, 0.0, 0.0, 0.0]
                 for j in range(4):
@@ -225,7 +228,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                    force=True)  # fmt: skip
     wall = time.perf_counter() - t_wall
     data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
-    report = controller.report() if hasattr(controller, "report") else None
+    report = controller.report()
     plan_summary = plan.summary() if plan is not None else None
     return RunLog(data, states[:i], status, error, wall, q0, report, plan_summary)
 

@@ -37,6 +37,7 @@ import numpy as np
 from controllers import costs, kinematics
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.params import Params
+from tensegrity_sim.laws import register_preparation
 from tensegrity_sim.path import RcmPath
 from tensegrity_sim.workspace import joint_margin
 
@@ -113,6 +114,14 @@ class Plan(NamedTuple):
             "dt_s": float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0,
             "n_a": self.n_a,
         }
+
+    def controller_settings(self) -> dict[str, Any]:
+        """The plan arrays for ``controllers.planned.PlannedController`` (a ``Preparation``)."""
+        return {"plan_t": self.t, "plan_q": self.q, "plan_qdot": self.qdot}
+
+    def initial_q(self) -> np.ndarray:
+        """A planned run starts on its plan: q*(t_0) [m], shape (4,)."""
+        return np.asarray(self.q[0], dtype=float)
 
 
 def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
@@ -377,19 +386,20 @@ def _check_alive(V: np.ndarray, k: int, t, X, ok, path: RcmPath) -> None:
 def plan_scenario(scenario: Scenario, **overrides: Any) -> Plan:
     """The plan of a scenario: its path, robot, cost (and p1, p2 for h_a) and speed limit.
 
-    Settings come from ``scenario.controller`` (``plan_dt`` [s], ``plan_n_a``,
-    ``plan_qdot_max`` [m/s], ``margin`` [m]); keyword overrides win. The plan covers the
-    whole run (``scenario.duration``).
+    Settings come from ``scenario.controller`` (``cost`` and its settings, ``plan_dt`` [s],
+    ``plan_n_a``, ``plan_qdot_max`` [m/s], ``margin`` [m]: ``controllers.planned.PlanSettings``);
+    keyword overrides win. The plan covers the whole run (``scenario.duration``). Registered as
+    the preparation of law "global_plan" (``tensegrity_sim.laws``).
 
     Args:
         scenario: A loaded scenario.
         **overrides: Keyword arguments of ``plan_path`` (e.g. cost="distance_to_limits").
     """
-    c = scenario.controller
+    c = scenario.settings_as("global_plan")
     cost = overrides.pop("cost", c.cost)
     cs = overrides.pop("cost_settings", None)
-    if cs is None and cost == "joint_limits":
-        cs = {"p1": c.p1, "p2": c.p2}
+    if cs is None:
+        cs = scenario.cost_settings(cost).to_dict()
     kw: dict[str, Any] = {
         "dt": c.plan_dt,
         "n_a": c.plan_n_a,
@@ -408,14 +418,11 @@ def planned_controller_settings(scenario: Scenario, plan: Plan, k_q: float | Non
     limit of the scenario, the plan arrays, and the null-space tracking gain k_q [1/s] (the
     scenario's ``k_q`` if present, else 2 1/s).
     """
-    c = scenario.controller
-    return {
-        "gains": c.gains_si(),
-        "feedforward": c.feedforward,
-        "damping": c.damping,
-        "speed_limit": c.speed_limit_si(),
-        "plan_t": plan.t,
-        "plan_q": plan.q,
-        "plan_qdot": plan.qdot,
-        "k_q": float(k_q if k_q is not None else c.k_q),
-    }
+    c = scenario.settings_as("global_plan")
+    kw = c.controller_settings() | plan.controller_settings()
+    if k_q is not None:
+        kw["k_q"] = float(k_q)
+    return kw
+
+
+register_preparation("global_plan", plan_scenario)

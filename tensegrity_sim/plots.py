@@ -28,30 +28,26 @@ __all__ = ["compare_figures", "sweep_figure", "variant_style"]
 _EXTRA = ["#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
 
+_PAPER_STYLES = {
+    "eq13": {"color": "#d62728", "linestyle": ":", "linewidth": 2.0},  # the paper's k = 0
+    "eq14": {"color": "#1f77b4", "linestyle": "-", "linewidth": 1.5},  # k = 1e6 with h_a
+}
+
+
 def variant_style(scenario: Scenario, index: int) -> dict[str, Any]:
     """Line style of a variant: the paper's dotted red for Eq. 13 (k = 0), solid blue for
-    Eq. 14 with h_a; other controllers get other colours and dashes."""
-    c = scenario.controller
-    if c.law == "pinv" or (c.law == "gradient_projection" and c.k == 0):
-        return {"color": "#d62728", "linestyle": ":", "linewidth": 2.0}
-    if c.law == "gradient_projection" and c.cost == "joint_limits":
-        return {"color": "#1f77b4", "linestyle": "-", "linewidth": 1.5}
+    Eq. 14 with h_a (the law's ``paper_curve()``); other controllers get other colours and
+    dashes."""
+    paper = _PAPER_STYLES.get(scenario.controller.paper_curve() or "")
+    if paper is not None:
+        return dict(paper)
     dash = ("--", "-.", (0, (5, 1, 1, 1)))[index % 3]
     return {"color": _EXTRA[index % len(_EXTRA)], "linestyle": dash, "linewidth": 1.4}
 
 
 def _label(name: str, s: Scenario) -> str:
-    c = s.controller
-    law = {"pinv": "Eq. 13", "gradient_projection": "Eq. 13" if c.k == 0 else "Eq. 14",
-           "sns": "hard limits", "global_plan": "global plan"}  # fmt: skip
-    k = f", k = {c.k:g}" if c.law in ("gradient_projection", "sns") and c.k else ""
-    h = {"joint_limits": "h_a", "spring_energy": "U", "distance_to_limits": "barrier"}
-    cost = (
-        f", {h.get(c.cost, c.cost)}"
-        if c.law != "pinv" and (c.k or c.law != "gradient_projection")
-        else ""
-    )
-    return f"{name} ({law.get(c.law, c.law)}{cost}{k})"
+    """Legend text: the variant's name and its law's ``label()``."""
+    return f"{name} ({s.controller.label()})"
 
 
 def _save(fig, out: Path, stem: str) -> list[Path]:

@@ -3,20 +3,29 @@
 A scenario file has the sections below (all SI, angles in rad; only the controller's gains
 may be given in the paper's units, converted once by ``controllers.units``)::
 
-    name, description, seed
+    name, description, seed, plugins = ["module", "module:function"]
     [robot]            Params fields (Table 1 unless overridden)
     [rcm]              point = [x, y] [m]; convention = "paper" | "normal"
     [path]             speed [m/s]; [[path.waypoint]] name, R0 [m], phi [rad]
     [sim]              timestep [s], control_rate [Hz], settle_time [s], hold_time [s],
                        duration = "path" | seconds, gravity
     [initial]          rule = "optimal" | "given"; cost; q = [4 lengths] for "given"
-    [controller]       law, units = "paper" | "si", P = [3 gains], k, cost, p1, p2,
-                       feedforward, damping, speed_limit
+    [controller]       law = a registered law; the rest are that law's keys (its settings
+                       class, ``controllers.registry``), e.g. units, P, k, cost, p1, p2
     [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad]
     [[compare.variant]] name, set = { "dotted.key" = value, ... }
     [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
 
-Every problem is a ConfigError naming the file, the dotted key, the value and what is allowed.
+Every problem is a ConfigError naming the file, the dotted key, the value and what is allowed
+(``controllers.checks``).
+
+The ``[controller]`` section is read by the law's settings class (looked up by ``law`` in the
+registry). Keys of *other* registered laws and costs are accepted, validated by their owner and
+kept (``Scenario.controller_extra``), so that a variant may switch ``law`` on a base file written
+for another law, and resolved files of every version load; any other key is an error listing the
+law's keys. ``plugins`` names modules to import (``"module"``) or functions to call
+(``"module:function"``) before the sections are read: that is how a plug-in law or cost is
+registered for a scenario, in this process and in every worker (docs/plugins.md).
 """
 
 from __future__ import annotations
@@ -24,6 +33,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import importlib
 import json
 import math
 import tomllib
@@ -32,13 +42,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from controllers import tomlio
+# importing the package registers the built-in laws and costs (controllers/__init__)
+from controllers import checks, registry, tomlio
 from controllers.errors import ConfigError
 from controllers.params import Params, params_from_mapping
+from controllers.settings import CostSettings, LawSettings, Setting
 from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
 
 __all__ = [
-    "ControllerSettings",
     "FeedbackSettings",
     "InitialSettings",
     "Scenario",
@@ -51,11 +62,9 @@ __all__ = [
     "scenario_from_dict",
 ]
 
-LAWS = ("pinv", "gradient_projection", "sns", "global_plan")
-COST_NAMES = ("joint_limits", "spring_energy", "distance_to_limits")
+DEFAULT_LAW = "gradient_projection"  # Eq. 14, the paper's
 FEEDBACK = ("joint", "pose")
 INITIAL_RULES = ("optimal", "given")
-UNITS = ("paper", "si")
 
 
 @dataclass(frozen=True)
@@ -101,72 +110,6 @@ class InitialSettings:
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
-    """The redundancy-resolution law and its settings.
-
-    Attributes:
-        law: ``"pinv"`` (Eq. 13), ``"gradient_projection"`` (Eq. 14), ``"sns"`` (Eq. 14 with
-            the joint limits as hard constraints: saturation in the null space, task scaled
-            and reported when infeasible) or ``"global_plan"`` (Eq. 13 plus null-space tracking
-            of a self-motion planned offline over the whole path, ``tensegrity_sim.plan``).
-        units: ``"paper"`` (P acts on errors in mm and deg, k in the paper's units) or ``"si"``.
-        P: Magnitudes of the diagonal of -P (x, y, phi).
-        k: Null-space gain (0 gives Eq. 13).
-        cost: Secondary cost h for Eq. 14.
-        p1: Weight of the bar actuators in h_a (Eq. 15).
-        p2: Weight of the cable actuators in h_a (Eq. 15).
-        feedforward: Add J^+ xdot* (off in the paper).
-        damping: Damped-least-squares factor lambda (0: plain pseudo-inverse).
-        speed_limit: Largest actuator speed [m/s]: one value for all, or 4 (b1, b2, c1, c2);
-            0 means none (``sns`` then uses its own 20 mm/s bound).
-        margin: Distance kept from the joint limits by ``sns`` and by the plan [m].
-        spring_margin: Distance kept from the spring ranges by ``sns`` [m].
-        horizon: Time within which ``sns`` lets an actuator reach its limit [s].
-        k_q: Null-space gain of ``global_plan`` towards the planned q*(t) [1/s].
-        plan_dt: Time step of the plan's grid along the path [s].
-        plan_n_a: Grid points over the self-motion parameter a at each plan step.
-        plan_qdot_max: Largest actuator speed the plan may ask for [m/s].
-    """
-
-    law: str = "gradient_projection"
-    units: str = "paper"
-    P: tuple[float, float, float] = (2.0, 2.0, 0.1)
-    k: float = 1e6
-    cost: str = "joint_limits"
-    p1: float = 1.0
-    p2: float = 1.0
-    feedforward: bool = False
-    damping: float = 0.0
-    speed_limit: float | tuple[float, float, float, float] = 0.0
-    margin: float = 1e-3
-    spring_margin: float = 1e-3
-    horizon: float = 0.02
-    k_q: float = 2.0
-    plan_dt: float = 0.1
-    plan_n_a: int = 401
-    plan_qdot_max: float = 0.02
-
-    def speed_limit_si(self) -> float | tuple[float, ...] | None:
-        """The speed limit for the controller [m/s], None when off."""
-        v = self.speed_limit
-        if isinstance(v, tuple):
-            return v if any(v) else None
-        return v or None
-
-    def gains_si(self) -> tuple[float, float, float]:
-        """Diagonal of -P in SI [1/s] (conversion in controllers.units)."""
-        from controllers import units
-
-        return tuple(units.gains_from_paper(self.P)) if self.units == "paper" else self.P
-
-    def k_si(self) -> float:
-        """k in SI (m^2/s for h_a; m/(N s) for the spring energy)."""
-        from controllers import units
-
-        return units.k_from_paper(self.k, self.cost) if self.units == "paper" else self.k
-
-
-@dataclass(frozen=True)
 class FeedbackSettings:
     """Pose feedback.
 
@@ -191,7 +134,14 @@ class Variant:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A complete, validated scenario (every setting as used)."""
+    """A complete, validated scenario (every setting as used).
+
+    Attributes:
+        controller: The law's settings (``controller.law`` is its registry name).
+        controller_extra: Keys of the ``[controller]`` section that belong to other laws or
+            costs (validated by their owner, unused by this law, written back).
+        plugins: Modules (or "module:function") imported before reading the sections.
+    """
 
     name: str
     description: str
@@ -200,11 +150,13 @@ class Scenario:
     path: RcmPath
     sim: SimSettings
     initial: InitialSettings
-    controller: ControllerSettings
+    controller: LawSettings
     feedback: FeedbackSettings
     variants: tuple[Variant, ...]
     published: Mapping[str, Mapping[str, float]]
     source: str = "<dict>"
+    controller_extra: Mapping[str, Any] = field(default_factory=dict)
+    plugins: tuple[str, ...] = ()
 
     @property
     def duration(self) -> float:
@@ -213,9 +165,33 @@ class Scenario:
             return self.path.end_time + self.sim.hold_time
         return float(self.sim.duration)
 
+    def controller_section(self) -> dict[str, Any]:
+        """The ``[controller]`` table as resolved: law, its keys, then the kept other keys."""
+        return {"law": self.controller.law, **self.controller.to_dict(),
+                **_plain(self.controller_extra)}  # fmt: skip
+
+    def settings_as(self, law: str) -> LawSettings:
+        """The ``[controller]`` section read by another law's settings class (the keys that
+        law declares; defaults for the others), e.g. the plan settings of a scenario whose law
+        is not ``global_plan``. The scenario's own law gives ``controller``."""
+        if law == self.controller.law:
+            return self.controller
+        cls = registry.law_entry(law).settings
+        return cls.from_mapping(_only(self.controller_section(), cls.keys), self.source)
+
+    def cost_settings(self, cost: str) -> CostSettings:
+        """Settings of a cost from the ``[controller]`` section: the law's own when it uses
+        that cost, else the cost's keys found in the section (e.g. ``p1``, ``p2`` of h_a)."""
+        own = self.controller.objective()
+        if own is not None and own.cost == cost:
+            return own
+        cls = registry.cost_entry(cost).settings
+        return cls.from_mapping(_only(self.controller_section(), cls.keys), self.source)
+
     def to_dict(self) -> dict[str, Any]:
         """The resolved scenario as plain data (what scenario.toml holds)."""
-        return {
+        head = {"plugins": list(self.plugins)} if self.plugins else {}
+        return head | {
             "name": self.name,
             "description": self.description,
             "seed": self.seed,
@@ -229,7 +205,7 @@ class Scenario:
             },
             "sim": _asdict(self.sim),
             "initial": {k: v for k, v in _asdict(self.initial).items() if v is not None},
-            "controller": _asdict(self.controller),
+            "controller": self.controller_section(),
             "feedback": _asdict(self.feedback),
             "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
             "published": {k: dict(v) for k, v in self.published.items()},
@@ -253,13 +229,24 @@ class Scenario:
                                   self.source)  # fmt: skip
 
 
+def _only(section: dict[str, Any], keys: Any) -> dict[str, Any]:
+    """The entries of a ``[controller]`` table whose keys ``keys(table)`` lists."""
+    section = {k: v for k, v in section.items() if k != "law"}
+    wanted = set(keys(section))
+    return {k: v for k, v in section.items() if k in wanted}
+
+
+def _plain(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
 def _asdict(obj: Any) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
+    return _plain(dataclasses.asdict(obj))
 
 
 # --- parsing ---------------------------------------------------------------------------
-_TOP = {"name", "description", "seed", "robot", "rcm", "path", "sim", "initial", "controller",
-        "feedback", "compare", "published"}  # fmt: skip
+_TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "sim", "initial",
+        "controller", "feedback", "compare", "published"}  # fmt: skip
 
 
 class _Reader:
@@ -275,7 +262,7 @@ class _Reader:
         return f"{self.section}.{k}" if self.section else k
 
     def fail(self, k: str, v: Any, allowed: str) -> ConfigError:
-        return ConfigError(f"{self.where}: {self._key(k)} = {v!r}: allowed {allowed}")
+        return checks.fail(self._key(k), v, allowed, self.where)
 
     def get(self, k: str, default: Any) -> Any:
         self.used.add(k)
@@ -283,55 +270,30 @@ class _Reader:
 
     def number(self, k: str, default: float | None, lo: float = -math.inf,
                hi: float = math.inf, lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
-        """A number in [lo, hi] (or (lo, hi]); default None makes the key required."""
+        """A finite number in [lo, hi] (or (lo, hi]); default None makes the key required."""
         v = self.get(k, default)
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
         if v is None:
-            raise ConfigError(f"{self.where}: {self._key(k)} is missing: give a number in {rng}")
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise self.fail(k, v, f"a number in {rng}")
-        v = float(v)
-        if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
-            raise self.fail(k, v, f"a number in {rng}")
-        return v
+            allowed = checks.range_text(lo, hi, lo_open, unit=unit)
+            raise checks.missing(self._key(k), allowed, self.where)
+        return checks.real(v, self._key(k), self.where, lo=lo, hi=hi, lo_open=lo_open, unit=unit)
 
     def boolean(self, k: str, default: bool) -> bool:
-        v = self.get(k, default)
-        if not isinstance(v, bool):
-            raise self.fail(k, v, "true or false")
-        return v
+        return checks.boolean(self.get(k, default), self._key(k), self.where)
 
     def choice(self, k: str, default: str, choices: tuple[str, ...]) -> str:
-        v = self.get(k, default)
-        if v not in choices:
-            raise self.fail(k, v, "one of " + ", ".join(repr(c) for c in choices))
-        return v
+        return checks.choice(self.get(k, default), self._key(k), choices, self.where)
 
     def string(self, k: str, default: str) -> str:
-        v = self.get(k, default)
-        if not isinstance(v, str):
-            raise self.fail(k, v, "a string")
-        return v
+        return checks.string(self.get(k, default), self._key(k), self.where)
 
     def vector(self, k: str, default: Any, n: int, unit: str = "") -> tuple[float, ...] | None:
         v = self.get(k, default)
-        if v is None:
-            return None
-        ok = isinstance(v, list | tuple) and len(v) == n
-        ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
-        if not ok or not all(math.isfinite(x) for x in v):
-            raise self.fail(
-                k, v, f"an array of {n} finite numbers{' [' + unit + ']' if unit else ''}"
-            )
-        return tuple(float(x) for x in v)
+        return None if v is None else checks.vector(v, self._key(k), n, self.where, unit=unit)
 
     def done(self) -> None:
         extra = sorted(set(self.data) - self.used)
         if extra:
-            raise ConfigError(
-                f"{self.where}: unknown key {self._key(extra[0])!s}; valid keys in "
-                f"[{self.section}]: {', '.join(sorted(self.used))}"
-            )
+            raise checks.unknown_key(self._key(extra[0]), sorted(self.used), self.where)
 
 
 def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenario:
@@ -348,9 +310,8 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     top = _Reader({k: data[k] for k in ("name", "description", "seed") if k in data}, "", where)
     name = top.string("name", Path(where).stem if where != "<dict>" else "scenario")
     description = top.string("description", "")
-    seed = top.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise top.fail("seed", seed, "an integer >= 0")
+    seed = checks.integer(top.get("seed", 0), "seed", where, lo=0)
+    plugins = _load_plugins(data.get("plugins", []), where)
 
     robot = data.get("robot", {})
     if not isinstance(robot, Mapping):
@@ -371,10 +332,11 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     settle = s.number("settle_time", 0.0, 0.0, 600.0, unit="s")
     hold = s.number("hold_time", 0.0, 0.0, 600.0, unit="s")
     duration = s.get("duration", "path")
-    if duration != "path" and (
-        isinstance(duration, bool) or not isinstance(duration, int | float) or not duration > 0
-    ):
-        raise s.fail("duration", duration, '"path" or a duration > 0 [s]')
+    if duration != "path":
+        try:
+            duration = checks.positive(duration, "sim.duration", where, unit="s")
+        except ConfigError:
+            raise s.fail("duration", duration, '"path" or a finite duration > 0 s') from None
     sim = SimSettings(timestep, rate, settle, hold, duration if duration == "path" else
                       float(duration), s.boolean("gravity", False))  # fmt: skip
     s.done()
@@ -397,39 +359,14 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
 
     ir = _Reader(data.get("initial", {}), "initial", where)
     rule = ir.choice("rule", "optimal", INITIAL_RULES)
-    icost = ir.choice("cost", "joint_limits", COST_NAMES)
+    icost = ir.choice("cost", "joint_limits", registry.cost_names())
     q0 = ir.vector("q", None, 4, "m")
     if rule == "given" and q0 is None:
-        raise ir.fail("q", None, 'an array of 4 lengths [m] when rule = "given"')
+        raise checks.missing("initial.q", 'an array of 4 lengths [m] when rule = "given"', where)
     ir.done()
     initial = InitialSettings(rule, icost, q0)
 
-    cr = _Reader(data.get("controller", {}), "controller", where)
-    controller = ControllerSettings(
-        law=cr.choice("law", "gradient_projection", LAWS),
-        units=cr.choice("units", "paper", UNITS),
-        P=cr.vector("P", [2.0, 2.0, 0.1], 3),
-        k=cr.number("k", 1e6, 0.0),
-        cost=cr.choice("cost", "joint_limits", COST_NAMES),
-        p1=cr.number("p1", 1.0, 0.0),
-        p2=cr.number("p2", 1.0, 0.0),
-        feedforward=cr.boolean("feedforward", False),
-        damping=cr.number("damping", 0.0, 0.0, 1.0),
-        speed_limit=_speed_limit(cr),
-        margin=cr.number("margin", 1e-3, 0.0, 0.05, unit="m"),
-        spring_margin=cr.number("spring_margin", 1e-3, 0.0, 0.05, unit="m"),
-        horizon=cr.number("horizon", 0.02, 0.0, 10.0, lo_open=True, unit="s"),
-        k_q=cr.number("k_q", 2.0, 0.0, 1e3, unit="1/s"),
-        plan_dt=cr.number("plan_dt", 0.1, 0.0, 10.0, lo_open=True, unit="s"),
-        plan_n_a=_integer(cr, "plan_n_a", 401, 3, 100_000),
-        plan_qdot_max=cr.number("plan_qdot_max", 0.02, 0.0, 1.0, lo_open=True, unit="m/s"),
-    )
-    if controller.law == "sns" and controller.horizon < 1.0 / sim.control_rate:
-        period = f">= one control period 1/control_rate = {1 / sim.control_rate:g} s"
-        raise cr.fail("horizon", controller.horizon, period)
-    if any(g <= 0 for g in controller.P):
-        raise cr.fail("P", list(controller.P), "three gains > 0 (P = -diag(P) is negative)")
-    cr.done()
+    controller, controller_extra = _controller(data.get("controller", {}), params, sim, where)
 
     fr = _Reader(data.get("feedback", {}), "feedback", where)
     feedback = FeedbackSettings(
@@ -457,27 +394,67 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     published = {k: dict(v) for k, v in published.items()}
     scenario = Scenario(
         name, description, seed, params, path, sim, initial, controller, feedback, variants,
-        published, where,
+        published, where, controller_extra, plugins,
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
 
 
-def _integer(r: _Reader, k: str, default: int, lo: int, hi: int) -> int:
-    v = r.get(k, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise r.fail(k, v, f"an integer in [{lo}, {hi}]")
-    return v
+def _load_plugins(names: Any, where: str) -> tuple[str, ...]:
+    """Import each ``"module"``, or import and call each ``"module:function"`` (registering
+    laws and costs; registration is idempotent, so every load may call it again)."""
+    ok = isinstance(names, list) and all(isinstance(n, str) and n for n in names)
+    if not ok:
+        raise checks.fail("plugins", names, 'an array of "module" or "module:function"', where)
+    for spec in names:
+        module, _, func = spec.partition(":")
+        try:
+            mod = importlib.import_module(module)
+            if func:
+                getattr(mod, func)()
+        except ConfigError as e:
+            raise ConfigError(f"{where}: plugins: {spec!r}: {e}") from None
+        except (ImportError, AttributeError, TypeError) as e:
+            allowed = f"an importable module[:function] ({e})"
+            raise checks.fail("plugins", spec, allowed, where) from None
+    return tuple(names)
 
 
-def _speed_limit(r: _Reader) -> float | tuple[float, float, float, float]:
-    v = r.data.get("speed_limit", 0.0)
-    if isinstance(v, list):
-        lims = r.vector("speed_limit", None, 4, "m/s")
-        if any(x < 0 for x in lims) or (any(lims) and not all(lims)):
-            raise r.fail("speed_limit", v, "4 speeds > 0 [m/s] (or 0 for no limit)")
-        return lims
-    return r.number("speed_limit", 0.0, 0.0, unit="m/s")
+def _setting_of(key: str) -> Setting | None:
+    """The spec of a ``[controller]`` key declared by any registered law or cost."""
+    for name in registry.law_names():
+        spec = registry.law_entry(name).settings.specs().get(key)
+        if spec is not None:
+            return spec
+    for name in registry.cost_names():
+        spec = registry.cost_entry(name).settings.specs().get(key)
+        if spec is not None:
+            return spec
+    return None
+
+
+def _controller(
+    table: Any, params: Params, sim: SimSettings, where: str
+) -> tuple[LawSettings, dict[str, Any]]:
+    """The law's settings from ``[controller]``, and the kept keys of other laws and costs."""
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{where}: [controller] must be a table, got {table!r}")
+    law = checks.choice(table.get("law", DEFAULT_LAW), "controller.law", registry.law_names(),
+                        where)  # fmt: skip
+    cls = registry.law_entry(law).settings
+    rest = {k: v for k, v in table.items() if k != "law"}
+    own = set(cls.keys(rest))
+    extra = {}
+    for k, v in rest.items():
+        if k in own:
+            continue
+        spec = _setting_of(k)
+        if spec is None:
+            raise checks.unknown_key(f"controller.{k}", cls.valid_keys(rest), where)
+        extra[k] = spec.check(v, f"controller.{k}", where)
+    settings = cls.from_mapping({k: v for k, v in rest.items() if k in own}, where)
+    settings.check_context(params, 1.0 / sim.control_rate, where)
+    return settings, extra
 
 
 def _params(robot: Mapping[str, Any], where: str) -> Params:
@@ -487,12 +464,14 @@ def _params(robot: Mapping[str, Any], where: str) -> Params:
         raise ConfigError(str(e).replace("params.", "robot.")) from None
 
 
-def _variants(data: Any, controller: ControllerSettings, where: str) -> tuple[Variant, ...]:
+def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, ...]:
     r = _Reader(data, "compare", where)
     items = r.get("variant", None)
     r.done()
-    if items is None:
-        return (Variant("k0", {"controller.k": 0.0}), Variant(f"k{controller.k:g}", {}))
+    if items is None:  # k = 0 (Eq. 13) against the scenario as written; else as written only
+        if "k" in type(controller).specs():
+            return (Variant("k0", {"controller.k": 0.0}), Variant(f"k{controller.k:g}", {}))
+        return (Variant(controller.law, {}),)
     if not isinstance(items, list) or not items:
         raise r.fail("variant", items, "an array of [[compare.variant]] tables")
     out = []
