@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers import checks
 from controllers.errors import ConfigError
 
 __all__ = [
@@ -128,11 +129,10 @@ class RcmPath:
         _sign(self.convention)
         if len(self.waypoints) < 2:
             raise ConfigError("path.waypoint: at least two waypoints are needed")
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ConfigError(f"path.speed = {self.speed!r}: allowed a finite speed > 0 [m/s]")
+        checks.positive(self.speed, "path.speed", unit="m/s")
         for w in self.waypoints:
-            if not (w.R0 > 0 and math.isfinite(w.R0) and math.isfinite(w.phi)):
-                raise ConfigError(f"path waypoint {w.name!r}: R0 = {w.R0!r} must be > 0 [m]")
+            checks.positive(w.R0, f"path waypoint {w.name!r}: R0", unit="m")
+            checks.real(w.phi, f"path waypoint {w.name!r}: phi", unit="rad")
         times = [self.start_time]
         for a, b in zip(self.waypoints, self.waypoints[1:], strict=False):
             same_r, same_phi = math.isclose(a.R0, b.R0), math.isclose(a.phi, b.phi)

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from controllers import costs, kinematics
+from controllers import checks, costs, kinematics
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.params import Params
 from tensegrity_sim.laws import register_preparation
@@ -232,22 +232,15 @@ def plan_path(
             reason where the set of reachable candidates becomes empty).
     """
     h = _make_cost(cost, params, cost_settings)
-    if not (math.isfinite(dt) and dt > 0):
-        raise ConfigError(f"dt = {dt!r}: expected a duration > 0 [s]")
-    if n_a < 3:
-        raise ConfigError(f"n_a = {n_a!r}: expected >= 3")
-    if not (math.isfinite(margin) and margin >= 0):
-        raise ConfigError(f"margin = {margin!r}: expected a length >= 0 [m]")
-    if isinstance(refine, bool) or not isinstance(refine, int) or refine < 0:
-        raise ConfigError(f"refine = {refine!r}: expected an integer >= 0")
+    dt = checks.positive(dt, "dt", unit="s")
+    n_a = checks.integer(n_a, "n_a", lo=3)
+    margin = checks.nonnegative(margin, "margin", unit="m")
+    refine = checks.integer(refine, "refine", lo=0)
     if adot_max is None:
-        if not (math.isfinite(qdot_max) and qdot_max > 0):
-            raise ConfigError(f"qdot_max = {qdot_max!r}: expected a speed > 0 [m/s]")
+        qdot_max = checks.positive(qdot_max, "qdot_max", unit="m/s")
         bound = math.nan
     else:
-        if not (math.isfinite(adot_max) and adot_max > 0):
-            raise ConfigError(f"adot_max = {adot_max!r}: expected a rate > 0 [m/s]")
-        bound, qdot_max = float(adot_max), math.nan
+        bound, qdot_max = checks.positive(adot_max, "adot_max", unit="m/s"), math.nan
     T = path.end_time if t_end is None else float(t_end)
     n = max(2, math.ceil(T / dt - 1e-9) + 1)
     t = np.linspace(0.0, T, n)
