@@ -1,8 +1,8 @@
 """Redundancy resolution for the 4-actuator, 3-DOF manipulator (Section 3, Eqs. 13-14).
 
 * ``PseudoInverseController`` (Eq. 13, law "pinv") and ``GradientProjectionController``
-  (Eq. 14, law "gradient_projection"), read as (NOTES Section 2; P = -diag(gains) is 3x3 and
-  acts on the task error):
+  (Eq. 14, law "gradient_projection"), read as (docs/paper-notes.md (c), (d); P = -diag(gains) is
+  3x3 and acts on the task error):
 
       qdot = J^+(q) [P (x - x*) + xdot*] - k (I - J^+(q) J(q)) grad h(q)^T,
 

@@ -172,7 +172,7 @@ def plugin():
 
 def _scenario_file(tmp_path: Path, controller: dict[str, Any] | None = None, **top: Any) -> Path:
     """The paper's scenario, 0.5 s long, with the plug-in law and cost."""
-    data = tomllib.loads(PAPER.read_text())
+    data = load_scenario(PAPER).to_dict()
     data["sim"]["duration"] = 0.5
     data["controller"] = controller or {
         "law": "damped_descent",
