@@ -354,3 +354,52 @@ def test_validators_reject_nan_and_inf(bad):
         msg = str(e.value)
         assert msg.startswith("f.toml: sec.x = ") and "is out of range: allowed" in msg, msg
         assert "finite" in msg, msg
+
+
+def _imports(path: Path) -> set[str]:
+    """The ``controllers.*`` modules a file imports at run time (not under TYPE_CHECKING)."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skip = {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING"
+        for n in ast.walk(node)
+    }
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("controllers"):
+            if node.module == "controllers":
+                out |= {f"controllers.{a.name}" for a in node.names}
+            else:
+                out.add(node.module)
+        elif isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("controllers.")}
+    return out
+
+
+def test_controllers_have_no_import_cycle_and_laws_sit_on_top():
+    """controllers/ modules import each other without a cycle (the package __init__ aside), and
+    the base, registry, settings and linear algebra import no law module."""
+    pkg = ROOT / "controllers"
+    graph = {f"controllers.{f.stem}": _imports(f) - {f"controllers.{f.stem}"}
+             for f in pkg.glob("*.py") if f.stem != "__init__"}  # fmt: skip
+    state: dict[str, int] = {}
+
+    def visit(m: str, stack: tuple[str, ...]) -> None:
+        state[m] = 1
+        for d in graph.get(m, ()):
+            assert state.get(d) != 1, "import cycle: " + " -> ".join((*stack, m, d))
+            if d not in state:
+                visit(d, (*stack, m))
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, ())
+    laws = {"controllers.redundancy", "controllers.limits", "controllers.planned"}
+    for low in ("base", "registry", "settings", "linalg", "task", "checks", "costs"):
+        assert not graph[f"controllers.{low}"] & laws, low
