@@ -100,7 +100,8 @@ class StepResult(NamedTuple):
 def action_bound(scenario: Scenario) -> np.ndarray:
     """Largest |qdot| per actuator [m/s], shape (4,): the scenario's speed limit, if any, else
     ``DEFAULT_MAX_SPEED``."""
-    v = scenario.controller.speed_limit_si()
+    limit = getattr(scenario.controller, "speed_limit_si", None)  # laws of the task family
+    v = limit() if limit is not None else None
     return np.broadcast_to(np.asarray(DEFAULT_MAX_SPEED if v is None else v, float), (4,)).copy()
 
 
@@ -129,7 +130,7 @@ class RcmTracking:
     Attributes:
         loop: The closed loop (``tick.ClosedLoop``): its plant is the environment's physics.
         q0: The initial configuration [m], shape (4,) (the scenario's rule, as ``run``).
-        plan: For ``global_plan`` scenarios, the plan (as ``run`` makes it), else None.
+        plan: The law's preparation (``laws.prepare``: global_plan's plan), or None.
         high: The action bound [m/s], shape (4,) (actions are clipped to [-high, high]).
         steps: Steps of an episode (the run's rows).
         last_record: The last step's ``tick.TickRecord`` (None after reset).
@@ -145,12 +146,11 @@ class RcmTracking:
         self.weights = weights or RewardWeights()
         self.record = record
         self.loop = ClosedLoop(scenario)
-        # As ``run``: a global_plan run starts on its plan (kept for the controller policy).
-        self.plan = None
-        if scenario.controller.law == "global_plan":
-            from tensegrity_sim.plan import plan_scenario
+        from tensegrity_sim.laws import prepare
 
-            self.plan = plan_scenario(scenario)
+        # As ``run``: the law's offline work (global_plan: its plan, where the run starts),
+        # kept for the controller policy.
+        self.plan = prepare(scenario)
         self.q0 = initial_configuration(scenario, self.plan)
         self.high = action_bound(scenario)
         self.steps = self.loop.ticks

@@ -23,7 +23,7 @@ class ControllerPolicy:
 
     Args:
         scenario: Its controller settings (law, gains, k, cost) are used.
-        plan: For ``global_plan``: the plan (``RcmTracking.plan``), else None.
+        plan: The law's preparation (``RcmTracking.plan``); made from the scenario if None.
     """
 
     def __init__(self, scenario: Scenario, plan: Any = None) -> None:
