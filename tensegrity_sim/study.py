@@ -139,7 +139,7 @@ def case_figures(run_dir: str | Path) -> dict[str, Any]:
     run_dir = Path(run_dir)
     m = {k: v for k, v in read_summary(run_dir).items() if k != "scenario"}
     s = load_scenario(run_dir / "scenario.toml")
-    if s.controller.law == "global_plan":  # distance of the run from its plan
+    if m.get("plan"):  # a planned law: distance of the run from its plan
         from tensegrity_sim.plan import plan_scenario
 
         t1 = time.perf_counter()
@@ -149,8 +149,9 @@ def case_figures(run_dir: str | Path) -> dict[str, Any]:
         qr = np.stack([ts[f"rho_{a}"] for a in ACT], 1)
         qp = np.stack([np.interp(ts["t"], plan.t, plan.q[:, i]) for i in range(4)], 1)
         m["max_plan_deviation_mm"] = float(np.abs(qr - qp).max() * 1e3)
-    if s.controller.law == "sns":
-        iv = (m.get("controller_report") or {}).get("infeasible_intervals_s", [])
+    report = m.get("controller_report") or {}
+    if "infeasible_intervals_s" in report:  # a hard-limit law: where the task was scaled
+        iv = report["infeasible_intervals_s"]
         m["infeasible_where"] = _merged_intervals(s, iv)
         m["geometric_infeasible_where"] = _geometric_intervals(s, s.controller.margin)
     return m

@@ -18,7 +18,6 @@ from tensegrity_sim.render.overlays import AXIS_RGBA, RCM_RGBA, REF_RGBA, SLACK_
 if TYPE_CHECKING:
     from tensegrity_sim.render.overlays import Panel
     from tensegrity_sim.render.replay import Run
-    from tensegrity_sim.scenario import Scenario
 
 __all__ = ["annotate"]
 
@@ -38,35 +37,6 @@ def _font(size: int):
         except (ImportError, OSError):
             _FONTS[size] = ImageFont.load_default(size)
     return _FONTS[size]
-
-
-def _k_text(scenario: Scenario) -> str:
-    c = scenario.controller
-    if c.law == "pinv":
-        return "no k (no null-space term)"
-    if c.law == "global_plan":
-        return f"k_q = {c.k_q:g} 1/s, plan on {c.cost}"
-    mant, exp = f"{c.k:.3e}".split("e")
-    mant = mant.rstrip("0").rstrip(".")
-    k = "0" if c.k == 0 else (f"{mant}e{int(exp)}" if abs(int(exp)) >= 3 else f"{c.k:g}")
-    energy = c.cost == "spring_energy"
-    if c.units == "paper":
-        unit = "mm/(N s)" if energy else "mm²/s"
-    else:
-        unit = "m/(N s)" if energy else "m²/s"
-    return f"k = {k} {unit}"
-
-
-def _law_text(scenario: Scenario) -> str:
-    law = scenario.controller.law
-    if law == "gradient_projection" and scenario.controller.k == 0:
-        return "gradient projection with k = 0 = Eq. 13"
-    if law == "sns":
-        return f"hard limits (SNS, {scenario.controller.margin * 1e3:g} mm margin)"
-    if law == "global_plan":
-        return "global plan (DP over the self-motion)"
-    return {"pinv": "pseudo-inverse (Eq. 13)",
-            "gradient_projection": "gradient projection (Eq. 14)"}.get(law, law)  # fmt: skip
 
 
 def annotate(img: np.ndarray, p: Panel, j: int, t: float, legend: bool) -> np.ndarray:
@@ -92,7 +62,7 @@ def annotate(img: np.ndarray, p: Panel, j: int, t: float, legend: bool) -> np.nd
     lines = [
         f"{run.name}{status}",
         f"t = {t:.2f} s" + (f"  (run ended at {run.states[-1, 0]:.2f} s)" if ended else ""),
-        f"{_law_text(run.scenario)},  {_k_text(run.scenario)}",
+        run.scenario.controller.caption(),
         f"radius error {s['radius_error'][j] * 1e3:.3f} mm,  "
         f"angle error {math.degrees(s['angle_error'][j]):.3f}°",
     ]
