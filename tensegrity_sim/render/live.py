@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tensegrity_sim.render.captions import k_text, law_text
 from tensegrity_sim.render.overlays import (
     SHIFT_REF,
     SHIFT_TRACE,
@@ -194,7 +193,7 @@ class LiveScene:
         labels = "\n".join(("t", "law", "radius error", "angle error"))
         values = "\n".join((
             f"{r.t:.2f} s",
-            f"{law_text(sc)}, {k_text(sc)}",
+            sc.controller.caption(),
             f"{e.radius[0] * 1e3:.3f} mm",
             f"{math.degrees(e.angle[0]):.3f} deg",
         ))  # fmt: skip
