@@ -33,6 +33,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
     p.add_argument(
+        "--env",
+        action="store_true",
+        help="instead: a step of the learning environments (Eq. 14 as the policy) against a "
+        "closed-loop tick of run",
+    )
+    p.add_argument(
+        "--vector",
+        type=int,
+        metavar="N",
+        help="instead: steps per second of N environments stepped together (worker "
+        "processes) against one",
+    )
+    p.add_argument(
         "--render",
         metavar="COMPARE_DIR",
         help="instead: a compare folder's default video with one process and with one per "
@@ -52,7 +65,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.render:
         return _render(args.render)
+    if args.vector:
+        return _vector(args)
     scenario = load_scenario_arg(args)
+    if args.env:
+        return _env(scenario, args.repeat)
     if args.throughput:
         jobs = args.jobs or os.cpu_count() or 1
         points = args.points or 2 * jobs
@@ -103,4 +120,29 @@ def _render(compare_dir: str) -> int:
     for label, wall, cpu in (("1 process", b.one_process, b.one_process_cpu),
                              (f"{b.workers} processes", b.default, b.default_cpu)):  # fmt: skip
         print(f"  {label:12s} {wall:7.1f} s  ({b.frames / wall:5.2f} frames/s, CPU {cpu:.1f} s)")
+    return 0
+
+
+def _env(scenario, repeat: int) -> int:
+    from tensegrity_sim.envs.bench import bench_env
+
+    b = bench_env(scenario, repeat)
+    print(f"env {scenario.name}: {b.ticks} ticks per episode, per tick or step (best of "
+          f"{repeat}, the controller or policy included)")  # fmt: skip
+    print(f"  closed loop (run)        {1e6 * b.loop_tick:7.1f} us")
+    for label, v in (("gymnasium.make", b.gym_step), ("gymnasium, unwrapped", b.gym_step_bare),
+                     ("dm_control Environment", b.dm_step)):  # fmt: skip
+        print(f"  {label:24s} {1e6 * v:7.1f} us  ratio {v / b.loop_tick:.3f} (target <= 1.3)")
+    return 0
+
+
+def _vector(args: argparse.Namespace) -> int:
+    from tensegrity_sim.cli.common import overrides, scenario_path
+    from tensegrity_sim.envs.bench import bench_vector
+
+    sets = {"sim.duration": 30.0, **overrides(args.set)}
+    b = bench_vector(str(scenario_path(args.scenario)), sets, args.vector)
+    print(f"vector: {b.n} environments in worker processes, {b.steps} steps each")
+    print(f"  one environment   {b.single:8.0f} steps/s")
+    print(f"  {b.n} environments    {b.vector:8.0f} steps/s  (x{b.speedup:.2f})")
     return 0

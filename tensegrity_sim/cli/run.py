@@ -16,6 +16,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_scenario(p, "scenario TOML (or a run folder)")
     add_set(p)
     add_out(p, "output folder (default results/<name>)")
+    p.add_argument(
+        "--viewer",
+        action="store_true",
+        help="watch the run in MuJoCo's viewer window, paced at real time, with the "
+        "reference path, trace and RCM (needs a display; the numbers are unchanged)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="with --viewer: simulated seconds per second (default 1, real time)",
+    )
     add_quiet(p)
     p.set_defaults(func=run)
     return p
@@ -28,12 +40,31 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario_arg(args)
     out = Path(args.out) if args.out else Path("results") / scenario.name
+    viewer = _viewer(args, scenario)  # fails at once without a display
     print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
-    log = simulate(scenario, progress=not args.quiet)
+    try:
+        log = simulate(scenario, progress=not args.quiet, on_tick=viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
     summary = write_run(out, scenario, log)
     print_summary(summary)
     print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
     return {"ok": 0, "failed": 1, "interrupted": 130}[log.status]
+
+
+def _viewer(args: argparse.Namespace, scenario):
+    """The live viewer of ``--viewer`` (paced at ``--speed``), or None."""
+    speed = getattr(args, "speed", None)
+    if not getattr(args, "viewer", False):
+        if speed is not None:
+            from controllers.errors import ConfigError
+
+            raise ConfigError(f"--speed {speed:g} paces the live viewer: add --viewer")
+        return None
+    from tensegrity_sim.render.live import LiveViewer
+
+    return LiveViewer(scenario, 1.0 if speed is None else speed)
 
 
 def print_summary(s: dict) -> None:

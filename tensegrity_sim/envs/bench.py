@@ -1,0 +1,139 @@
+"""Benchmarks of the environments: a step against a closed-loop tick of ``run``, and the
+throughput of N environments stepped together in worker processes (``gymnasium.vector``).
+
+Each figure is the best of ``repeat`` episodes of the scenario (wall time per step or tick,
+the policy or controller included: Eq. 14 in both, so the difference is the environment's).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from tensegrity_sim.scenario import Scenario
+
+__all__ = ["EnvBench", "VectorBench", "bench_env", "bench_vector"]
+
+
+class EnvBench(NamedTuple):
+    """Wall time per control tick [s] of the loop and per step of each environment.
+
+    Attributes:
+        ticks: Ticks (steps) of an episode.
+        loop_tick: ``simulate`` (run's loop, its logging included), per tick.
+        gym_step: ``gymnasium.make(...)`` (its wrappers included) stepped by the scenario's
+            controller as a policy, per step, the policy included.
+        gym_step_bare: The same on the unwrapped environment.
+        dm_step: ``make_dm_env`` (``control.Environment``), per step, the policy included.
+    """
+
+    ticks: int
+    loop_tick: float
+    gym_step: float
+    gym_step_bare: float
+    dm_step: float
+
+
+class VectorBench(NamedTuple):
+    """Steps per second of one environment and of N stepped together.
+
+    Attributes:
+        n: Environments in the vector.
+        steps: Steps timed per environment.
+        single: One environment in this process, steps per second [1/s].
+        vector: The N environments (``AsyncVectorEnv``: one worker process each), total
+            environment steps per second [1/s].
+    """
+
+    n: int
+    steps: int
+    single: float
+    vector: float
+
+    @property
+    def speedup(self) -> float:
+        """vector / single."""
+        return self.vector / self.single
+
+
+def _episode_gym(env, policy) -> float:
+    obs, info = env.reset()
+    t0 = time.perf_counter()
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        done = terminated or truncated
+    return time.perf_counter() - t0
+
+
+def bench_env(scenario: Scenario, repeat: int = 3) -> EnvBench:
+    """Time the loop's tick and both environments' steps on the scenario (best of repeat)."""
+    import gymnasium as gym
+
+    import tensegrity_sim.envs as envs
+    from tensegrity_sim.loop import simulate
+
+    loop = min(simulate(scenario, progress=False).wall_time for _ in range(repeat))
+    wrapped = gym.make(envs.ENV_ID, scenario=scenario, record=True)
+    bare = wrapped.unwrapped
+    policy = envs.ControllerPolicy(scenario, bare.task.plan)
+    n = bare.task.steps
+    gym_w = min(_episode_gym(wrapped, policy) for _ in range(repeat))
+    gym_b = min(_episode_gym(bare, policy) for _ in range(repeat))
+    dm = envs.make_dm_env(scenario)
+    best = np.inf
+    for _ in range(repeat):
+        ts = dm.reset()
+        t0 = time.perf_counter()
+        while not ts.last():
+            ts = dm.step(policy(ts.observation))
+        best = min(best, time.perf_counter() - t0)
+    return EnvBench(n, loop / n, gym_w / n, gym_b / n, best / n)
+
+
+def _make(scenario_path: str, overrides: dict):
+    import gymnasium as gym
+
+    import tensegrity_sim.envs as envs
+
+    return gym.make(envs.ENV_ID, scenario=scenario_path, overrides=overrides, record=False)
+
+
+def bench_vector(scenario_path: str, overrides: dict | None = None, n: int = 2,
+                 steps: int = 5000) -> VectorBench:  # fmt: skip
+    """Steps per second of one environment, and of n in worker processes, random actions.
+
+    Args:
+        scenario_path: A scenario TOML (each worker loads it).
+        overrides: Dotted scenario keys -> values; the duration must cover ``steps`` ticks.
+        n: Environments stepped together.
+        steps: Steps per environment timed (after reset; the workers' start-up excluded).
+    """
+    import functools
+
+    import gymnasium as gym
+
+    overrides = dict(overrides or {})
+    single = _make(scenario_path, overrides)
+    single.reset(seed=0)
+    rng = np.random.default_rng(0)
+    high = single.action_space.high
+    actions = rng.uniform(-0.1, 0.1, (steps, n, 4)) * high  # small: stays admissible
+    t0 = time.perf_counter()
+    for k in range(steps):
+        single.step(actions[k, 0])
+    one = steps / (time.perf_counter() - t0)
+    single.close()
+    make = functools.partial(_make, scenario_path, overrides)
+    vec = gym.vector.AsyncVectorEnv([make] * n)
+    try:
+        vec.reset(seed=list(range(n)))
+        t0 = time.perf_counter()
+        for k in range(steps):
+            vec.step(actions[k])
+        many = n * steps / (time.perf_counter() - t0)
+    finally:
+        vec.close()
+    return VectorBench(n, steps, one, many)
