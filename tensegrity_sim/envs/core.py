@@ -145,7 +145,7 @@ class RcmTracking:
         self.scenario = scenario
         self.weights = weights or RewardWeights()
         self.record = record
-        self.loop = ClosedLoop(scenario)
+        self.loop = ClosedLoop(scenario, log=record)
         from tensegrity_sim.laws import prepare
 
         # As ``run``: the law's offline work (global_plan: its plan, where the run starts),
@@ -165,7 +165,6 @@ class RcmTracking:
         self._done = True
         self._error: str | None = None
         self.last_record = None
-        self._log = None
         self._wall = 0.0
 
     # --- episode ---------------------------------------------------------------------
@@ -176,8 +175,6 @@ class RcmTracking:
             seed: Seeds the feedback noise (the task's only randomness). None: the scenario's
                 seed on the first reset, afterwards the generator goes on.
         """
-        from tensegrity_sim.runlog import TickBuffer
-
         if seed is None and self._first_reset:
             seed = self.scenario.seed
         self._first_reset = False
@@ -187,7 +184,6 @@ class RcmTracking:
         self._error = None
         self._wall = 0.0
         self.last_record = None
-        self._log = TickBuffer(self.steps, self.loop.plant.model) if self.record else None
         return self._vector(obs), {"t": obs.reading.t}
 
     def step(self, action) -> StepResult:
@@ -204,9 +200,7 @@ class RcmTracking:
         hi = self._hi
         qdot = [min(max(v, -h), h) for v, h in zip(a.tolist(), hi, strict=True)]
         t0 = time.perf_counter()
-        rec = self.last_record = self.loop.step(qdot)
-        if self._log is not None:
-            self._log.append(rec)
+        rec = self.last_record = self.loop.step(qdot)  # logs the tick when recording
         self._count += 1
         f, (c1, c2) = rec.actuator_force, self._cables
         slack = int(-f[c1] <= SLACK_PULL) + int(-f[c2] <= SLACK_PULL)
@@ -249,12 +243,12 @@ class RcmTracking:
         from tensegrity_sim.loop import derive_log
         from tensegrity_sim.runlog import RunLog
 
-        if self._log is None:
+        log = self.loop.log
+        if log is None or self._first_reset:
             raise ConfigError("episode_log(): the task was made with record=False, or not reset")
         if self._error is not None:
             status = "failed"
         else:
             status = "ok" if self._count >= self.steps else "interrupted"
-        return RunLog(derive_log(self.scenario, self.loop.plant, self._log),
-                      self._log.states[: self._log.rows], status, self._error, self._wall,
-                      np.asarray(self.q0, dtype=float))  # fmt: skip
+        return RunLog(derive_log(self.scenario, self.loop.plant, log), log.states, status,
+                      self._error, self._wall, np.asarray(self.q0, dtype=float))  # fmt: skip
