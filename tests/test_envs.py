@@ -198,8 +198,10 @@ def test_bad_inputs_fail_clearly() -> None:
         task.step([0.0, 0.0])
     with pytest.raises(ConfigError, match="radius"):
         envs.RewardWeights(radius=-1.0)
+    from tensegrity_sim.envs.gym import RcmTrackingEnv
+
     with pytest.raises(ConfigError, match="render_mode"):
-        gym.make(envs.ENV_ID, scenario=SCENARIO, overrides=TINY, render_mode="human")
+        RcmTrackingEnv(SCENARIO, TINY, render_mode="human")
 
 
 def test_vector_of_environments() -> None:

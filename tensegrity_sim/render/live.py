@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 import warnings
 from typing import TYPE_CHECKING, Any
@@ -30,6 +31,7 @@ from tensegrity_sim.render.overlays import (
     SLACK_RGBA,
     SLACK_TENSION,
     Marks,
+    Ribbons,
     draw_overlays,
     ribbons,
     towards,
@@ -50,7 +52,7 @@ __all__ = [
     "display_problem",
 ]
 
-SYNC_RATE = 60.0
+SYNC_RATE = 30.0
 """Most window updates per second of wall time [1/s]."""
 _REF_PX, _TRACE_PX = 5.0, 2.5  # widths as in the videos at 720 px [px]
 _MAX_LAG = 0.25  # behind the wall clock by more than this [s]: pace from here on
@@ -59,6 +61,16 @@ _HOW = (
     "--viewer`), or without --viewer (`tensegrity-sim render RUN_DIR` makes a video of the "
     "run afterwards)"
 )
+
+
+_ASCII = {"²": "^2", "³": "^3", "°": " deg", "φ": "phi", "ρ": "rho", "×": "x", "−": "-"}
+
+
+def _ascii(text: str) -> str:
+    """MuJoCo's viewer font has ASCII only: ², °, φ ... spelled out, anything else as '?'."""
+    for a, b in _ASCII.items():
+        text = text.replace(a, b)
+    return text.encode("ascii", "replace").decode("ascii")
 
 
 class ViewerError(RenderError):
@@ -120,9 +132,6 @@ class LiveScene:
         self._cable_rgba = m.tendon_rgba[list(self._cables)].copy()
         self._cable_width = m.tendon_width[list(self._cables)].copy()
         path = scenario.path
-        rp = path.points(2e-3)
-        ref = pose_from_rcm(rp[:, 0], rp[:, 1], path.rcm, path.convention)
-        self._ref_xz = xz(ref[:, 0], ref[:, 1])
         self.rcm = (float(path.rcm[0]), float(path.rcm[1]))
         mujoco.mj_forward(m, self.data)
         front = m.camera("front").id
@@ -134,13 +143,20 @@ class LiveScene:
         # RCM's plane).
         fovy = math.radians(float(m.cam_fovy[front]))
         self.px = 2.0 * self.front_depth * math.tan(fovy / 2) / 720.0
+        rp = path.points(6.0 * self.px)  # ~6 px chords, as the videos
+        ref = pose_from_rcm(rp[:, 0], rp[:, 1], path.rcm, path.convention)
+        self._ref_xz = xz(ref[:, 0], ref[:, 1])
         self._trace: list[np.ndarray] = []  # O_m in the x-z plane, ~3 px apart [m]
         self._marks: Marks | None = None
+        # Ribbons face the camera: recomputed when it moves (or the trace grows), else reused.
+        self._ref_cache: tuple[tuple[float, ...], Ribbons] | None = None
+        self._trace_cache: tuple[tuple[float, ...], int, Ribbons, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the trace (a new episode)."""
         self._trace = []
         self._marks = None
+        self._trace_cache = None
 
     def follow(self, loop: ClosedLoop, rec: TickRecord) -> None:
         """Extend the trace with a tick's pose (called every tick; cheap)."""
@@ -176,12 +192,17 @@ class LiveScene:
         """Add the overlays (as of the last ``update``) to scene, facing a camera at cam [m]."""
         if self._marks is None:
             return
-        px = self.px
-        trace = towards(cam, np.array(self._trace), SHIFT_TRACE)
-        ref_rib = ribbons(towards(cam, self._ref_xz, SHIFT_REF), _REF_PX * px, cam)
-        trace_rib = ribbons(trace, _TRACE_PX * px, cam)
-        draw_overlays(scene, ref_rib, trace_rib, len(trace_rib.pos), trace[-1], self._marks,
-                      px, cam)  # fmt: skip
+        px, key = self.px, tuple(np.round(cam, 6))
+        if self._ref_cache is None or self._ref_cache[0] != key:
+            rib = ribbons(towards(cam, self._ref_xz, SHIFT_REF), _REF_PX * px, cam)
+            self._ref_cache = (key, rib)
+        n = len(self._trace)
+        if self._trace_cache is None or self._trace_cache[:2] != (key, n):
+            trace = towards(cam, np.array(self._trace), SHIFT_TRACE)
+            self._trace_cache = (key, n, ribbons(trace, _TRACE_PX * px, cam), trace[-1])
+        _, _, trace_rib, last = self._trace_cache
+        draw_overlays(scene, self._ref_cache[1], trace_rib, len(trace_rib.pos), last,
+                      self._marks, px, cam)  # fmt: skip
 
     def caption(self, rec: TickRecord) -> tuple[str, str]:
         """(labels, values): time, control law, radius and angle errors, one per line."""
@@ -193,7 +214,7 @@ class LiveScene:
         labels = "\n".join(("t", "law", "radius error", "angle error"))
         values = "\n".join((
             f"{r.t:.2f} s",
-            sc.controller.caption(),
+            _ascii(sc.controller.caption()),
             f"{e.radius[0] * 1e3:.3f} mm",
             f"{math.degrees(e.angle[0]):.3f} deg",
         ))  # fmt: skip
@@ -229,11 +250,20 @@ class LiveViewer:
         self._wall0: float | None = None
         self._last_sync = -math.inf
         self._closed_noted = False
+        before = set(threading.enumerate())
         try:
             self.handle = mujoco.viewer.launch_passive(sc.model, sc.data, show_left_ui=False,
                                                        show_right_ui=False)  # fmt: skip
         except Exception as e:  # e.g. macOS without mjpython
             raise ViewerError(f"--viewer: the viewer did not open: {e}; {_HOW}") from None
+        self._threads = set(threading.enumerate()) - before  # the viewer's window thread
+        # set_texts waits for the window's next frame (~0.1-0.4 s with Mesa on a CPU): the
+        # caption is handed to a thread of its own, which waits instead of the loop.
+        self._caption: tuple[Any, ...] | None = None
+        self._caption_ready = threading.Event()
+        self._stop = threading.Event()
+        self._texter = threading.Thread(target=self._texts, name="viewer-caption", daemon=True)
+        self._texter.start()
         cam = self.handle.cam  # the front camera's view, as a free camera the mouse can move
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         cam.lookat[:] = sc.front_pos + sc.front_depth * sc.front_forward
@@ -247,8 +277,20 @@ class LiveViewer:
         self.close()
 
     def close(self) -> None:
-        """Close the window."""
+        """Close the window (and wait, briefly, for its thread to finish)."""
+        self._stop.set()
+        self._caption_ready.set()
         self.handle.close()
+        for th in (self._texter, *self._threads):
+            th.join(timeout=5.0)
+
+    def _texts(self) -> None:
+        while not self._stop.is_set():
+            self._caption_ready.wait()
+            self._caption_ready.clear()
+            caption = self._caption
+            if caption is not None and not self._stop.is_set() and self.running:
+                self.handle.set_texts(caption)
 
     @property
     def running(self) -> bool:
@@ -301,8 +343,9 @@ class LiveViewer:
         labels, values = self.scene.caption(rec)
         sc = self.scene.scenario
         speed = "real time" if self.speed == 1 else f"x{self.speed:g} real time"
-        h.set_texts((mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT,
-                     f"{sc.name}\n{labels}", f"{speed}\n{values}"))  # fmt: skip
+        self._caption = (mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                         f"{sc.name}\n{labels}", f"{speed}\n{values}")  # fmt: skip
+        self._caption_ready.set()
         h.sync()
 
 
