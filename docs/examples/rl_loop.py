@@ -34,17 +34,25 @@ def episode(env, policy, seed=None):
 def main(scenario: str = "scenarios/paper_fig3.toml", duration: float = 10.0) -> None:
     env = gym.make(envs.ENV_ID, scenario=scenario, overrides={"sim.duration": duration})
     task = env.unwrapped.task
-    print(f"{task.scenario.name}: {task.steps} steps of {task.loop.dt * 1e3:g} ms, "
-          f"actions within +-{task.high[0] * 1e3:g} mm/s")
+    print(
+        f"{task.scenario.name}: {task.steps} steps of {task.loop.dt * 1e3:g} ms, "
+        f"actions within +-{task.high[0] * 1e3:g} mm/s"
+    )
 
     # 1. A random policy: uniform actuator velocities within the action space.
     env.action_space.seed(0)
     random_policy = lambda obs, info: env.action_space.sample()  # noqa: E731
-    print("random   return %10.1f  radius %.3f mm  angle %.3f deg" % episode(env, random_policy))
+    print(
+        "random   return {:10.1f}  radius {:.3f} mm  angle {:.3f} deg".format(
+            *episode(env, random_policy)
+        )
+    )
 
     # 2. Eq. 14 (the scenario's controller, k = 1e6) as a policy: the run's numbers.
     eq14 = envs.ControllerPolicy(task.scenario, task.plan)
-    print("Eq. 14   return %10.1f  radius %.3f mm  angle %.3f deg" % episode(env, eq14))
+    print(
+        "Eq. 14   return {:10.1f}  radius {:.3f} mm  angle {:.3f} deg".format(*episode(env, eq14))
+    )
 
     # 3. A learner in the same loop: random search over a gain c on Eq. 14's action.
     rng, best_c, best = np.random.default_rng(1), 1.0, episode(env, eq14)[0]

@@ -42,8 +42,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--vector",
         type=int,
         metavar="N",
-        help="instead: steps per second of N environments stepped together (worker "
-        "processes) against one",
+        help="instead: steps per second of N (and 2) environments stepped together in one "
+        "worker process per core, against one environment",
     )
     p.add_argument(
         "--render",
@@ -141,8 +141,13 @@ def _vector(args: argparse.Namespace) -> int:
     from tensegrity_sim.envs.bench import bench_vector
 
     sets = {"sim.duration": 30.0, **overrides(args.set)}
-    b = bench_vector(str(scenario_path(args.scenario)), sets, args.vector)
-    print(f"vector: {b.n} environments in worker processes, {b.steps} steps each")
-    print(f"  one environment   {b.single:8.0f} steps/s")
-    print(f"  {b.n} environments    {b.vector:8.0f} steps/s  (x{b.speedup:.2f})")
+    sizes = tuple(sorted({2, 8, args.vector}))
+    b = bench_vector(str(scenario_path(args.scenario)), sets, sizes)
+    print(f"vector: environment steps per second, random actions, {b.steps} steps each")
+    print(f"  one environment (this process)          {b.single:8.0f}")
+    for n, rate in b.vector.items():
+        print(f"  {n} in RcmTrackingVector ({b.workers} workers)  {rate:8.0f}  "
+              f"(x{rate / b.single:.2f})")  # fmt: skip
+    print(f"  2 in gymnasium AsyncVectorEnv           {b.gymnasium_async:8.0f}  "
+          f"(x{b.gymnasium_async / b.single:.2f})")  # fmt: skip
     return 0

@@ -1,5 +1,6 @@
 """Benchmarks of the environments: a step against a closed-loop tick of ``run``, and the
-throughput of N environments stepped together in worker processes (``gymnasium.vector``).
+throughput of N environments stepped together in worker processes (``envs.vector``, and
+``gymnasium.vector.AsyncVectorEnv`` for reference).
 
 Each figure is the best of ``repeat`` episodes of the scenario (wall time per step or tick,
 the policy or controller included: Eq. 14 in both, so the difference is the environment's).
@@ -37,25 +38,22 @@ class EnvBench(NamedTuple):
 
 
 class VectorBench(NamedTuple):
-    """Steps per second of one environment and of N stepped together.
+    """Environment steps per second, one environment against N stepped together.
 
     Attributes:
-        n: Environments in the vector.
         steps: Steps timed per environment.
-        single: One environment in this process, steps per second [1/s].
-        vector: The N environments (``AsyncVectorEnv``: one worker process each), total
+        single: One environment (the task, unwrapped) in this process [1/s].
+        vector: num_envs -> ``RcmTrackingVector`` (its workers: one per core), total
             environment steps per second [1/s].
+        workers: Worker processes of ``RcmTrackingVector``.
+        gymnasium_async: ``gymnasium.vector.AsyncVectorEnv`` of 2 (one process each) [1/s].
     """
 
-    n: int
     steps: int
     single: float
-    vector: float
-
-    @property
-    def speedup(self) -> float:
-        """vector / single."""
-        return self.vector / self.single
+    vector: dict[int, float]
+    workers: int
+    gymnasium_async: float
 
 
 def _episode_gym(env, policy) -> float:
@@ -101,39 +99,56 @@ def _make(scenario_path: str, overrides: dict):
     return gym.make(envs.ENV_ID, scenario=scenario_path, overrides=overrides, record=False)
 
 
-def bench_vector(scenario_path: str, overrides: dict | None = None, n: int = 2,
-                 steps: int = 5000) -> VectorBench:  # fmt: skip
-    """Steps per second of one environment, and of n in worker processes, random actions.
+def bench_vector(scenario_path: str, overrides: dict | None = None,
+                 sizes: tuple[int, ...] = (2, 4, 8), steps: int = 3000) -> VectorBench:  # fmt: skip
+    """Environment steps per second of one environment and of N together, random actions.
 
     Args:
         scenario_path: A scenario TOML (each worker loads it).
-        overrides: Dotted scenario keys -> values; the duration must cover ``steps`` ticks.
-        n: Environments stepped together.
+        overrides: Dotted scenario keys -> values; the duration should cover ``steps`` ticks.
+        sizes: The numbers of environments of ``RcmTrackingVector`` timed.
         steps: Steps per environment timed (after reset; the workers' start-up excluded).
     """
     import functools
 
     import gymnasium as gym
 
+    from tensegrity_sim.envs.core import RcmTracking
+    from tensegrity_sim.envs.vector import RcmTrackingVector
+    from tensegrity_sim.scenario import load_scenario
+
     overrides = dict(overrides or {})
-    single = _make(scenario_path, overrides)
-    single.reset(seed=0)
+    scenario = load_scenario(scenario_path, overrides)
+    task = RcmTracking(scenario, record=False)
     rng = np.random.default_rng(0)
-    high = single.action_space.high
-    actions = rng.uniform(-0.1, 0.1, (steps, n, 4)) * high  # small: stays admissible
+    n_max = max((*sizes, 2))
+    # Small random velocities (a random walk of about a millimetre): the plant stays admissible.
+    actions = rng.uniform(-0.1, 0.1, (steps, n_max, 4)) * task.high
+    task.reset()
     t0 = time.perf_counter()
     for k in range(steps):
-        single.step(actions[k, 0])
-    one = steps / (time.perf_counter() - t0)
-    single.close()
+        task.step(actions[k, 0])
+    single = steps / (time.perf_counter() - t0)
+    rates, workers = {}, 1
+    for n in sizes:
+        vec = RcmTrackingVector(scenario, n)
+        workers = vec.workers
+        try:
+            vec.reset(seed=0)
+            t0 = time.perf_counter()
+            for k in range(steps):
+                vec.step(actions[k, :n])
+            rates[n] = n * steps / (time.perf_counter() - t0)
+        finally:
+            vec.close()
     make = functools.partial(_make, scenario_path, overrides)
-    vec = gym.vector.AsyncVectorEnv([make] * n)
+    ref = gym.vector.AsyncVectorEnv([make] * 2)
     try:
-        vec.reset(seed=list(range(n)))
+        ref.reset(seed=0)
         t0 = time.perf_counter()
         for k in range(steps):
-            vec.step(actions[k])
-        many = n * steps / (time.perf_counter() - t0)
+            ref.step(actions[k, :2])
+        async_rate = 2 * steps / (time.perf_counter() - t0)
     finally:
-        vec.close()
-    return VectorBench(n, steps, one, many)
+        ref.close()
+    return VectorBench(steps, single, rates, workers, async_rate)

@@ -124,4 +124,8 @@ class RcmTrackingEnv(gym.Env):
 def register() -> None:
     """Register ``ENV_ID`` with Gymnasium (idempotent)."""
     if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="tensegrity_sim.envs.gym:RcmTrackingEnv")
+        gym.register(
+            id=ENV_ID,
+            entry_point="tensegrity_sim.envs.gym:RcmTrackingEnv",
+            vector_entry_point="tensegrity_sim.envs.vector:RcmTrackingVector",
+        )

@@ -21,17 +21,24 @@ class ControllerPolicy:
     need only the observation: measured lengths, fed-back pose, reference and its rate.
     Time-indexed laws (``global_plan``) also read the time, ``info["t"]``.
 
+    Attributes:
+        controller: The controller (``loop.build_controller``).
+        time_indexed: Whether it needs the time (its class overrides ``set_time``).
+
     Args:
         scenario: Its controller settings (law, gains, k, cost) are used.
         plan: The law's preparation (``RcmTracking.plan``); made from the scenario if None.
     """
 
     def __init__(self, scenario: Scenario, plan: Any = None) -> None:
+        from controllers.base import Controller
         from tensegrity_sim.loop import build_controller
 
-        self.controller = build_controller(scenario, plan)
-        self._velocity = self.controller.velocity_list
-        self._set_time = getattr(self.controller, "set_time", None)
+        self.controller = c = build_controller(scenario, plan)
+        self._velocity = c.velocity_list
+        self._set_time = c.set_time
+        # The base class's set_time does nothing: only laws that override it need the time.
+        self.time_indexed = type(c).set_time is not Controller.set_time
 
     def __call__(self, observation, info: dict[str, Any] | None = None) -> np.ndarray:
         """qdot [m/s], shape (4,), for an observation (``envs.OBSERVATION`` order, or the
@@ -48,8 +55,8 @@ class ControllerPolicy:
         else:
             v = np.asarray(observation).tolist()
             q, fb, ref, rate = v[0:4], v[4:7], v[7:10], v[10:13]
-        if self._set_time is not None:
-            if info is None or "t" not in info:
-                raise ConfigError("this controller is time-indexed: pass the step's info (t)")
-            self._set_time(info["t"])
+        if info is not None and "t" in info:
+            self._set_time(info["t"])  # as the loop does before every velocity
+        elif self.time_indexed:
+            raise ConfigError("this controller is time-indexed: pass the step's info (t)")
         return np.array(self._velocity(q, fb, ref, rate))
