@@ -28,7 +28,7 @@
       </default>
       <!-- node bodies: 0.01 kg each (small, stated; the paper's nodes are massless) sliding on rails: removes the zero-stiffness rigid rotations -->
       <default class="node_body">
-        <geom type="sphere" size="0.007" mass="0.01" rgba="0.15 0.15 0.15 1"/>
+        <geom type="sphere" size="0.007" rgba="0.15 0.15 0.15 1"/>
       </default>
       <default class="spring">
         <tendon width="0.003" rgba="0.95 0.6 0.1 1"/>
@@ -42,49 +42,59 @@
     <geom name="rail_base" class="rail" fromto="-0.206776695297 0 0 0.206776695297 0 0"/>
     <geom name="base" class="/" type="box" size="0.206776695297 0.02 0.01" pos="0 0 -0.012" rgba="0.55 0.55 0.58 1"/>
     <site name="o0" class="/" pos="0 0 0" rgba="0.55 0.55 0.58 1"/>
+    <!-- every body's <inertial> is controllers.inertia.mass_distribution (geoms are massless visuals); the analytic dynamics model reads the same table -->
     <body name="node_a1" pos="-0.123743686708 0 0">
       <joint name="rail_a1" class="/" type="slide" axis="1 0 0" ref="-0.123743686708"/>
+      <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
       <geom name="node_a1" class="node_body"/>
       <site name="a1" class="/"/>
       <body name="bar_b1_sleeve" quat="0.923879532511 0 -0.382683432365 0">
         <joint name="hinge_b1" class="/" type="hinge" axis="0 -1 0" ref="0.785398163397"/>
-        <geom name="bar_b1_sleeve" class="bar_b" mass="0.125" fromto="0 0 0 0.16 0 0"/>
+        <inertial pos="0.08 0 0" mass="0.125" diaginertia="3.95e-06 0.000305825 0.000305825"/>
+        <geom name="bar_b1_sleeve" class="bar_b" fromto="0 0 0 0.16 0 0"/>
         <body name="bar_b1_rod">
           <!-- slide qpos = absolute bar length (ref = assembly length); damping is the paper's 20 N s/m in the prismatic joints -->
           <joint name="bar_b1" class="/" type="slide" axis="1 0 0" ref="0.35" damping="20"/>
-          <geom name="bar_b1_rod" class="rod_b" mass="0.125" fromto="0.19 0 0 0.35 0 0"/>
+          <inertial pos="0.27 0 0" mass="0.125" diaginertia="1.55e-06 0.0002903 0.0002903"/>
+          <geom name="bar_b1_rod" class="rod_b" fromto="0.19 0 0 0.35 0 0"/>
           <site name="b2" class="/" pos="0.35 0 0"/>
           <body name="intermediate" pos="0.2625 0 0.0875" quat="0.923879532511 0 0.382683432365 0">
             <joint name="hinge_mid" class="/" type="hinge" pos="0.123743686708 0 0" axis="0 -1 0" ref="-0.785398163397"/>
             <joint name="rail_b2" class="/" type="slide" axis="-1 0 0" ref="0.123743686708"/>
-            <geom name="intermediate" class="/" type="box" size="0.206776695297 0.015 0.02" mass="0.25" pos="0 0 0.02" rgba="0.35 0.75 0.8 0.55"/>
+            <inertial pos="0 0 0.02" mass="0.25" diaginertia="5.20833333333e-05 0.00359638347648 0.00358180014315"/>
+            <geom name="intermediate" class="/" type="box" size="0.206776695297 0.015 0.02" pos="0 0 0.02" rgba="0.35 0.75 0.8 0.55"/>
             <geom name="rail_mid_lower" class="rail" fromto="-0.206776695297 0 0 0.206776695297 0 0"/>
             <geom name="rail_mid_upper" class="rail" fromto="-0.206776695297 0 0.04 0.206776695297 0 0.04"/>
             <site name="ob" class="/" pos="0 0 0" rgba="0.55 0.55 0.58 1"/>
             <site name="oc" class="/" pos="0 0 0.04" rgba="0.55 0.55 0.58 1"/>
             <body name="node_a2" pos="-0.123743686708 0 0">
               <joint name="rail_a2" class="/" type="slide" axis="1 0 0" ref="-0.123743686708"/>
+              <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
               <geom name="node_a2" class="node_body"/>
               <site name="a2" class="/"/>
             </body>
             <body name="node_a3" pos="-0.087998579534 0 0.04">
               <joint name="rail_a3" class="/" type="slide" axis="1 0 0" ref="-0.087998579534"/>
+              <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
               <geom name="node_a3" class="node_body"/>
               <site name="a3" class="/"/>
               <body name="bar_c1" quat="0.969532308729 0 -0.24496347142 0">
                 <joint name="hinge_bar_c1" class="/" type="hinge" axis="0 -1 0" ref="0.494964031717"/>
-                <geom name="bar_c1" class="bar_c" mass="0.25" fromto="0 0 0 0.2 0 0"/>
+                <inertial pos="0.1 0 0" mass="0.25" diaginertia="6.07038216561e-06 0.000916639649682 0.000916639649682"/>
+                <geom name="bar_c1" class="bar_c" fromto="0 0 0 0.2 0 0"/>
                 <site name="b4" class="/" pos="0.2 0 0"/>
                 <body name="platform" pos="0.1225625 0 0.0417993252786" quat="0.969532308729 0 0.24496347142 0">
                   <joint name="hinge_platform" class="/" type="hinge" pos="0.087998579534 0 0" axis="0 -1 0" ref="-0.494964031717"/>
                   <joint name="rail_b4" class="/" type="slide" axis="-1 0 0" ref="0.087998579534"/>
-                  <geom name="platform" class="/" type="box" size="0.12 0.015 0.006" mass="0.25" pos="0 0 0.006" rgba="0.3 0.45 0.95 0.6"/>
+                  <inertial pos="0 0 0.006" mass="0.25" diaginertia="2.175e-05 0.001203 0.00121875"/>
+                  <geom name="platform" class="/" type="box" size="0.12 0.015 0.006" pos="0 0 0.006" rgba="0.3 0.45 0.95 0.6"/>
                   <geom name="rail_platform" class="rail" fromto="-0.12 0 0 0.12 0 0"/>
                   <site name="om" class="/" pos="0 0 0" size="0.006" rgba="0.9 0.1 0.1 1"/>
                   <site name="tool_tip" class="/" pos="0 0 0.3" rgba="0.9 0.1 0.1 1"/>
                   <geom name="tool" class="/" type="capsule" size="0.002" mass="0" fromto="0 0 0 0 0 0.3" rgba="0.9 0.1 0.1 0.5"/>
                   <body name="node_a4" pos="-0.087998579534 0 0">
                     <joint name="rail_a4" class="/" type="slide" axis="1 0 0" ref="-0.087998579534"/>
+                    <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
                     <geom name="node_a4" class="node_body"/>
                     <site name="a4" class="/"/>
                   </body>
@@ -93,11 +103,13 @@
             </body>
             <body name="node_b3" pos="0.087998579534 0 0.04">
               <joint name="rail_b3" class="/" type="slide" axis="1 0 0" ref="0.087998579534"/>
+              <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
               <geom name="node_b3" class="node_body"/>
               <site name="b3" class="/"/>
               <body name="bar_c2" quat="0.24496347142 0 -0.969532308729 0">
                 <joint name="hinge_bar_c2" class="/" type="hinge" axis="0 -1 0" ref="2.64662862187"/>
-                <geom name="bar_c2" class="bar_c" mass="0.25" fromto="0 0 0 0.2 0 0"/>
+                <inertial pos="0.1 0 0" mass="0.25" diaginertia="6.07038216561e-06 0.000916639649682 0.000916639649682"/>
+                <geom name="bar_c2" class="bar_c" fromto="0 0 0 0.2 0 0"/>
                 <site name="a4_tip" class="/" pos="0.2 0 0"/>
               </body>
             </body>
@@ -107,14 +119,17 @@
     </body>
     <body name="node_b1" pos="0.123743686708 0 0">
       <joint name="rail_b1" class="/" type="slide" axis="1 0 0" ref="0.123743686708"/>
+      <inertial pos="0 0 0" mass="0.01" diaginertia="1.96e-07 1.96e-07 1.96e-07"/>
       <geom name="node_b1" class="node_body"/>
       <site name="b1" class="/"/>
       <body name="bar_b2_sleeve" quat="0.382683432365 0 -0.923879532511 0">
         <joint name="hinge_b2" class="/" type="hinge" axis="0 -1 0" ref="2.35619449019"/>
-        <geom name="bar_b2_sleeve" class="bar_b" mass="0.125" fromto="0 0 0 0.16 0 0"/>
+        <inertial pos="0.08 0 0" mass="0.125" diaginertia="3.95e-06 0.000305825 0.000305825"/>
+        <geom name="bar_b2_sleeve" class="bar_b" fromto="0 0 0 0.16 0 0"/>
         <body name="bar_b2_rod">
           <joint name="bar_b2" class="/" type="slide" axis="1 0 0" ref="0.35" damping="20"/>
-          <geom name="bar_b2_rod" class="rod_b" mass="0.125" fromto="0.19 0 0 0.35 0 0"/>
+          <inertial pos="0.27 0 0" mass="0.125" diaginertia="1.55e-06 0.0002903 0.0002903"/>
+          <geom name="bar_b2_rod" class="rod_b" fromto="0.19 0 0 0.35 0 0"/>
           <site name="a2_tip" class="/" pos="0.35 0 0"/>
         </body>
       </body>

@@ -28,6 +28,8 @@ from dm_control import mjcf  # the package __init__ has set MUJOCO_GL (dm_contro
 from lxml import etree
 
 from controllers import kinematics
+from controllers.dynamics import ServoGains
+from controllers.inertia import BodyMass, MassModel, mass_distribution
 from controllers.params import Params
 
 __all__ = [
@@ -53,18 +55,22 @@ class ModelOptions:
         kp_bar: Stiffness of the bar position servos [N/m].
         kp_cable: Stiffness of the cable length servos [N/m].
         cable_force_max: Largest pulling force of a cable servo [N].
-        node_mass: Mass of each sliding node body [kg].
+        bar_force_max: Largest force of a bar servo, either way [N].
+        kv_bar: Velocity gain of the bar position servos [N s/m].
+        kv_cable: Velocity gain of the cable length servos [N s/m].
+
+    The servo gains' defaults are ``controllers.dynamics.ServoGains()``, which the analytic
+    dynamics model uses too; the bodies' masses are ``controllers.inertia``'s.
     """
 
     timestep: float = 5e-4
     gravity: bool = False
-    kp_bar: float = 1e5
-    kp_cable: float = 1e5
+    kp_bar: float = ServoGains.kp_bar
+    kp_cable: float = ServoGains.kp_cable
     cable_force_max: float = 200.0
-    node_mass: float = 0.01
     bar_force_max: float = 200.0
-    kv_bar: float = 200.0
-    kv_cable: float = 200.0
+    kv_bar: float = ServoGains.kv_bar
+    kv_cable: float = ServoGains.kv_cable
 
 
 GREEN = (0.20, 0.65, 0.25, 1.0)
@@ -102,10 +108,21 @@ def _angle(v) -> float:
     return math.atan2(float(v[1]), float(v[0]))
 
 
+def _inertial(body, bm: BodyMass, anchor_x: float = 0.0) -> None:
+    """Write bm as the body's <inertial>; anchor_x: the anchor's x in the body frame [m]."""
+    body.add(
+        "inertial",
+        pos=[anchor_x + bm.com[0], 0.0, bm.com[1]],
+        mass=bm.mass,
+        diaginertia=list(bm.inertia),
+    )
+
+
 def build_robot(
     params: Params | None = None,
     options: ModelOptions | None = None,
     q_ref: np.ndarray | None = None,
+    mass: MassModel | None = None,
 ) -> mjcf.RootElement:
     """Build the robot's MJCF model.
 
@@ -113,12 +130,16 @@ def build_robot(
         params: Robot parameters (Table 1 by default).
         options: Numerical settings.
         q_ref: Assembly configuration [m], shape (4,); the joint-box centre by default.
+        mass: Mass figures beyond Table 1 (``MassModel()`` by default); every body's
+            <inertial> comes from ``controllers.inertia.mass_distribution``.
 
     Returns:
         The dm_control.mjcf root element of the robot.
     """
     p = params or Params()
     o = options or ModelOptions()
+    mm = mass or MassModel()
+    bodies = mass_distribution(p, mm)
     q_ref = reference_q(p) if q_ref is None else np.asarray(q_ref, dtype=float)
     if not kinematics.is_admissible(q_ref, p):
         raise ValueError(f"assembly configuration {q_ref} is not admissible")
@@ -140,13 +161,13 @@ def build_robot(
     d = root.default
     d.geom.contype = 0
     d.geom.conaffinity = 0
-    d.geom.mass = 0  # visual geoms are massless; every mass below is explicit
+    d.geom.mass = 0  # geoms are massless visuals; each body's <inertial> holds its mass
     d.site.size = [0.004]
     d.site.rgba = NODE
     for name, rgba, radius in (
-        ("bar_b", GREEN, 0.008),
-        ("rod_b", GREEN_DARK, 0.005),
-        ("bar_c", BLUE, 0.007),
+        ("bar_b", GREEN, mm.sleeve_radius),
+        ("rod_b", GREEN_DARK, mm.rod_radius),
+        ("bar_c", BLUE, mm.fixed_bar_radius),
         ("rail", GREY, 0.004),
     ):
         c = d.add("default", dclass=name)
@@ -155,9 +176,8 @@ def build_robot(
         c.geom.type = "capsule"
     node = d.add("default", dclass="node_body")
     node.geom.type = "sphere"
-    node.geom.size = [0.007]
+    node.geom.size = [mm.node_radius]
     node.geom.rgba = NODE
-    node.geom.mass = o.node_mass
     spring = d.add("default", dclass="spring")
     spring.tendon.width = 0.003
     spring.tendon.rgba = SPRING
@@ -166,7 +186,7 @@ def build_robot(
     cable.tendon.rgba = CABLE
 
     wb = root.worldbody
-    rail_half = 0.5 * math.sqrt(2) * p.rho_b_max * 0.5 + 0.03
+    rail_half = mm.rail_half_width(p)
     wb.add("geom", name="rail_base", dclass="rail", fromto=[-rail_half, 0, 0, rail_half, 0, 0])
     wb.add(
         "geom", name="base", type="box", size=[rail_half, 0.02, 0.01], pos=[0, 0, -0.012], rgba=GREY
@@ -179,32 +199,35 @@ def build_robot(
     def slide_node(parent, name, x_local, z_local=0.0):
         body = parent.add("body", name=f"node_{name}", pos=[x_local, 0, z_local])
         body.add("joint", name=f"rail_{name}", type="slide", axis=[1, 0, 0], ref=x_local)
+        _inertial(body, bodies[f"node_{name}"])
         body.add("geom", name=f"node_{name}", dclass="node_body")
         sites[name] = body.add("site", name=name)
         return body
+
+    ell = mm.telescope_length(p)
 
     def actuated_bar(node_body, idx, tip_name, start, end):
         theta = _angle(end - start)
         rho = float(np.linalg.norm(end - start))
         sleeve = node_body.add("body", name=f"bar_b{idx}_sleeve", quat=_quat_ccw(theta))
         sleeve.add("joint", name=f"hinge_b{idx}", type="hinge", axis=_AXIS_CCW, ref=theta)
+        _inertial(sleeve, bodies[f"bar_b{idx}_sleeve"])
         sleeve.add(
             "geom",
             name=f"bar_b{idx}_sleeve",
             dclass="bar_b",
-            mass=p.mb / 2,
-            fromto=[0, 0, 0, 0.8 * p.rho_b_min, 0, 0],
+            fromto=[0, 0, 0, ell, 0, 0],
         )
         rod = sleeve.add("body", name=f"bar_b{idx}_rod")
         rod.add(
             "joint", name=f"bar_b{idx}", type="slide", axis=[1, 0, 0], ref=rho, damping=p.damping
         )
+        _inertial(rod, bodies[f"bar_b{idx}_rod"], anchor_x=rho)  # anchored at the tip
         rod.add(
             "geom",
             name=f"bar_b{idx}_rod",
             dclass="rod_b",
-            mass=p.mb / 2,
-            fromto=[rho - 0.8 * p.rho_b_min, 0, 0, rho, 0, 0],
+            fromto=[rho - ell, 0, 0, rho, 0, 0],
         )
         sites[tip_name] = rod.add("site", name=tip_name, pos=[rho, 0, 0])
         return rod, theta
@@ -223,13 +246,13 @@ def build_robot(
     # Hinge at B2 first, then the slide along the rotated rail: B2 stays on the rail's line.
     mid.add("joint", name="hinge_mid", type="hinge", axis=_AXIS_CCW, pos=[s / 2, 0, 0], ref=-th1)
     mid.add("joint", name="rail_b2", type="slide", axis=[-1, 0, 0], ref=s / 2)
+    _inertial(mid, bodies["intermediate"])
     mid.add(
         "geom",
         name="intermediate",
         type="box",
-        size=[rail_half, 0.015, p.lp],
+        size=[rail_half, mm.box_half_depth, p.lp],
         pos=[0, 0, p.lp],
-        mass=p.mp,
         rgba=(0.35, 0.75, 0.80, 0.55),
     )
     mid.add(
@@ -253,7 +276,8 @@ def build_robot(
         gamma = _angle(end - start)
         bar = node_body.add("body", name=name, quat=_quat_ccw(gamma))
         bar.add("joint", name=f"hinge_{name}", type="hinge", axis=_AXIS_CCW, ref=gamma)
-        bar.add("geom", name=name, dclass="bar_c", mass=p.mb, fromto=[0, 0, 0, p.L, 0, 0])
+        _inertial(bar, bodies[name])
+        bar.add("geom", name=name, dclass="bar_c", fromto=[0, 0, 0, p.L, 0, 0])
         return bar, gamma
 
     bar_c1, g1 = fixed_bar(a3, "bar_c1", n.A3, n.B4)
@@ -261,20 +285,21 @@ def build_robot(
     sites["b4"] = bar_c1.add("site", name="b4", pos=[p.L, 0, 0])
     sites["a4_tip"] = bar_c2.add("site", name="a4_tip", pos=[p.L, 0, 0])
 
-    plat_half = 0.5 * p.L + 0.02
+    plat_half = mm.platform_half_width(p)
+    plat_t = mm.platform_half_thickness
     off = _in_frame(n.Om - n.B4, g1)
     plat = bar_c1.add("body", name="platform", pos=[p.L + off[0], 0, off[2]], quat=_quat_ccw(-g1))
     plat.add(
         "joint", name="hinge_platform", type="hinge", axis=_AXIS_CCW, pos=[a / 2, 0, 0], ref=-g1
     )
     plat.add("joint", name="rail_b4", type="slide", axis=[-1, 0, 0], ref=a / 2)
+    _inertial(plat, bodies["platform"])
     plat.add(
         "geom",
         name="platform",
         type="box",
-        size=[plat_half, 0.015, 0.006],
-        pos=[0, 0, 0.006],
-        mass=p.mp,
+        size=[plat_half, mm.box_half_depth, plat_t],
+        pos=[0, 0, plat_t],
         rgba=(0.30, 0.45, 0.95, 0.6),
     )
     plat.add(
@@ -370,7 +395,7 @@ def build_robot(
 
 
 # Why each tuned value is what it is; written into the XML next to the element it concerns.
-def _comments(p: Params, o: ModelOptions) -> dict[tuple[str, str | None], str]:
+def _comments(p: Params, o: ModelOptions, mm: MassModel) -> dict[tuple[str, str | None], str]:
     dt = o.timestep
     return {
         ("option", None): (
@@ -396,8 +421,12 @@ def _comments(p: Params, o: ModelOptions) -> dict[tuple[str, str | None], str]:
             f"of a set-point step; kv {o.kv_cable:g} N s/m damps the servo while it pulls "
         ),
         ("default", "node_body"): (
-            f" node bodies: {o.node_mass:g} kg each (small, stated; the paper's nodes are "
+            f" node bodies: {mm.node_mass:g} kg each (small, stated; the paper's nodes are "
             "massless) sliding on rails: removes the zero-stiffness rigid rotations "
+        ),
+        ("body", "node_a1"): (
+            " every body's <inertial> is controllers.inertia.mass_distribution (geoms are "
+            "massless visuals); the analytic dynamics model reads the same table "
         ),
         ("spatial", "spring_b_bottom_left"): (
             f" half springs: stiffness 2K = {2 * p.K:g} N/m, free length l0/2, damping "
@@ -432,12 +461,17 @@ def _annotate(xml: str, comments: dict[tuple[str, str | None], str]) -> str:
     return header + out
 
 
-def robot_xml(params: Params | None = None, options: ModelOptions | None = None) -> str:
+def robot_xml(
+    params: Params | None = None,
+    options: ModelOptions | None = None,
+    mass: MassModel | None = None,
+) -> str:
     """The robot's MJCF as annotated XML text (what models/tensegrity.xml holds)."""
     p = params or Params()
     o = options or ModelOptions()
-    xml = build_robot(p, o).to_xml_string(precision=12, zero_threshold=1e-15)
-    return _annotate(xml, _comments(p, o))
+    mm = mass or MassModel()
+    xml = build_robot(p, o, mass=mm).to_xml_string(precision=12, zero_threshold=1e-15)
+    return _annotate(xml, _comments(p, o, mm))
 
 
 def scene_xml(robot_file: str = ROBOT_FILE, rcm: tuple[float, float] = (0.0, 0.5)) -> str:

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from controllers.inertia import MassModel
 from tensegrity_sim import Params
 from tensegrity_sim.mjcf import ModelOptions, robot_xml, scene_xml, write_models
 
@@ -42,7 +43,7 @@ def test_model_physics_follow_params():
     """Masses, stiffnesses, free lengths and dampers are Table 1's (halves: 2K, l0/2, 2c)."""
     p = Params()
     m = mujoco.MjModel.from_xml_string(robot_xml(p))
-    o = ModelOptions()
+    o = MassModel()  # the node mass moved from ModelOptions to the mass model
     bars = [m.body(f"bar_b{i}_sleeve").mass[0] + m.body(f"bar_b{i}_rod").mass[0] for i in (1, 2)]
     assert bars == pytest.approx([p.mb, p.mb])
     assert m.body("bar_c1").mass[0] == pytest.approx(p.mb)
