@@ -26,11 +26,29 @@ def cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate_dynamics(args: argparse.Namespace) -> int:
+    from tensegrity_sim.store import atomic_write_json
+    from tensegrity_sim.validate_dynamics import format_report, validate_dynamics
+
+    samples = 30 if args.samples is None else args.samples
+    r = validate_dynamics(_params(args.params), samples, args.seed, progress=not args.quiet)
+    print(format_report(r, args.params or "Table 1"))
+    if args.out:
+        atomic_write_json(args.out, r.to_json())
+        print(f"wrote {args.out}")
+    return 0 if r.passed() else 1
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from tensegrity_sim.validate import BOUNDS, validate
 
+    if args.dynamics:
+        return cmd_validate_dynamics(args)
+    if args.out:
+        raise ConfigError("validate --out: only with --dynamics")
     p = _params(args.params)
-    r = validate(p, samples=args.samples, seed=args.seed, progress=not args.quiet)
+    samples = 100 if args.samples is None else args.samples
+    r = validate(p, samples=samples, seed=args.seed, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
     print(
         f"static validation: {len(r.q)} samples, seed {args.seed}, "
@@ -272,7 +290,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_model)
 
     p = sub.add_parser("validate", help="settled MuJoCo poses vs the analytic forward model")
-    p.add_argument("--samples", type=int, default=100, help="random configurations (default 100)")
+    p.add_argument(
+        "--dynamics",
+        action="store_true",
+        help="instead: MuJoCo's linearisation and step responses vs controllers.dynamics",
+    )
+    p.add_argument(
+        "--samples", type=int, help="random configurations (default 100; 30 with --dynamics)"
+    )
+    p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--params", metavar="FILE", help="robot parameters (TOML); Table 1 if omitted")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

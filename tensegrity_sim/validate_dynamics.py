@@ -44,6 +44,7 @@ __all__ = [
     "DynamicsReport",
     "DynamicsSample",
     "compare_spectra",
+    "format_report",
     "gains_of",
     "mujoco_eigenvalues",
     "validate_dynamics",
@@ -185,7 +186,7 @@ class DynamicsReport(NamedTuple):
                     "step_errors": s.step_errors.tolist(),
                     "step_errors_model_step": s.step_errors_model_step.tolist(),
                     "step_peaks": s.step_peaks.tolist(),
-                    "force_margin_N": s.force_margin,
+                    "force_margin_N": s.force_margin if math.isfinite(s.force_margin) else None,
                     "rest_velocity": s.rest_velocity,
                 }
                 for s in self.samples
@@ -448,3 +449,34 @@ def validate_dynamics(
         seed=seed,
         wall_time=time.perf_counter() - t_start,
     )
+
+
+def format_report(r: DynamicsReport, label: str = "Table 1") -> str:
+    """Human-readable summary (errors in %, times in s)."""
+    s = r.summary()
+
+    def pct(d):
+        return (
+            "n/a"
+            if d["max"] is None
+            else f"max {100 * d['max']:.3f} %  mean {100 * d['mean']:.3f} %"
+        )
+
+    lines = [
+        f"dynamic validation: {s['samples']} configurations, seed {r.seed}, params {label} "
+        f"({s['skipped']} drawn configurations skipped: static servo loads out of range)",
+        f"  eigenvalues |s| < {BOUNDS['s_max']:g} 1/s, {s['modes_compared']} modes, at the "
+        f"refined step {r.refined_timestep * 1e3:g} ms: {pct(s['eigen_error'])} "
+        f"(bound {100 * BOUNDS['eigenvalue_rel']:g} %)",
+        f"  step transients ({r.duration:g} s, x/y/phi vs peak), refined step: "
+        f"{pct(s['step_error'])} (bound {100 * BOUNDS['step_rel']:g} %)",
+        f"  at the model's own step {r.timestep * 1e3:g} ms (MuJoCo's integration error "
+        f"included, not bounded): eigenvalues {pct(s['eigen_error_model_step'])}; "
+        f"steps {pct(s['step_error_model_step'])}",
+        f"  failures: {s['failures']}",
+    ]
+    lines += [f"    q = {np.round(x.q * 1e3, 2).tolist()} mm: {x.failure}"
+              for x in r.samples if x.failure][:10]  # fmt: skip
+    lines.append(f"  wall time {r.wall_time:.1f} s")
+    lines.append("PASS" if r.passed() else "FAIL")
+    return "\n".join(lines)
