@@ -10,7 +10,8 @@ At each configuration the plant is reset to the analytic equilibrium and settled
   transient's peak, channel by channel.
 
 Both comparisons run the generated model with its integration step refined (``refine`` times
-smaller ``opt.timestep``; nothing else changes, the constraints' solref included). At the
+smaller ``opt.timestep``, and 4 times smaller again for the first 50 ms of a transient, while
+the servos ring; nothing else changes, the constraints' solref included). At the
 model's own step MuJoCo's time discretisation alone moves the eigenvalues by about
 0.8 |s| dt (first order in dt: 2 % for the -50 1/s mode of Table 1 at 0.5 ms), which is the
 integrator's error, not the model's; those figures are reported too ("at the model's step").
@@ -53,6 +54,10 @@ __all__ = [
 # Pass bounds (issue "Dynamics", item 2).
 BOUNDS = {"s_max": 100.0, "eigenvalue_rel": 0.02, "step_rel": 0.02}
 STEP = 1e-3  # nominal set-point step [m]
+# The servos' modes (|s| up to ~3000 1/s) ring for a few ms after a step: MuJoCo integrates
+# that start FAST_REFINE times finer still.
+FAST_WINDOW = 0.05  # [s]
+FAST_REFINE = 4
 _CHANNELS = ("x", "y", "phi")
 
 
@@ -295,19 +300,36 @@ def _amplitude(lin: dynamics.LinearModel, r: dynamics.StepResponse, lo, hi) -> f
     return best * STEP
 
 
-def _mujoco_step(plant: Plant, state: np.ndarray, u0, du, duration: float, sample_dt: float):
-    """Pose deviations and servo forces after a set-point step, sampled every sample_dt."""
+def _mujoco_step(
+    plant: Plant,
+    state: np.ndarray,
+    u0: np.ndarray,
+    du: np.ndarray,
+    duration: float,
+    sample_dt: float,
+    steps: tuple[float, float],
+):
+    """Pose deviations and servo forces after a set-point step, sampled every sample_dt.
+
+    steps: (time step during the first FAST_WINDOW, time step afterwards) [s]; the model's
+    own step is restored afterwards.
+    """
+    own = plant.model.opt.timestep
     plant.set_state(state)
     pose0 = plant.pose()
     plant.command(u0 + du)
-    chunk = round(sample_dt / plant.timestep)
     n = round(duration / sample_dt)
     poses = np.empty((n, 3))
     forces = np.empty((n, 4))
-    for k in range(n):
-        plant.step(chunk)
-        poses[k] = plant.pose() - pose0
-        forces[k] = plant.data.actuator_force[list(plant.ids.actuator)]
+    try:
+        for k in range(n):
+            dt = steps[0] if k * sample_dt < FAST_WINDOW - 1e-12 else steps[1]
+            plant.model.opt.timestep = dt
+            plant.step(round(sample_dt / dt))
+            poses[k] = plant.pose() - pose0
+            forces[k] = plant.data.actuator_force[list(plant.ids.actuator)]
+    finally:
+        plant.model.opt.timestep = own
     return poses, forces
 
 
@@ -346,13 +368,10 @@ def _sample(
             du = np.zeros(4)
             du[i] = amps[i]
             y_lin = amps[i] / STEP * unit[i].pose[sub::sub]
-            y0, _ = _mujoco_step(plant, state, u0, du, duration, sample_dt)
+            y0, _ = _mujoco_step(plant, state, u0, du, duration, sample_dt, (dt, dt))
             errs0[i], _ = _step_error(y0, y_lin)
-            plant.model.opt.timestep = dt / refine
-            try:
-                y, f = _mujoco_step(plant, state, u0, du, duration, sample_dt)
-            finally:
-                plant.model.opt.timestep = dt
+            fine = (dt / (FAST_REFINE * refine), dt / refine)
+            y, f = _mujoco_step(plant, state, u0, du, duration, sample_dt, fine)
             errs[i], peaks[i] = _step_error(y, y_lin)
             margin = min(margin, float(np.min(np.minimum(f - lo, hi - f))))
     except SimulationError as e:
@@ -409,7 +428,7 @@ def validate_dynamics(
         raise ConfigError("validate --dynamics: gravity must be off (the model has none)")
     if refine < 1:
         raise ConfigError(f"refine = {refine!r} is out of range: allowed an integer >= 1")
-    for step in (o.timestep, o.timestep / refine):
+    for step in (o.timestep, o.timestep / refine, o.timestep / (FAST_REFINE * refine)):
         if abs(sample_dt / step - round(sample_dt / step)) > 1e-9 or sample_dt < step:
             raise ConfigError(
                 f"sample_dt = {sample_dt!r} s: must be a multiple of the time step {step:g} s"
