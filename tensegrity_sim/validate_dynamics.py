@@ -76,6 +76,9 @@ class DynamicsSample(NamedTuple):
             channel x, y, phi (columns), at the refined step, shape (4, 3).
         step_errors_model_step: The same at the model's own step, shape (4, 3).
         step_peaks: max_t |y_mujoco| ([m], [m], [rad]), shape (4, 3).
+        step_errors_half: For an actuator whose step missed the bound, the errors of the same
+            comparison at half the step (NaN for the others), shape (4, 3): an error that
+            halves with the step is the plant's nonlinearity, which no linear model has.
         force_margin: Smallest distance of a servo force to its range during MuJoCo's
             transients [N] (sampled every ``sample_dt``).
         rest_velocity: max |qvel| when linearised (the rest check) [m/s or rad/s].
@@ -92,6 +95,7 @@ class DynamicsSample(NamedTuple):
     step_errors: np.ndarray
     step_errors_model_step: np.ndarray
     step_peaks: np.ndarray
+    step_errors_half: np.ndarray
     force_margin: float
     rest_velocity: float
     failure: str
@@ -140,8 +144,9 @@ class DynamicsReport(NamedTuple):
         """Max and mean errors over the samples (fractions, not %)."""
         ok = [s for s in self.samples if not s.failure]
 
-        def stats(key):
+        def stats(key, finite=False):
             v = np.concatenate([np.ravel(getattr(s, key)) for s in ok]) if ok else np.zeros(0)
+            v = v[np.isfinite(v)] if finite else v
             return {"max": float(v.max()) if v.size else None,
                     "mean": float(v.mean()) if v.size else None}  # fmt: skip
 
@@ -155,6 +160,8 @@ class DynamicsReport(NamedTuple):
             "eigen_error_model_step": stats("eigen_errors_model_step"),
             "step_error": stats("step_errors"),
             "step_error_model_step": stats("step_errors_model_step"),
+            "step_bound_missed": int(sum(np.sum(~np.isnan(s.step_errors_half[:, 0])) for s in ok)),
+            "step_error_at_half_step": stats("step_errors_half", finite=True),
         }
 
     def to_json(self) -> dict:
@@ -191,6 +198,10 @@ class DynamicsReport(NamedTuple):
                     "step_errors": s.step_errors.tolist(),
                     "step_errors_model_step": s.step_errors_model_step.tolist(),
                     "step_peaks": s.step_peaks.tolist(),
+                    "step_errors_half": [
+                        [None if math.isnan(v) else v for v in row]
+                        for row in s.step_errors_half.tolist()
+                    ],
                     "force_margin_N": s.force_margin if math.isfinite(s.force_margin) else None,
                     "rest_velocity": s.rest_velocity,
                 }
@@ -361,6 +372,7 @@ def _sample(
     unit = _unit_steps(lin, duration, sample_dt / sub)
     amps = np.array([_amplitude(lin, r, lo, hi) for r in unit])
     errs, errs0, peaks = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3))
+    half = np.full((4, 3), np.nan)
     margin = math.inf
     failure = ""
     try:
@@ -374,6 +386,9 @@ def _sample(
             y, f = _mujoco_step(plant, state, u0, du, duration, sample_dt, fine)
             errs[i], peaks[i] = _step_error(y, y_lin)
             margin = min(margin, float(np.min(np.minimum(f - lo, hi - f))))
+            if errs[i].max() > BOUNDS["step_rel"]:  # diagnose: does the error scale with du?
+                y, _ = _mujoco_step(plant, state, u0, du / 2, duration, sample_dt, fine)
+                half[i], _ = _step_error(y, y_lin / 2)
     except SimulationError as e:
         failure = f"simulation: {e}"
     if not failure and margin <= 0.0:
@@ -389,6 +404,7 @@ def _sample(
         step_errors=errs,
         step_errors_model_step=errs0,
         step_peaks=peaks,
+        step_errors_half=half,
         force_margin=margin,
         rest_velocity=rest,
         failure=failure,
@@ -496,6 +512,16 @@ def format_report(r: DynamicsReport, label: str = "Table 1") -> str:
     ]
     lines += [f"    q = {np.round(x.q * 1e3, 2).tolist()} mm: {x.failure}"
               for x in r.samples if x.failure][:10]  # fmt: skip
+    for x in r.samples:
+        for i in np.flatnonzero(~np.isnan(x.step_errors_half[:, 0])):
+            j = int(np.argmax(x.step_errors[i]))
+            lines.append(
+                f"  step bound missed: q = {np.round(x.q * 1e3, 2).tolist()} mm, actuator "
+                f"{('b1', 'b2', 'c1', 'c2')[i]}, {_CHANNELS[j]}: "
+                f"{100 * x.step_errors[i, j]:.3f} % at {x.step_amplitudes[i] * 1e3:.3f} mm, "
+                f"{100 * x.step_errors_half[i, j]:.3f} % at half the step "
+                "(an error that halves with the step is the plant's nonlinearity)"
+            )
     lines.append(f"  wall time {r.wall_time:.1f} s")
     lines.append("PASS" if r.passed() else "FAIL")
     return "\n".join(lines)
