@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import kinematics, statics
-from controllers.errors import ConfigError
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.inertia import MassModel, mass_distribution
 from controllers.params import Params
 
@@ -254,12 +254,15 @@ def equilibrium(q: np.ndarray, params: Params, gains: ServoGains | None = None):
 
     Returns:
         (z0 [m] shape (12,), u0 [m] shape (4,)).
+
+    Raises:
+        InadmissibleError: if q violates a joint limit, spring range or taut-cable condition.
     """
     g = gains or ServoGains()
     q = np.asarray(q, dtype=float)
     problems = kinematics.admissibility(q, params)
     if problems:
-        raise ConfigError("dynamics.equilibrium(q): " + "; ".join(problems))
+        raise InadmissibleError("dynamics.equilibrium(q): " + "; ".join(problems))
     qu1, qu2 = statics.analytic_unconstrained(q, params)
     z0 = np.concatenate([q, qu1, qu2, np.zeros(4)])
     u0 = q + statics.potential_energy_gradient(q, params) / g.kp

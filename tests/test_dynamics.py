@@ -21,7 +21,7 @@ from support import ALT_A, ALT_B, SEED, draw_admissible
 
 from controllers import dynamics, kinematics, statics
 from controllers.dynamics import COORDINATES, TENDONS, ServoGains
-from controllers.errors import ConfigError
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.inertia import BODY_ANCHORS, MassModel, mass_distribution
 from controllers.params import Params
 from tensegrity_sim.mjcf import ModelOptions, robot_xml
@@ -94,6 +94,11 @@ def test_servo_gains_are_the_generators_defaults():
         g.kv_bar,
         g.kv_cable,
     )
+
+
+def test_equilibrium_rejects_inadmissible_q(params):
+    with pytest.raises(InadmissibleError, match="joint limits"):
+        dynamics.equilibrium(np.array([0.1, 0.3, 0.1, 0.07]), params)
 
 
 def test_mass_model_rejects_non_physical_values():
