@@ -1,4 +1,8 @@
-"""``tensegrity-sim validate``: settled MuJoCo poses against the analytic forward model."""
+"""``tensegrity-sim validate``: the plant against the analytic models.
+
+Static (default): settled MuJoCo poses against the analytic forward model. ``--dynamics``:
+MuJoCo's linearisation and step responses against ``controllers.dynamics``.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ import argparse
 
 import numpy as np
 
+from controllers.errors import ConfigError
 from tensegrity_sim.cli.common import add_params, add_quiet, load_params_arg
 
 __all__ = ["add_parser", "run"]
@@ -14,7 +19,15 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``validate`` sub-command (func = ``run``)."""
     p = subparsers.add_parser("validate", help="settled MuJoCo poses vs the analytic forward model")
-    p.add_argument("--samples", type=int, default=100, help="random configurations (default 100)")
+    p.add_argument(
+        "--dynamics",
+        action="store_true",
+        help="instead: MuJoCo's linearisation and step responses vs controllers.dynamics",
+    )
+    p.add_argument(
+        "--samples", type=int, help="random configurations (default 100; 30 with --dynamics)"
+    )
+    p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     add_params(p)
     add_quiet(p)
@@ -26,8 +39,13 @@ def run(args: argparse.Namespace) -> int:
     """Validate and print the errors against their bounds; exit code 0 (PASS) or 1 (FAIL)."""
     from tensegrity_sim.validate import BOUNDS, validate
 
+    if args.dynamics:
+        return _run_dynamics(args)
+    if args.out:
+        raise ConfigError("validate --out: only with --dynamics")
     p = load_params_arg(args.params)
-    r = validate(p, samples=args.samples, seed=args.seed, progress=not args.quiet)
+    samples = 100 if args.samples is None else args.samples
+    r = validate(p, samples=samples, seed=args.seed, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
     print(
         f"static validation: {len(r.q)} samples, seed {args.seed}, "
@@ -56,3 +74,17 @@ def run(args: argparse.Namespace) -> int:
     passed = r.passed()
     print("PASS" if passed else "FAIL")
     return 0 if passed else 1
+
+
+def _run_dynamics(args: argparse.Namespace) -> int:
+    """The dynamic validation; writes the JSON report with --out; exit 0 (PASS) or 1."""
+    from tensegrity_sim.store import atomic_write_json
+    from tensegrity_sim.validate_dynamics import format_report, validate_dynamics
+
+    samples = 30 if args.samples is None else args.samples
+    r = validate_dynamics(load_params_arg(args.params), samples, args.seed, progress=not args.quiet)
+    print(format_report(r, args.params or "Table 1"))
+    if args.out:
+        atomic_write_json(args.out, r.to_json())
+        print(f"wrote {args.out}")
+    return 0 if r.passed() else 1
