@@ -217,3 +217,41 @@ def test_vector_of_environments() -> None:
         assert np.array_equal(obs[0], obs[1])  # same scenario, joint feedback: no noise
     finally:
         vec.close()
+
+
+def test_vector_env_batches_and_autoresets() -> None:
+    """RcmTrackingVector (and make_vec): batched spaces, next-step autoreset at the end."""
+    from tensegrity_sim.envs.vector import RcmTrackingVector
+
+    vec = gym.make_vec(envs.ENV_ID, num_envs=3, vectorization_mode="vector_entry_point",
+                       scenario=str(SCENARIO), overrides=TINY, workers=2)  # fmt: skip
+    try:
+        assert isinstance(vec.unwrapped, RcmTrackingVector) and vec.unwrapped.workers == 2
+        obs, _ = vec.reset(seed=0)
+        assert obs.shape == (3, 14) and vec.action_space.shape == (3, 4)
+        steps = vec.unwrapped._local.tasks[0].steps
+        for _ in range(steps):
+            obs, reward, terminated, truncated, info = vec.step(np.zeros((3, 4)))
+        assert truncated.all() and not terminated.any() and (reward < 0).all()
+        assert info["t"].shape == (3,)
+        obs, reward, terminated, truncated, info = vec.step(np.zeros((3, 4)))  # autoreset
+        assert (obs[:, 13] == 0.0).all() and (reward == 0).all() and (info["t"] == 0).all()
+    finally:
+        vec.close()
+
+
+def test_example_loop_runs(tmp_path: Path) -> None:
+    """docs/examples/rl_loop.py: random policy, Eq. 14 policy and the learner, on a short run."""
+    import subprocess
+    import sys
+
+    root = SCENARIO.parents[1]
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])
+    )
+    r = subprocess.run([sys.executable, str(root / "docs" / "examples" / "rl_loop.py"),
+                        str(SCENARIO), "0.5"], env=env, capture_output=True, text=True,
+                       timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    for word in ("random", "Eq. 14", "learned"):
+        assert word in r.stdout
