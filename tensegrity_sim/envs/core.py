@@ -139,6 +139,7 @@ class RcmTracking:
     def __init__(
         self, scenario: Scenario, weights: RewardWeights | None = None, *, record: bool = True
     ) -> None:
+        from tensegrity_sim.laws import prepare
         from tensegrity_sim.loop import initial_configuration
         from tensegrity_sim.tick import ClosedLoop
 
@@ -146,8 +147,6 @@ class RcmTracking:
         self.weights = weights or RewardWeights()
         self.record = record
         self.loop = ClosedLoop(scenario, log=record)
-        from tensegrity_sim.laws import prepare
-
         # As ``run``: the law's offline work (global_plan: its plan, where the run starts),
         # kept for the controller policy.
         self.plan = prepare(scenario)
