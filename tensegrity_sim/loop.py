@@ -2,75 +2,34 @@
 
 This is the only place where the controllers' world and the plant's world meet. It knows no
 controller's internals: a controller is anything with ``velocity_list(q, x, x_ref, xdot_ref)``.
-The loop logs raw arrays only; every derived column is computed afterwards, vectorised.
+A tick is ``tick.ClosedLoop``'s (observe, step); the loop logs each tick's record into a
+``runlog.TickBuffer`` and computes every derived column afterwards, vectorised.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from typing import Any, NamedTuple
+from typing import Any
 
-import mujoco
 import numpy as np
 
-from controllers import costs, ik, kinematics, redundancy
-from controllers.errors import SimulationError
-from tensegrity_sim.mjcf import ModelOptions
+from controllers import costs, ik, redundancy
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plan import Plan, plan_scenario, planned_controller_settings
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
+from tensegrity_sim.runlog import COLUMNS, RunLog, TickBuffer, column, group
 from tensegrity_sim.scenario import Scenario
+from tensegrity_sim.tick import ClosedLoop
 
 __all__ = [
-    "COLUMNS",
+    "COLUMNS",  # re-exported from runlog, where the columns are defined
     "RunLog",
     "build_controller",
     "build_cost",
     "initial_configuration",
     "simulate",
 ]
-
-ACT = ("b1", "b2", "c1", "c2")
-SPRINGS = kinematics.SPRING_NAMES
-# Columns of timeseries.csv, SI units (see docs in README).
-COLUMNS = (
-    *("t", "x", "y", "phi", "x_ref", "y_ref", "phi_ref", "R0_ref", "x_fb", "y_fb", "phi_fb"),
-    *(f"rho_{a}" for a in ACT),
-    *(f"cmd_{a}" for a in ACT),
-    *(f"qdot_{a}" for a in ACT),
-    *(f"sat_{a}" for a in ACT),
-    *("tension_c1", "tension_c2", "tension_b1", "tension_b2"),
-    *(f"spring_{s}" for s in SPRINGS),
-    *("h", "radius_error", "angle_error", "axis_error"),
-)
-_N_RAW = 11 + 16  # t .. phi_fb, rho, cmd, qdot, sat
-
-
-class RunLog(NamedTuple):
-    """What a run produced.
-
-    Attributes:
-        data: Time series at the control rate, shape (n, len(COLUMNS)), SI units.
-        states: Replay states [t, qpos...] at the control rate, shape (n, 1 + nq).
-        status: ``"ok"``, ``"failed"`` (diverged: warning, NaN, flip) or ``"interrupted"``.
-        error: The failure message, or None.
-        wall_time: Wall time of the loop [s].
-        q0: Initial configuration [m], shape (4,).
-        controller_report: What the controller reports about itself (e.g. ``sns``: ticks
-            where the task was infeasible and scaled, and when), or None.
-        plan: For ``global_plan``: the plan's summary (cost integral, minimum margin), or None.
-    """
-
-    data: np.ndarray
-    states: np.ndarray
-    status: str
-    error: str | None
-    wall_time: float
-    q0: np.ndarray
-    controller_report: dict[str, Any] | None = None
-    plan: dict[str, Any] | None = None
 
 
 def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
@@ -124,119 +83,68 @@ def initial_configuration(scenario: Scenario, plan: Plan | None = None) -> np.nd
 def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     """Run the scenario's closed loop.
 
-    Per control tick: measure q and the pose, feed back x (joint: forward(q_m); pose: the
-    simulation's pose + seeded noise), qdot = controller(q_m, x, x*, xdot*), cmd += qdot dt
-    clipped to the joint limits (a clipped tick is saturation), command, step the physics.
+    Per control tick (``tick.ClosedLoop``): measure q and the pose, feed back x (joint:
+    forward(q_m); pose: the simulation's pose + seeded noise), qdot = controller(q_m, x, x*,
+    xdot*), cmd += qdot dt clipped to the joint limits (a clipped tick is saturation),
+    command, step the physics.
 
     Returns:
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
         far, marked ``failed`` or ``interrupted``.
     """
-    p = scenario.params
-    sim = scenario.sim
-    plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                  check_every_step=False)  # fmt: skip
+    loop = ClosedLoop(scenario, log=True)
     plan = plan_scenario(scenario) if scenario.controller.law == "global_plan" else None
     q0 = initial_configuration(scenario, plan)
-    plant.reset(q0)
+    loop.reset(q0)
     controller = build_controller(scenario, plan)
-    path = scenario.path
-    rng = np.random.default_rng(scenario.seed)
-    fb_pose = scenario.feedback.kind == "pose"
-    sig_p, sig_a = scenario.feedback.noise_position, scenario.feedback.noise_angle
-
-    nsub = sim.substeps
-    dtc = nsub * plant.timestep
-    n = math.floor(scenario.duration / dtc + 1e-9) + 1
-    raw = np.zeros((n, _N_RAW))
-    ten = np.zeros((n, plant.model.ntendon))
-    frc = np.zeros((n, plant.model.nu))
-    states = np.zeros((n, 1 + plant.model.nq))
-
-    m, d = plant.model, plant.data
-    ids = plant.ids
-    qa1, qa2 = ids.bar_qpos
-    tc1, tc2 = ids.cable_tendon
-    om, plat = ids.om, ids.platform
-    lo, hi = list(p.q_min), list(p.q_max)
-    L, lp = p.L, p.lp
-    fwd = kinematics._forward_terms
-    cmd = d.ctrl.tolist()  # reset() preloads the servos
+    observe, step = loop.observe, loop.step
     velocity = controller.velocity_list
     set_time = getattr(controller, "set_time", None)  # time-indexed controllers (plans)
-    status, error, i = "ok", None, 0
+    status, error = "ok", None
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
         try:
-            for i in range(n):
-                # mj_step1 computes positions and velocities of the current state, so every
-                # reading below belongs to time t (after mj_step they lag qpos by one step)
-                mujoco.mj_step1(m, d)
-                t = d.time
-                qpos = d.qpos
-                q = [qpos.item(qa1), qpos.item(qa2), d.ten_length.item(tc1),
-                     d.ten_length.item(tc2)]  # fmt: skip
-                sx = d.site_xpos
-                R = d.xmat
-                pose = (
-                    sx.item(om, 0),
-                    sx.item(om, 2),
-                    math.atan2(R.item(plat, 6), R.item(plat, 0)),
-                )
-                if fb_pose:
-                    e = rng.normal(size=3) if (sig_p or sig_a) else (0.0, 0.0, 0.0)
-                    fb = (pose[0] + sig_p * e[0], pose[1] + sig_p * e[1], pose[2] + sig_a * e[2])
-                else:
-                    fb = fwd(q[0], q[1], q[2], q[3], L, lp, math)
-                ref = path.reference(t)
+            for _ in range(loop.ticks):
+                obs = observe()
+                r, ref = obs.reading, obs.ref
+                t = r.t
                 if set_time is not None:
                     set_time(t)
-                qd = velocity(q, fb, ref.x, ref.xdot)
-                sat = [0.0, 0.0, 0.0, 0.0]
-                for j in range(4):
-                    c = cmd[j] + qd[j] * dtc
-                    if c < lo[j]:
-                        c, sat[j] = lo[j], 1.0
-                    elif c > hi[j]:
-                        c, sat[j] = hi[j], 1.0
-                    cmd[j] = c
-                raw[i] = (t, *pose, *ref.x, ref.R0, *fb, *q, *cmd, *qd, *sat)
-                ten[i] = d.ten_length
-                states[i, 0] = t
-                states[i, 1:] = qpos
-                if not all(map(math.isfinite, cmd)):
-                    raise SimulationError(f"non-finite command at t = {t:.4f} s: {cmd}")
-                d.ctrl[:] = cmd
-                mujoco.mj_step2(m, d)  # actuator forces of the state at t under the new command
-                frc[i] = d.actuator_force
-                if nsub > 1:
-                    mujoco.mj_step(m, d, nsub - 1)
-                plant.check()
+                rec = step(velocity(r.q, obs.feedback, ref.x, ref.xdot))
+                if rec.error is not None:
+                    status, error = "failed", rec.error
+                    break
                 if bar.enabled:
                     wall = time.perf_counter() - t_wall
                     bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
-            i = n
-        except SimulationError as e:
-            status, error, i = "failed", str(e), i + 1
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
         wall = time.perf_counter() - t_wall
-        bar.update(d.time, f"t = {d.time:7.2f} s  real-time x{d.time / max(wall, 1e-9):6.1f}",
-                   force=True)  # fmt: skip
+        t = loop.plant.time
+        bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}", force=True)
     wall = time.perf_counter() - t_wall
-    data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
+    log = loop.log
+    data = _derive(scenario, loop.plant, log)
     report = controller.report() if hasattr(controller, "report") else None
     plan_summary = plan.summary() if plan is not None else None
-    return RunLog(data, states[:i], status, error, wall, q0, report, plan_summary)
+    return RunLog(data, log.states, status, error, wall, q0, report, plan_summary)
 
 
-def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:
-    """Compute tensions, spring lengths, h and the RCM errors from the raw log."""
+def _derive(scenario: Scenario, plant: Plant, log: TickBuffer) -> np.ndarray:
+    """Fill the derived columns of the logged rows: tensions, spring lengths, h, RCM errors."""
     from tensegrity_sim.metrics import rcm_errors
 
-    springs = plant.ids.spring_lengths(ten)
-    tensions = plant.ids.axial_forces(frc)
-    q = raw[:, 11:15]
-    h = build_cost(scenario).value(q) if len(q) else np.zeros(0)
-    e = rcm_errors(raw[:, 1:4], raw[:, 7], raw[:, 6], scenario.path.rcm, scenario.path.convention)
-    return np.column_stack([raw, tensions, springs, h, e.radius, e.angle, e.axis])
+    n = log.rows
+    D = log.data()
+    tension = plant.ids.axial_forces(log.actuator_force)  # [c1, c2, b1, b2]
+    group(D, "cable_tension")[:] = tension[:, :2]
+    group(D, "bar_tension")[:] = tension[:, 2:]
+    group(D, "spring")[:] = plant.ids.spring_lengths(log.tendon_lengths)
+    q = group(D, "q")
+    column(D, "h")[:] = build_cost(scenario).value(q) if n else np.zeros(0)
+    path = scenario.path
+    e = rcm_errors(group(D, "pose"), column(D, "R0_ref"), column(D, "phi_ref"), path.rcm,
+                   path.convention)  # fmt: skip
+    err = group(D, "rcm_error")
+    err[:, 0], err[:, 1], err[:, 2] = e.radius, e.angle, e.axis
+    return D

@@ -8,23 +8,44 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from controllers import kinematics, statics
-from controllers.errors import InadmissibleError, SimulationError
+from controllers.errors import ConfigError, InadmissibleError, SimulationError
 from controllers.params import Params
 from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
 
-__all__ = ["Plant", "PlantIds", "PlantTensions"]
+__all__ = ["Plant", "PlantIds", "PlantTensions", "Reading"]
 
 _ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
 _HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
 _WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
 # State saved for replay and restarts: time, positions, velocities, controls, warm start.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def _flat(a: np.ndarray) -> memoryview:
+    """A flat memoryview of a C-contiguous array (indexing it gives Python scalars)."""
+    return memoryview(a).cast("B").cast(a.dtype.char)
+
+
+class Reading(NamedTuple):
+    """The plant's state at time t, as a control tick measures it (``Plant.read``).
+
+    Attributes:
+        t: Simulated time [s].
+        q: Measured actuator lengths (rho_b1, rho_b2, rho_c1, rho_c2) [m], 4 floats.
+        pose: True end-effector pose (x [m], y [m], phi [rad]) in the frame of ``forward``,
+            3 floats.
+    """
+
+    t: float
+    q: tuple[float, float, float, float]
+    pose: tuple[float, float, float]
 
 
 class PlantTensions(NamedTuple):
@@ -143,7 +164,25 @@ class Plant:
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
         self.ids = PlantIds.of(self.model)
-        self._warn_base = np.zeros(len(_WARNINGS), dtype=int)
+        # The control tick reads ~15 scalars of the data per step: from flat memoryviews of
+        # its fixed buffers, bound once here (indexing one costs a third of ndarray.item(),
+        # and building a view, e.g. warning.number, more than the reading).
+        d, ids = self.data, self.ids
+        self._qpos, self._ten, self._ctrl = d.qpos, d.ten_length, d.ctrl
+        self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
+        self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
+        self._m_force = _flat(d.actuator_force)
+        self._warnings = d.warning.number  # a strided view: read with tolist()
+        (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
+        plat, mid = 9 * ids.platform, ids.mid
+        # flat indices: qpos b1, b2; ten c1, c2; O_m x, z; platform xmat [6], [0]
+        self._i_reading = (b1, b2, c1, c2, om, om + 2, plat + 6, plat)
+        # intermediate xmat [2], [8]; O_m x, O_c x, O_m z, O_c z; intermediate z
+        self._i_branch = (9 * mid + 2, 9 * mid + 8, om, oc, om + 2, oc + 2, 3 * mid + 2)
+        self._rec_qpos = slice(0, self.model.nq)  # record()'s row: qpos, then ten_length
+        self._rec_ten = slice(self.model.nq, self.model.nq + self.model.ntendon)
+        self._warn_base: list[int] = []
+        self._mid_step = False  # read() ran mj_step1 on the current state
         self.reset(reference_q(self.params))
 
     # --- set-up -----------------------------------------------------------------------
@@ -171,7 +210,8 @@ class Plant:
             self.data.qpos[self.ids.qpos[name]] = value
         self.data.ctrl[:] = self.preloaded_command(q)
         mujoco.mj_forward(self.model, self.data)
-        self._warn_base = self._warning_counts()
+        self._mid_step = False
+        self._warn_base = self._warnings.tolist()
 
     def preloaded_command(self, q: np.ndarray) -> np.ndarray:
         """Set-points whose servo forces carry the static loads at q [m], shape (4,).
@@ -208,24 +248,99 @@ class Plant:
         }  # fmt: skip
 
     # --- driving ------------------------------------------------------------------------
-    def command(self, q: np.ndarray) -> None:
+    # A control tick is read() -> command() -> advance(n): the readings belong to the state
+    # at t, the command acts from t on (tick.ClosedLoop). step(n) is the same integration
+    # for scripts that only command and wait, with every reading recomputed afterwards.
+    def read(self) -> Reading:
+        """Measure the current state at time t: the first half of a physics step.
+
+        mj_step1 computes positions and velocities of the current state without advancing
+        it, so every reading belongs to time t (after mj_step they lag qpos by one step).
+        ``advance`` finishes the step under the command given in between.
+
+        Returns:
+            The reading at t; ``measured_q``, ``pose``, ``spring_lengths`` and ``record``
+            read the same state until ``advance``.
+        """
+        mujoco.mj_step1(self.model, self.data)
+        self._mid_step = True
+        return self._reading()
+
+    def record(self, out: np.ndarray) -> None:
+        """Copy the current state's joint positions and tendon lengths into a log row.
+
+        Args:
+            out: Receives [qpos..., ten_length...] ([m, rad], [m]), shape (nq + ntendon,).
+        """
+        out[self._rec_qpos] = self._qpos
+        out[self._rec_ten] = self._ten
+
+    def command(self, q: Sequence[float]) -> None:
         """Set the four actuator set-points [rho_b1, rho_b2, rho_c1, rho_c2] [m]."""
-        self.data.ctrl[:] = q
+        self._ctrl[:] = q
+
+    def commanded(self) -> list[float]:
+        """The set-points in force [rho_b1, rho_b2, rho_c1, rho_c2] [m], 4 floats."""
+        return self._ctrl.tolist()
+
+    def advance(self, n: int = 1) -> list[float]:
+        """Finish the current step under the current command, n physics steps in all.
+
+        The step begun by ``read`` is finished with mj_step2 (mj_step1 runs first when
+        ``read`` was not the last call), then n - 1 more with mj_step: the same integration
+        as ``mj_step`` n times (``step``). Afterwards positions and forces lag the state
+        (``read`` recomputes them). Checked when ``check_every_step``.
+
+        Args:
+            n: Physics steps, >= 1.
+
+        Returns:
+            The actuator forces [N] of the state at t under the command (what the servos
+            exert over the first step), nu floats, order b1, b2, c1, c2.
+
+        Raises:
+            ConfigError: if n < 1.
+            SimulationError: (when checked) on a MuJoCo warning, a non-finite state or a
+                branch flip.
+        """
+        force = self._advance(n)
+        if self.check_every_step:
+            self.check()
+        return force
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by n time steps (checked, unless check_every_step is False).
 
-        Afterwards every reading (pose, lengths, forces) belongs to the new state: mj_step
-        leaves positions and forces of the state before its last integration, so they are
-        recomputed (mj_forward, which does not change the state).
+        ``advance(n)`` then ``forward()``: afterwards every reading (pose, lengths, forces)
+        belongs to the new state.
 
         Raises:
+            ConfigError: if n < 1.
             SimulationError: on a MuJoCo warning, a non-finite state or a branch flip.
         """
-        mujoco.mj_step(self.model, self.data, n)
-        mujoco.mj_forward(self.model, self.data)
+        self._advance(n)
+        self.forward()
         if self.check_every_step:
             self.check()
+
+    def _advance(self, n: int) -> list[float]:
+        if n < 1:
+            raise ConfigError(f"Plant.advance/step(n): n = {n} physics steps, must be >= 1")
+        m, d = self.model, self.data
+        if not self._mid_step:
+            mujoco.mj_step1(m, d)
+        self._mid_step = False
+        mujoco.mj_step2(m, d)
+        force = self._m_force.tolist()
+        if n > 1:
+            mujoco.mj_step(m, d, n - 1)
+        return force
+
+    def forward(self) -> None:
+        """Recompute every reading (positions, lengths, forces) of the current state under
+        the current command, without advancing it (mj_forward)."""
+        mujoco.mj_forward(self.model, self.data)
+        self._mid_step = False
 
     @property
     def time(self) -> float:
@@ -238,24 +353,24 @@ class Plant:
         return float(self.model.opt.timestep)
 
     # --- measuring ----------------------------------------------------------------------
+    # Readings of the current data: valid after reset, read, step and set_state.
     def measured_q(self) -> np.ndarray:
         """Actual actuator lengths [rho_b1, rho_b2, rho_c1, rho_c2] [m], shape (4,)."""
-        d = self.data
-        return np.array(
-            [
-                d.qpos[self.ids.bar_qpos[0]],
-                d.qpos[self.ids.bar_qpos[1]],
-                d.ten_length[self.ids.cable_tendon[0]],
-                d.ten_length[self.ids.cable_tendon[1]],
-            ]
-        )
+        return np.array(self._reading().q)
 
     def pose(self) -> np.ndarray:
         """True end-effector pose [x, y, phi] ([m], [m], [rad]) in the frame of ``forward``."""
-        d = self.data
-        p = d.site_xpos[self.ids.om]
-        R = d.xmat[self.ids.platform]  # row-major 3x3: column 0 is the platform's x axis
-        return np.array([p[0], p[2], math.atan2(R[6], R[0])])
+        return np.array(self._reading().pose)
+
+    def _reading(self) -> Reading:
+        b1, b2, c1, c2, ox, oz, r6, r0 = self._i_reading
+        qpos, ten, sx, R = self._m_qpos, self._m_ten, self._m_sx, self._m_xmat
+        return Reading(
+            self.data.time,
+            (qpos[b1], qpos[b2], ten[c1], ten[c2]),
+            # O_m's x and z; xmat is row-major 3x3, its column 0 is the platform's x axis
+            (sx[ox], sx[oz], math.atan2(R[r6], R[r0])),
+        )
 
     def spring_lengths(self) -> np.ndarray:
         """Lengths of the six equivalent springs [m], order of ``kinematics.spring_lengths``."""
@@ -291,35 +406,42 @@ class Plant:
         """Restore a state from ``get_state`` and recompute derived quantities."""
         mujoco.mj_setState(self.model, self.data, np.asarray(state, dtype=float), STATE_SPEC)
         mujoco.mj_forward(self.model, self.data)
+        self._mid_step = False
 
     # --- checks -------------------------------------------------------------------------
-    def _warning_counts(self) -> np.ndarray:
-        return self.data.warning.number.copy()
-
     def branch_ok(self) -> bool:
         """True while both crosses are on the analytic branch (tops above bottoms).
 
         The intermediate's frame must be above the base and upright, and O_m must lie above
         O_c along the intermediate's up axis (the cable cross's mirror branch has it below).
         """
-        d = self.data
-        R, mid = d.xmat, self.ids.mid
-        ux, uz = R.item(mid, 2), R.item(mid, 8)  # intermediate's local z axis in world x, z
-        sx, om, oc = d.site_xpos, self.ids.om, self.ids.oc
-        h = (sx.item(om, 0) - sx.item(oc, 0)) * ux + (sx.item(om, 2) - sx.item(oc, 2)) * uz
-        return d.xpos.item(mid, 2) > 0.0 and uz > 0.0 and h > 0.0
+        ux, uz, omx, ocx, omz, ocz, zmid = self._i_branch
+        R, sx = self._m_xmat, self._m_sx
+        ux, uz = R[ux], R[uz]  # intermediate's local z axis in world x, z
+        h = (sx[omx] - sx[ocx]) * ux + (sx[omz] - sx[ocz]) * uz
+        return self._m_xpos[zmid] > 0.0 and uz > 0.0 and h > 0.0
 
-    def check(self) -> None:
-        """Raise SimulationError on a new MuJoCo warning, a non-finite state or a flip."""
-        counts = self.data.warning.number
-        if (counts > self._warn_base).any():
+    def failure(self) -> str | None:
+        """What went wrong since the last check: a new MuJoCo warning, a non-finite state or
+        a branch flip (the message ``check`` raises), or None. A reported warning is not
+        reported again."""
+        counts = self._warnings.tolist()
+        if counts != self._warn_base:  # cheap test first: it runs every control tick
             new = [w for w, c, b in zip(_WARNINGS, counts, self._warn_base, strict=True) if c > b]
-            self._warn_base = counts.copy()
-            raise SimulationError(f"MuJoCo warning at t = {self.time:.4f} s: {', '.join(new)}")
-        if not math.isfinite(self.data.qpos.sum()):
-            raise SimulationError(f"non-finite state at t = {self.time:.4f} s")
+            if new:
+                self._warn_base = counts
+                return f"MuJoCo warning at t = {self.time:.4f} s: {', '.join(new)}"
+        if not math.isfinite(sum(self._m_qpos.tolist())):  # NaN or inf anywhere
+            return f"non-finite state at t = {self.time:.4f} s"
         if not self.branch_ok():
-            raise SimulationError(
+            return (
                 f"branch flip at t = {self.time:.4f} s: a cross left the analytic equilibrium "
                 "branch (mirror configuration); ramp commands more slowly"
             )
+        return None
+
+    def check(self) -> None:
+        """Raise SimulationError on a new MuJoCo warning, a non-finite state or a flip."""
+        message = self.failure()
+        if message is not None:
+            raise SimulationError(message)

@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from controllers.errors import TensegrityError
+from tensegrity_sim.runlog import COLUMNS, RunLog
 from tensegrity_sim.store import atomic_write_bytes, atomic_write_json, atomic_write_text, csv_text
 
 if TYPE_CHECKING:
-    from tensegrity_sim.loop import RunLog
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
@@ -45,7 +45,6 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         The summary (as written).
     """
     from tensegrity_sim import __version__
-    from tensegrity_sim.loop import COLUMNS
     from tensegrity_sim.metrics import summary_metrics
 
     out = Path(out_dir)
@@ -56,9 +55,8 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     np.save(buf, log.states, allow_pickle=False)
     atomic_write_bytes(out / "states.npy", buf.getvalue())
 
-    col = {n: i for i, n in enumerate(COLUMNS)}
     D = log.data
-    sim_time = float(D[-1, 0]) if len(D) else 0.0
+    sim_time = float(log.column("t")[-1]) if len(D) else 0.0
     summary: dict[str, Any] = {
         "status": log.status,
         "error": log.error,
@@ -75,13 +73,10 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         "scenario": scenario.to_dict(),
     }
     if len(D):
-        sat = D[:, [col[f"sat_{a}"] for a in ("b1", "b2", "c1", "c2")]]
-        springs = D[:, [col[c] for c in COLUMNS if c.startswith("spring_")]]
         summary |= summary_metrics(
-            D[:, 1:4], D[:, col["R0_ref"]], D[:, col["phi_ref"]], sat,
-            D[:, [col["tension_c1"], col["tension_c2"]]], springs, scenario.params,
-            scenario.path.rcm, scenario.path.convention,
-            q=D[:, [col[f"rho_{a}"] for a in ("b1", "b2", "c1", "c2")]],
+            log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
+            log.group("cable_tension"), log.group("spring"), scenario.params,
+            scenario.path.rcm, scenario.path.convention, q=log.group("q"),
         )  # fmt: skip
     atomic_write_json(out / "summary.json", summary)
     return summary

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from controllers import costs
+from tensegrity_sim.runlog import RunLog
 from tensegrity_sim.scenario import Scenario, load_scenario
 
 __all__ = ["CASES", "case_scenario", "main", "markdown", "run_case", "run_metrics"]
@@ -33,24 +34,19 @@ __all__ = ["CASES", "case_scenario", "main", "markdown", "run_case", "run_metric
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper_fig3.toml"
 NORMAL = ROOT / "scenarios" / "fig3_normal_tool.toml"
-ACT = ("b1", "b2", "c1", "c2")
 
 
-def run_metrics(scenario: Scenario, log: Any) -> dict[str, Any]:
+def run_metrics(scenario: Scenario, log: RunLog) -> dict[str, Any]:
     """The study's figures of one run (mm, degrees, J, s), from the loop's log.
 
     Args:
         scenario: The scenario that was run.
-        log: ``loop.RunLog`` (its controller report and plan summary are included).
+        log: ``runlog.RunLog`` (its controller report and plan summary are included).
     """
-    from tensegrity_sim.loop import COLUMNS
-
-    col = {c: i for i, c in enumerate(COLUMNS)}
-    D = log.data
     p = scenario.params
-    t = D[:, 0]
-    q = D[:, [col[f"rho_{a}"] for a in ACT]]
-    sat = D[:, [col[f"sat_{a}"] for a in ACT]] > 0
+    t = log.column("t")
+    q = log.group("q")
+    sat = log.group("sat") > 0
     lo, hi = np.asarray(p.q_min), np.asarray(p.q_max)
     margin = np.min(np.minimum(q - lo, hi - q), axis=1)
     ha = costs.JointLimitCost(p, scenario.controller.p1, scenario.controller.p2).value(q)
@@ -59,9 +55,9 @@ def run_metrics(scenario: Scenario, log: Any) -> dict[str, Any]:
     d = np.diff(t)
     w[:-1] += 0.5 * d
     w[1:] += 0.5 * d
-    rad, ang = D[:, col["radius_error"]], D[:, col["angle_error"]]
-    axis = D[:, col["axis_error"]]
-    ten = D[:, [col["tension_c1"], col["tension_c2"]]]
+    rad, ang = log.column("radius_error"), log.column("angle_error")
+    axis = log.column("axis_error")
+    ten = log.group("cable_tension")
     any_sat = sat.any(axis=1)
     out: dict[str, Any] = {
         "status": log.status,
@@ -108,7 +104,7 @@ def case_scenario(case: dict[str, Any]) -> Scenario:
 
 def run_case(case: dict[str, Any]) -> dict[str, Any]:
     """Run one case of ``CASES`` through ``loop.simulate`` and reduce it to its figures."""
-    from tensegrity_sim.loop import COLUMNS, simulate
+    from tensegrity_sim.loop import simulate
 
     s = case_scenario(case)
     t0 = time.perf_counter()
@@ -120,9 +116,8 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
         t1 = time.perf_counter()
         plan = plan_scenario(s)
         m["plan"] = dict(m.get("plan") or {}) | {"wall_time_s": time.perf_counter() - t1}
-        col = {c: i for i, c in enumerate(COLUMNS)}
-        qr = log.data[:, [col[f"rho_{a}"] for a in ACT]]
-        qp = np.stack([np.interp(log.data[:, 0], plan.t, plan.q[:, i]) for i in range(4)], 1)
+        qr, t = log.group("q"), log.column("t")
+        qp = np.stack([np.interp(t, plan.t, plan.q[:, i]) for i in range(4)], 1)
         m["max_plan_deviation_mm"] = float(np.abs(qr - qp).max() * 1e3)
     if s.controller.law == "sns":
         iv = (log.controller_report or {}).get("infeasible_intervals_s", [])

@@ -69,24 +69,27 @@ def ramp_and_settle(
 
     The ramp is a smoothstep so the servos see no velocity jump (a step can flip the cable
     cross to its mirror branch). Settling ends once the pose moved less than ``tol`` [m, rad]
-    over 0.5 s, after at least ``min_settle`` and at most ``max_settle`` seconds.
+    over 0.5 s, after at least ``min_settle`` and at most ``max_settle`` seconds. The plant
+    is driven by the control tick's primitives (``command``, ``advance``, ``read``); at the
+    end every reading (pose, lengths, forces) belongs to the settled state.
     """
-    q0 = plant.data.ctrl.copy()
+    q0 = np.array(plant.commanded())
     dq = np.asarray(q_target, dtype=float) - q0
     n = max(1, round(ramp_time / plant.timestep))
-    for i in range(1, n + 1):
+    for i in range(1, n + 1):  # one tick per physics step
         a = i / n
         plant.command(q0 + dq * (a * a * (3.0 - 2.0 * a)))
-        plant.step()
+        plant.advance()
     chunk = max(1, round(0.5 / plant.timestep))
     t_end = plant.time
-    last = plant.pose()
+    last = np.array(plant.read().pose)
     while plant.time - t_end < max_settle:
-        plant.step(chunk)
-        now = plant.pose()
+        plant.advance(chunk)
+        now = np.array(plant.read().pose)
         if plant.time - t_end >= min_settle and np.abs(now - last).max() < tol:
             break
         last = now
+    plant.forward()
 
 
 def validate(

@@ -1,0 +1,204 @@
+"""One control tick of a scenario's closed loop: the only definition of a tick.
+
+``run`` (``loop.simulate``), ``bench`` and learning environments (Gymnasium, dm_env) drive the
+plant through ``ClosedLoop``: ``observe()`` measures the state at t (``Plant.read``) and forms
+the feedback and the reference, the caller computes qdot (a controller, or an agent's
+action), ``step(qdot)`` integrates and clips the command, applies it and advances the physics
+to t + dt (``Plant.command``, ``Plant.advance``). The controller stays outside, so an
+environment's step is one loop tick, not a second loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from controllers.kinematics import _forward_terms
+from tensegrity_sim.mjcf import ModelOptions
+from tensegrity_sim.path import Reference
+from tensegrity_sim.plant import Plant, Reading
+from tensegrity_sim.runlog import TickBuffer
+
+if TYPE_CHECKING:
+    from tensegrity_sim.scenario import Scenario
+
+__all__ = ["ClosedLoop", "Observation", "TickRecord"]
+
+
+def _clip(cmd: list[float], lo: tuple[float, ...], hi: tuple[float, ...]):
+    """Clip set-points [m] into [lo, hi] in place -> (cmd, sat: 1.0 where clipped)."""
+    sat = [0.0, 0.0, 0.0, 0.0]
+    for j in range(4):
+        c = cmd[j]
+        if c < lo[j]:
+            cmd[j], sat[j] = lo[j], 1.0
+        elif c > hi[j]:
+            cmd[j], sat[j] = hi[j], 1.0
+    return cmd, sat
+
+
+class Observation(NamedTuple):
+    """What the controller sees at time t (``ClosedLoop.observe``).
+
+    Attributes:
+        reading: The plant's reading at t (time, measured q, true pose, lengths).
+        feedback: The pose fed back, x ([m], [m], [rad]): ``joint`` feedback is
+            forward(measured q), ``pose`` feedback the true pose plus the seeded noise.
+        ref: The path's reference at t (x*, xdot*, R0*, phi*).
+    """
+
+    reading: Reading
+    feedback: tuple[float, float, float]
+    ref: Reference
+
+
+class TickRecord(NamedTuple):
+    """One control tick (``ClosedLoop.step``): the observation and what was done about it.
+
+    Attributes:
+        obs: The observation at t that qdot answers.
+        qdot: Commanded actuator velocities [m/s], 4 floats, as given.
+        cmd: Set-points applied from t on: the previous ones + qdot dt, clipped to the joint
+            limits [m], 4 floats.
+        sat: 1.0 for each set-point the clip changed, else 0.0.
+        actuator_force: Servo forces [N] of the state at t under cmd (order b1, b2, c1, c2);
+            zeros when the tick did not advance (non-finite command).
+        error: Why the run must stop after this tick (a MuJoCo warning, a non-finite state or
+            command, a branch flip), or None.
+    """
+
+    obs: Observation
+    qdot: Sequence[float]
+    cmd: list[float]
+    sat: list[float]
+    actuator_force: list[float]
+    error: str | None
+
+
+class ClosedLoop:
+    """The closed loop of a scenario without its controller: a stateful stepper.
+
+    Per tick: ``observe()`` (measure at t: mj_step1, feedback, reference), then
+    ``step(qdot)``: cmd += qdot dt clipped to the joint box (a clipped set-point is
+    saturation), command, advance ``substeps`` physics steps, check. A diverged tick
+    returns its record with ``error`` set instead of raising, so the caller can log it; the
+    loop must then be reset.
+
+    Args:
+        scenario: Supplies the robot, time step, gravity, control rate, path, feedback kind and
+            noise, and the noise seed.
+        log: Log every tick into ``self.log`` (room for ``ticks`` ticks after each reset).
+
+    Attributes:
+        plant: The plant (built unchecked: ``step`` checks every tick itself).
+        substeps: Physics steps per tick.
+        dt: Control period [s].
+        ticks: Control ticks of the scenario's duration (t = 0 included): a run's rows.
+        log: The ticks since the last reset, or None when not logging.
+    """
+
+    __slots__ = ("_cmd", "_fb_pose", "_hi", "_lo", "_obs", "_params", "_path", "_rng",
+                 "_sig_a", "_sig_p", "dt", "log", "plant", "substeps", "ticks")  # fmt: skip
+
+    def __init__(self, scenario: Scenario, *, log: bool = False) -> None:
+        sim = scenario.sim
+        p = scenario.params
+        self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
+                           check_every_step=False)  # fmt: skip
+        self.substeps = sim.substeps
+        self.dt = self.substeps * self.plant.timestep
+        self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
+        self._path = scenario.path
+        self._params = p
+        self._lo, self._hi = tuple(p.q_min), tuple(p.q_max)
+        f = scenario.feedback
+        self._fb_pose = f.kind == "pose"
+        self._sig_p, self._sig_a = f.noise_position, f.noise_angle
+        self._rng = np.random.default_rng(scenario.seed)
+        self._cmd = self.plant.commanded()
+        self._obs: Observation | None = None
+        self.log = TickBuffer(self.ticks, self.plant.model) if log else None
+
+    def reset(self, q0: Sequence[float], seed: int | None = None) -> Observation:
+        """Assemble the plant at rest at q0 (servos preloaded), clear the log, observe t = 0.
+
+        Args:
+            q0: Actuator lengths [m], 4 floats.
+            seed: Reseeds the feedback noise; None continues the current generator (seeded
+                with the scenario's seed on construction).
+
+        Raises:
+            InadmissibleError: if q0 violates a joint limit, spring range or taut cable.
+        """
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self.plant.reset(np.asarray(q0, dtype=float))
+        self._cmd = self.plant.commanded()
+        self._obs = None
+        if self.log is not None:
+            self.log.rows = 0
+        return self.observe()
+
+    @property
+    def cmd(self) -> list[float]:
+        """The set-points in force [m], 4 floats (a copy)."""
+        return list(self._cmd)
+
+    def observe(self) -> Observation:
+        """The observation at the current time t (measured once per tick: the same object
+        until ``step``, so the noise is drawn once)."""
+        obs = self._obs
+        if obs is None:
+            r = self.plant.read()
+            if self._fb_pose:
+                x = r.pose
+                sp, sa = self._sig_p, self._sig_a
+                e = self._rng.normal(size=3) if (sp or sa) else (0.0, 0.0, 0.0)
+                fb = (x[0] + sp * e[0], x[1] + sp * e[1], x[2] + sa * e[2])
+            else:
+                q, p = r.q, self._params
+                fb = _forward_terms(q[0], q[1], q[2], q[3], p.L, p.lp, math)
+            obs = self._obs = Observation(r, fb, self._path.reference(r.t))
+        return obs
+
+    def step(self, qdot: Sequence[float]) -> TickRecord:
+        """Apply qdot over one tick: from the observation at t to the state at t + dt.
+
+        Args:
+            qdot: Actuator velocities [m/s], 4 floats (a controller's output or an action).
+
+        Returns:
+            The tick's record (logged when logging); ``error`` set means the plant diverged
+            (or the command was not finite, then nothing was applied) and the loop must be
+            reset.
+
+        Raises:
+            IndexError: when logging, on a tick beyond the log's ``ticks`` rows.
+        """
+        obs = self._obs if self._obs is not None else self.observe()
+        self._obs = None
+        dt = self.dt
+        p0, p1, p2, p3 = self._cmd
+        v0, v1, v2, v3 = qdot
+        c0, c1, c2, c3 = p0 + v0 * dt, p1 + v1 * dt, p2 + v2 * dt, p3 + v3 * dt
+        (l0, l1, l2, l3), (h0, h1, h2, h3) = self._lo, self._hi
+        if l0 <= c0 <= h0 and l1 <= c1 <= h1 and l2 <= c2 <= h2 and l3 <= c3 <= h3:
+            cmd, sat = [c0, c1, c2, c3], [0.0, 0.0, 0.0, 0.0]  # the usual tick, unrolled
+        else:
+            cmd, sat = _clip([c0, c1, c2, c3], self._lo, self._hi)
+        self._cmd = cmd
+        plant, log = self.plant, self.log
+        if log is not None:
+            plant.record(log.geometry[log.rows])
+        if all(map(math.isfinite, cmd)):
+            plant.command(cmd)
+            rec = TickRecord(obs, qdot, cmd, sat, plant.advance(self.substeps), plant.failure())
+        else:
+            error = f"non-finite command at t = {obs.reading.t:.4f} s: {cmd}"
+            rec = TickRecord(obs, qdot, cmd, sat, [0.0] * len(cmd), error)
+        if log is not None:
+            log.append(rec)
+        return rec
