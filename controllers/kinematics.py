@@ -99,21 +99,19 @@ def _jacobian_terms(rb1, rb2, rc1, rc2, L, sqrt):
     W = sqrt(4.0 * L2 - sig * sig)
     sb = sqrt(1.0 - (rc1 - rc2) ** 2 / (4.0 * a2))
 
-    def E1(ri, rj):  # Eq. 10
-        return 4.0 * L2 * ri - 3.0 * rj * ri * ri - rj * rj * rj
-
-    def E2(ri, rj):  # Eq. 10
-        return 8.0 * L2 * L2 - 4.0 * ri * L2 * (ri + 3.0 * rj) + rj * (3.0 * ri - rj) * sig * sig
-
-    def E3(ri, rj):  # Eq. 10 as corrected: rho_j (rho_i - rho_j), not rho_i (rho_i - rho_j)
-        return 8.0 * a2 * (1.0 + rj * (ri - rj) / (2.0 * a2)) / sb
-
-    j02 = k_c * E1(rc1, rc2)  # Eq. 9
-    j03 = -k_c * E1(rc2, rc1)
-    j12 = k_c * E2(rc1, rc2) / W
-    j13 = k_c * E2(rc2, rc1) / W
-    j22 = -k_c * E3(rc1, rc2)
-    j23 = k_c * E3(rc2, rc1)
+    # Eq. 9 with Eq. 10's E1, E2, E3 (E_k(i, j) written out, i, j = 1, 2 and 2, 1: this runs
+    # every control tick, and nested functions cost more than the arithmetic)
+    # E1(ri, rj) = 4 L^2 ri - 3 rj ri^2 - rj^3
+    j02 = k_c * (4.0 * L2 * rc1 - 3.0 * rc2 * rc1 * rc1 - rc2 * rc2 * rc2)
+    j03 = -k_c * (4.0 * L2 * rc2 - 3.0 * rc1 * rc2 * rc2 - rc1 * rc1 * rc1)
+    # E2(ri, rj) = 8 L^4 - 4 ri L^2 (ri + 3 rj) + rj (3 ri - rj) sig^2
+    e2 = 8.0 * L2 * L2
+    j12 = k_c * (e2 - 4.0 * rc1 * L2 * (rc1 + 3.0 * rc2) + rc2 * (3.0 * rc1 - rc2) * sig * sig) / W
+    j13 = k_c * (e2 - 4.0 * rc2 * L2 * (rc2 + 3.0 * rc1) + rc1 * (3.0 * rc2 - rc1) * sig * sig) / W
+    # E3(ri, rj) = 8 a^2 (1 + rj (ri - rj) / (2 a^2)) / sin(beta), as corrected: rho_j (rho_i -
+    # rho_j), not rho_i (rho_i - rho_j)
+    j22 = -k_c * (8.0 * a2 * (1.0 + rc2 * (rc1 - rc2) / (2.0 * a2)) / sb)
+    j23 = k_c * (8.0 * a2 * (1.0 + rc1 * (rc2 - rc1) / (2.0 * a2)) / sb)
     return j00, j01, j02, j03, j10, j11, j12, j13, j22, j23
 
 

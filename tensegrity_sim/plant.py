@@ -28,6 +28,11 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
+# Builds a NamedTuple of a per-tick reading without its Python-level __new__ (one frame
+# less per tick; the fields are given in order, as there).
+_new = tuple.__new__
+
+
 def _flat(a: np.ndarray) -> memoryview:
     """A flat memoryview of a C-contiguous array (indexing it gives Python scalars)."""
     return memoryview(a).cast("B").cast(a.dtype.char)
@@ -283,16 +288,17 @@ class Plant:
         """The set-points in force [rho_b1, rho_b2, rho_c1, rho_c2] [m], 4 floats."""
         return self._ctrl.tolist()
 
-    def advance(self, n: int = 1) -> list[float]:
+    def advance(self, n: int = 1, *, check: bool | None = None) -> list[float]:
         """Finish the current step under the current command, n physics steps in all.
 
         The step begun by ``read`` is finished with mj_step2 (mj_step1 runs first when
         ``read`` was not the last call), then n - 1 more with mj_step: the same integration
-        as ``mj_step`` n times (``step``). Afterwards positions and forces lag the state
-        (``read`` recomputes them). Checked when ``check_every_step``.
+        as ``mj_step`` n times. Afterwards positions and forces lag the state (``read`` or
+        ``forward`` recompute them).
 
         Args:
             n: Physics steps, >= 1.
+            check: Check afterwards (``check``); None: when ``check_every_step``.
 
         Returns:
             The actuator forces [N] of the state at t under the command (what the servos
@@ -303,27 +309,6 @@ class Plant:
             SimulationError: (when checked) on a MuJoCo warning, a non-finite state or a
                 branch flip.
         """
-        force = self._advance(n)
-        if self.check_every_step:
-            self.check()
-        return force
-
-    def step(self, n: int = 1) -> None:
-        """Advance the physics by n time steps (checked, unless check_every_step is False).
-
-        ``advance(n)`` then ``forward()``: afterwards every reading (pose, lengths, forces)
-        belongs to the new state.
-
-        Raises:
-            ConfigError: if n < 1.
-            SimulationError: on a MuJoCo warning, a non-finite state or a branch flip.
-        """
-        self._advance(n)
-        self.forward()
-        if self.check_every_step:
-            self.check()
-
-    def _advance(self, n: int) -> list[float]:
         if n < 1:
             raise ConfigError(f"Plant.advance/step(n): n = {n} physics steps, must be >= 1")
         m, d = self.model, self.data
@@ -334,7 +319,24 @@ class Plant:
         force = self._m_force.tolist()
         if n > 1:
             mujoco.mj_step(m, d, n - 1)
+        if self.check_every_step if check is None else check:
+            self.check()
         return force
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by n time steps (checked, unless check_every_step is False).
+
+        ``advance(n)``, then ``forward()``: afterwards every reading (pose, lengths, forces)
+        belongs to the new state.
+
+        Raises:
+            ConfigError: if n < 1.
+            SimulationError: on a MuJoCo warning, a non-finite state or a branch flip.
+        """
+        self.advance(n, check=False)
+        self.forward()
+        if self.check_every_step:
+            self.check()
 
     def forward(self) -> None:
         """Recompute every reading (positions, lengths, forces) of the current state under
@@ -365,12 +367,12 @@ class Plant:
     def _reading(self) -> Reading:
         b1, b2, c1, c2, ox, oz, r6, r0 = self._i_reading
         qpos, ten, sx, R = self._m_qpos, self._m_ten, self._m_sx, self._m_xmat
-        return Reading(
+        return _new(Reading, (
             self.data.time,
             (qpos[b1], qpos[b2], ten[c1], ten[c2]),
             # O_m's x and z; xmat is row-major 3x3, its column 0 is the platform's x axis
             (sx[ox], sx[oz], math.atan2(R[r6], R[r0])),
-        )
+        ))  # fmt: skip
 
     def spring_lengths(self) -> np.ndarray:
         """Lengths of the six equivalent springs [m], order of ``kinematics.spring_lengths``."""

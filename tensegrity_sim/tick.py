@@ -27,6 +27,9 @@ if TYPE_CHECKING:
 
 __all__ = ["ClosedLoop", "Observation", "TickRecord"]
 
+# Builds the per-tick NamedTuples without their Python-level __new__ (a frame less each).
+_new = tuple.__new__
+
 
 def _clip(cmd: list[float], lo: tuple[float, ...], hi: tuple[float, ...]):
     """Clip set-points [m] into [lo, hi] in place -> (cmd, sat: 1.0 where clipped)."""
@@ -161,7 +164,7 @@ class ClosedLoop:
             else:
                 q, p = r.q, self._params
                 fb = _forward_terms(q[0], q[1], q[2], q[3], p.L, p.lp, math)
-            obs = self._obs = Observation(r, fb, self._path.reference(r.t))
+            obs = self._obs = _new(Observation, (r, fb, self._path.reference(r.t)))
         return obs
 
     def step(self, qdot: Sequence[float]) -> TickRecord:
@@ -186,19 +189,21 @@ class ClosedLoop:
         c0, c1, c2, c3 = p0 + v0 * dt, p1 + v1 * dt, p2 + v2 * dt, p3 + v3 * dt
         (l0, l1, l2, l3), (h0, h1, h2, h3) = self._lo, self._hi
         if l0 <= c0 <= h0 and l1 <= c1 <= h1 and l2 <= c2 <= h2 and l3 <= c3 <= h3:
-            cmd, sat = [c0, c1, c2, c3], [0.0, 0.0, 0.0, 0.0]  # the usual tick, unrolled
+            cmd, sat, finite = [c0, c1, c2, c3], [0.0, 0.0, 0.0, 0.0], True  # the usual tick
         else:
             cmd, sat = _clip([c0, c1, c2, c3], self._lo, self._hi)
+            finite = all(map(math.isfinite, cmd))
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
             plant.record(log.geometry[log.rows])
-        if all(map(math.isfinite, cmd)):
+        if finite:
             plant.command(cmd)
-            rec = TickRecord(obs, qdot, cmd, sat, plant.advance(self.substeps), plant.failure())
+            force = plant.advance(self.substeps)
+            rec = _new(TickRecord, (obs, qdot, cmd, sat, force, plant.failure()))
         else:
             error = f"non-finite command at t = {obs.reading.t:.4f} s: {cmd}"
-            rec = TickRecord(obs, qdot, cmd, sat, [0.0] * len(cmd), error)
+            rec = _new(TickRecord, (obs, qdot, cmd, sat, [0.0] * len(cmd), error))
         if log is not None:
             log.append(rec)
         return rec
