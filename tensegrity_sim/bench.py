@@ -6,12 +6,9 @@ import resource
 import time
 from typing import NamedTuple
 
-import mujoco
-
 from tensegrity_sim.loop import initial_configuration, simulate
-from tensegrity_sim.mjcf import ModelOptions
-from tensegrity_sim.plant import Plant
 from tensegrity_sim.scenario import Scenario
+from tensegrity_sim.tick import ClosedLoop
 
 __all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throughput"]
 
@@ -21,8 +18,9 @@ class BenchResult(NamedTuple):
 
     Attributes:
         sim_time: Simulated time of each run [s].
-        physics_steps: Number of mj_step calls.
-        bare_physics: ``mj_step(m, d, n)`` alone, commands held.
+        physics_steps: Number of physics steps (mj_step equivalents).
+        bare_physics: ``Plant.advance(n)`` alone (mj_step1, mj_step2, mj_step(n - 1)),
+            commands held.
         closed_loop: The control loop (measure, control, command, step, log).
         closed_loop_total: Including set-up (IK for q0, model build) and derived columns.
         peak_rss_mb: Peak resident memory of the process [MB].
@@ -42,24 +40,26 @@ class BenchResult(NamedTuple):
 
 
 def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
-    """Time the scenario's closed loop and bare mj_step over the same simulated time."""
-    sim = scenario.sim
-    n_ticks = int(scenario.duration * sim.control_rate + 1e-9) + 1
-    steps = n_ticks * sim.substeps
-    plant = Plant(scenario.params, ModelOptions(timestep=sim.timestep, gravity=sim.gravity))
+    """Time the scenario's closed loop and bare physics over the same simulated time.
+
+    Bare physics is ``Plant.advance`` over all the run's physics steps at once (the same
+    integration as the loop's ticks, commands held); the closed loop is ``loop.simulate``.
+    """
+    loop = ClosedLoop(scenario)
+    steps = loop.ticks * loop.substeps
     q0 = initial_configuration(scenario)
-    bare, loop, total = [], [], []
+    bare, closed, total = [], [], []
     for _ in range(repeat):
-        plant.reset(q0)
+        loop.reset(q0)
         t0 = time.perf_counter()
-        mujoco.mj_step(plant.model, plant.data, steps)
+        loop.plant.advance(steps)
         bare.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         log = simulate(scenario, progress=False)
         total.append(time.perf_counter() - t0)
-        loop.append(log.wall_time)
+        closed.append(log.wall_time)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return BenchResult(steps * sim.timestep, steps, min(bare), min(loop), min(total), rss)
+    return BenchResult(steps * loop.plant.timestep, steps, min(bare), min(closed), min(total), rss)
 
 
 class ThroughputResult(NamedTuple):

@@ -173,10 +173,10 @@ class Plant:
         # its fixed buffers, bound once here (indexing one costs a third of ndarray.item(),
         # and building a view, e.g. warning.number, more than the reading).
         d, ids = self.data, self.ids
-        self._qpos, self._ten, self._ctrl = d.qpos, d.ten_length, d.ctrl
         self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
         self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
-        self._m_force = _flat(d.actuator_force)
+        self._m_force, self._m_ctrl = _flat(d.actuator_force), _flat(d.ctrl)
+        self._b_qpos, self._b_ten = memoryview(d.qpos).cast("B"), memoryview(d.ten_length).cast("B")
         self._warnings = d.warning.number  # a strided view: read with tolist()
         (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
         plat, mid = 9 * ids.platform, ids.mid
@@ -184,8 +184,6 @@ class Plant:
         self._i_reading = (b1, b2, c1, c2, om, om + 2, plat + 6, plat)
         # intermediate xmat [2], [8]; O_m x, O_c x, O_m z, O_c z; intermediate z
         self._i_branch = (9 * mid + 2, 9 * mid + 8, om, oc, om + 2, oc + 2, 3 * mid + 2)
-        self._rec_qpos = slice(0, self.model.nq)  # record()'s row: qpos, then ten_length
-        self._rec_ten = slice(self.model.nq, self.model.nq + self.model.ntendon)
         self._warn_base: list[int] = []
         self._mid_step = False  # read() ran mj_step1 on the current state
         self.reset(reference_q(self.params))
@@ -271,22 +269,27 @@ class Plant:
         self._mid_step = True
         return self._reading()
 
-    def record(self, out: np.ndarray) -> None:
-        """Copy the current state's joint positions and tendon lengths into a log row.
+    def record(self, out: memoryview, offset: int) -> None:
+        """Copy the current state's joint positions and tendon lengths into a log.
 
         Args:
-            out: Receives [qpos..., ten_length...] ([m, rad], [m]), shape (nq + ntendon,).
+            out: A writable byte view of a float64 buffer (``TickBuffer``).
+            offset: Byte offset there of [qpos..., ten_length...] ([m, rad], [m]),
+                nq + ntendon doubles.
         """
-        out[self._rec_qpos] = self._qpos
-        out[self._rec_ten] = self._ten
+        q, t = self._b_qpos, self._b_ten
+        nq = len(q)
+        out[offset : offset + nq] = q
+        out[offset + nq : offset + nq + len(t)] = t
 
     def command(self, q: Sequence[float]) -> None:
         """Set the four actuator set-points [rho_b1, rho_b2, rho_c1, rho_c2] [m]."""
-        self._ctrl[:] = q
+        c = self._m_ctrl
+        c[0], c[1], c[2], c[3] = q
 
     def commanded(self) -> list[float]:
         """The set-points in force [rho_b1, rho_b2, rho_c1, rho_c2] [m], 4 floats."""
-        return self._ctrl.tolist()
+        return self._m_ctrl.tolist()
 
     def advance(self, n: int = 1, *, check: bool | None = None) -> list[float]:
         """Finish the current step under the current command, n physics steps in all.

@@ -122,8 +122,8 @@ class RunLog(NamedTuple):
 class TickBuffer:
     """The loop's log while it runs: rows of up to n ticks, preallocated, filled per tick.
 
-    Per tick, ``Plant.record`` fills the next row of ``geometry`` (the state at t), then
-    ``append`` logs the tick's record.
+    Per tick, ``Plant.record(geometry_view, rows * geometry_stride)`` fills the next row of
+    ``geometry`` (the state at t), then ``append`` logs the tick's record.
 
     Args:
         n: Room for n ticks.
@@ -132,10 +132,13 @@ class TickBuffer:
     Attributes:
         geometry: Per tick [qpos..., ten_length...] of the state at t, shape
             (n, nq + ntendon).
+        geometry_view: ``geometry`` as a writable byte view.
+        geometry_stride: Bytes per row of ``geometry``.
         rows: Ticks appended so far.
     """
 
-    __slots__ = ("_buf", "_mem", "_nq", "_pack", "_row_bytes", "geometry", "rows")
+    __slots__ = ("_buf", "_mem", "_nq", "_pack", "_row_bytes", "geometry", "geometry_stride",
+                 "geometry_view", "rows")  # fmt: skip
 
     def __init__(self, n: int, model: mujoco.MjModel) -> None:
         width = _N_LOGGED + model.nu  # a row: the LOGGED columns, then the servo forces
@@ -147,6 +150,8 @@ class TickBuffer:
         self._row_bytes = width * self._buf.itemsize
         self._nq = model.nq
         self.geometry = np.zeros((n, model.nq + model.ntendon))
+        self.geometry_view = memoryview(self.geometry).cast("B")
+        self.geometry_stride = self.geometry.shape[1] * self.geometry.itemsize
         self.rows = 0
 
     def append(self, rec: TickRecord) -> None:

@@ -196,7 +196,7 @@ class ClosedLoop:
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
-            plant.record(log.geometry[log.rows])
+            plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
             plant.command(cmd)
             force = plant.advance(self.substeps)
