@@ -103,6 +103,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     status, error = "ok", None
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
+        show = bar.enabled
         try:
             for _ in range(loop.ticks):
                 obs = observe()
@@ -114,7 +115,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                 if rec.error is not None:
                     status, error = "failed", rec.error
                     break
-                if bar.enabled:
+                if show:
                     wall = time.perf_counter() - t_wall
                     bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
         except KeyboardInterrupt:

@@ -103,8 +103,8 @@ class ClosedLoop:
         log: The ticks since the last reset, or None when not logging.
     """
 
-    __slots__ = ("_cmd", "_fb_pose", "_hi", "_lo", "_obs", "_params", "_path", "_rng",
-                 "_sig_a", "_sig_p", "dt", "log", "plant", "substeps", "ticks")  # fmt: skip
+    __slots__ = ("_L", "_box", "_cmd", "_fb_pose", "_hi", "_lo", "_lp", "_obs", "_reference",
+                 "_rng", "_sig_a", "_sig_p", "dt", "log", "plant", "substeps", "ticks")  # fmt: skip
 
     def __init__(self, scenario: Scenario, *, log: bool = False) -> None:
         sim = scenario.sim
@@ -114,9 +114,10 @@ class ClosedLoop:
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
-        self._path = scenario.path
-        self._params = p
+        self._reference = scenario.path.reference
+        self._L, self._lp = p.L, p.lp
         self._lo, self._hi = tuple(p.q_min), tuple(p.q_max)
+        self._box = (*self._lo, *self._hi)
         f = scenario.feedback
         self._fb_pose = f.kind == "pose"
         self._sig_p, self._sig_a = f.noise_position, f.noise_angle
@@ -162,9 +163,9 @@ class ClosedLoop:
                 e = self._rng.normal(size=3) if (sp or sa) else (0.0, 0.0, 0.0)
                 fb = (x[0] + sp * e[0], x[1] + sp * e[1], x[2] + sa * e[2])
             else:
-                q, p = r.q, self._params
-                fb = _forward_terms(q[0], q[1], q[2], q[3], p.L, p.lp, math)
-            obs = self._obs = _new(Observation, (r, fb, self._path.reference(r.t)))
+                q = r.q
+                fb = _forward_terms(q[0], q[1], q[2], q[3], self._L, self._lp, math)
+            obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
         return obs
 
     def step(self, qdot: Sequence[float]) -> TickRecord:
@@ -187,7 +188,7 @@ class ClosedLoop:
         p0, p1, p2, p3 = self._cmd
         v0, v1, v2, v3 = qdot
         c0, c1, c2, c3 = p0 + v0 * dt, p1 + v1 * dt, p2 + v2 * dt, p3 + v3 * dt
-        (l0, l1, l2, l3), (h0, h1, h2, h3) = self._lo, self._hi
+        l0, l1, l2, l3, h0, h1, h2, h3 = self._box
         if l0 <= c0 <= h0 and l1 <= c1 <= h1 and l2 <= c2 <= h2 and l3 <= c3 <= h3:
             cmd, sat, finite = [c0, c1, c2, c3], [0.0, 0.0, 0.0, 0.0], True  # the usual tick
         else:
