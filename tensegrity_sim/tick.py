@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from controllers.errors import TensegrityError
 from controllers.kinematics import _forward_terms
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import Reference
@@ -31,7 +32,9 @@ __all__ = ["ClosedLoop", "Observation", "TickRecord"]
 _new = tuple.__new__
 
 
-def _clip(cmd: list[float], lo: tuple[float, ...], hi: tuple[float, ...]):
+def _clip(
+    cmd: list[float], lo: tuple[float, ...], hi: tuple[float, ...]
+) -> tuple[list[float], list[float]]:
     """Clip set-points [m] into [lo, hi] in place -> (cmd, sat: 1.0 where clipped)."""
     sat = [0.0, 0.0, 0.0, 0.0]
     for j in range(4):
@@ -47,7 +50,7 @@ class Observation(NamedTuple):
     """What the controller sees at time t (``ClosedLoop.observe``).
 
     Attributes:
-        reading: The plant's reading at t (time, measured q, true pose, lengths).
+        reading: The plant's reading at t (time, measured q, true pose).
         feedback: The pose fed back, x ([m], [m], [rad]): ``joint`` feedback is
             forward(measured q), ``pose`` feedback the true pose plus the seeded noise.
         ref: The path's reference at t (x*, xdot*, R0*, phi*).
@@ -180,7 +183,7 @@ class ClosedLoop:
             reset.
 
         Raises:
-            IndexError: when logging, on a tick beyond the log's ``ticks`` rows.
+            TensegrityError: when logging, on more than ``ticks`` ticks since the reset.
         """
         obs = self._obs if self._obs is not None else self.observe()
         self._obs = None
@@ -197,6 +200,8 @@ class ClosedLoop:
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
+            if log.rows == self.ticks:
+                raise TensegrityError(f"ClosedLoop: the log holds {self.ticks} ticks; reset")
             plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
             plant.command(cmd)

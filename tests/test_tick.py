@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.errors import ConfigError
+from controllers.errors import ConfigError, TensegrityError
 from tensegrity_sim import Plant
 from tensegrity_sim.loop import build_controller, initial_configuration, simulate
 from tensegrity_sim.runlog import COLUMNS, DERIVED, GROUPS, LOGGED, column, group
@@ -167,6 +167,18 @@ def test_record_copies_positions_and_tendon_lengths():
     p.record(memoryview(buf).cast("B"), row * buf.itemsize)
     assert np.array_equal(buf[1], np.concatenate([p.data.qpos, p.data.ten_length]))
     assert not buf[0].any()
+
+
+def test_a_logging_loop_refuses_more_ticks_than_its_log_holds():
+    s = load_scenario(PAPER, {"sim.duration": 0.008})  # ticks at 0, 4 and 8 ms
+    loop = ClosedLoop(s, log=True)
+    loop.reset(initial_configuration(s))
+    for _ in range(loop.ticks):
+        loop.step([0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(TensegrityError, match="holds 3 ticks"):
+        loop.step([0.0, 0.0, 0.0, 0.0])
+    loop.reset(initial_configuration(s))
+    assert loop.log.rows == 0 and loop.step([0.0] * 4).error is None
 
 
 def test_non_finite_command_stops_the_tick_without_stepping():
