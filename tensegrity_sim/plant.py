@@ -28,8 +28,8 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
-# Builds a NamedTuple of a per-tick reading without its Python-level __new__ (one frame
-# less per tick; the fields are given in order, as there).
+# Builds the per-tick Reading without the NamedTuple's Python-level __new__ (a frame less per
+# tick); the fields are passed in their declared order.
 _new = tuple.__new__
 
 
@@ -69,7 +69,7 @@ class PlantTensions(NamedTuple):
 
 
 class PlantIds(NamedTuple):
-    """Indices into the model's arrays, for code that reads MuJoCo data directly (the loop).
+    """Indices into the model's arrays (the plant's readings; log columns computed from them).
 
     Attributes:
         qpos: qpos address of every joint, by name.

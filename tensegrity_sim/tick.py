@@ -28,7 +28,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ClosedLoop", "Observation", "TickRecord"]
 
-# Builds the per-tick NamedTuples without their Python-level __new__ (a frame less each).
+# Builds the per-tick NamedTuples without their Python-level __new__ (a frame less each); the
+# fields are passed in their declared order.
 _new = tuple.__new__
 
 
