@@ -1,7 +1,8 @@
 """The closed loop: measure, compute qdot, integrate and clip the commands, step, log.
 
 This is the only place where the controllers' world and the plant's world meet. It knows no
-controller's internals: a controller is anything with ``velocity_list(q, x, x_ref, xdot_ref)``.
+controller's internals: a controller is a ``controllers.base.Controller`` (``velocity_list``,
+``set_time``, ``report``), built by name from the registry with the law's settings.
 A tick is ``tick.ClosedLoop``'s (observe, step); the loop logs each tick's record into a
 ``runlog.TickBuffer`` and computes every derived column afterwards, vectorised.
 """
@@ -9,13 +10,14 @@ A tick is ``tick.ClosedLoop``'s (observe, step); the loop logs each tick's recor
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 
-from controllers import costs, ik, redundancy
+from controllers import costs, ik, registry
+from controllers.base import Controller
+from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
+from tensegrity_sim.laws import Preparation, prepare
 from tensegrity_sim.path import pose_from_rcm
-from tensegrity_sim.plan import Plan, plan_scenario, planned_controller_settings
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.runlog import COLUMNS, RunLog, TickBuffer, column, group
@@ -33,48 +35,48 @@ __all__ = [
 
 
 def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
-    """The scenario's secondary cost (h_a takes the controller's p1, p2)."""
-    c = scenario.controller
-    name = name or c.cost
-    kw = {"p1": c.p1, "p2": c.p2} if name == "joint_limits" else {}
-    return costs.make_cost(name, scenario.params, **kw)
+    """A secondary cost of the scenario, with its settings from ``[controller]``.
+
+    Args:
+        scenario: The scenario.
+        name: A cost name (e.g. ``initial.cost``); None: the law's own cost, or for a law
+            without one the section's ``cost`` (else ``initial.cost``). The settings are the
+            law's when it uses that cost, else the cost's keys of the section (h_a takes the
+            controller's p1, p2).
+    """
+    if name is None:
+        own = scenario.controller.objective()
+        section = scenario.controller_section()
+        name = own.cost if own is not None else section.get("cost", scenario.initial.cost)
+    cs = scenario.cost_settings(name)
+    return registry.make_cost(name, scenario.params, **cs.to_dict())
 
 
-def build_controller(scenario: Scenario, plan: Plan | None = None) -> redundancy.Controller:
+def build_controller(scenario: Scenario, plan: Preparation | None = None) -> Controller:
     """The controller object of the scenario, with gains converted to SI once.
 
     Args:
         scenario: The scenario.
-        plan: For ``global_plan``: the plan (computed from the scenario when None).
+        plan: The law's preparation (``tensegrity_sim.laws``; for ``global_plan`` its plan),
+            computed from the scenario when None.
     """
     c = scenario.controller
-    if c.law == "global_plan":
-        plan = plan if plan is not None else plan_scenario(scenario)
-        return redundancy.make_controller(
-            "global_plan", scenario.params, **planned_controller_settings(scenario, plan)
-        )
-    settings: dict[str, Any] = {
-        "gains": c.gains_si(),
-        "feedforward": c.feedforward,
-        "damping": c.damping,
-        "speed_limit": c.speed_limit_si(),
-    }
-    if c.law in ("gradient_projection", "sns"):
-        settings |= {"k": c.k_si(), "cost": build_cost(scenario)}
-    if c.law == "sns":
-        settings |= {"margin": c.margin, "horizon": c.horizon, "spring_margin": c.spring_margin}
-    return redundancy.make_controller(c.law, scenario.params, **settings)
+    prep = plan if plan is not None else prepare(scenario)
+    extra = prep.controller_settings() if prep is not None else {}
+    return registry.make_controller(c.law, scenario.params, **c.controller_settings(), **extra)
 
 
-def initial_configuration(scenario: Scenario, plan: Plan | None = None) -> np.ndarray:
+def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -> np.ndarray:
     """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,).
 
-    A ``global_plan`` run starts on its plan, q*(0), unless q0 is given.
+    A run whose law has a preparation with a starting configuration (``global_plan``: on its
+    plan, q*(0)) starts there, unless q0 is given.
     """
     if scenario.initial.rule == "given":
         return np.asarray(scenario.initial.q, dtype=float)
-    if plan is not None:
-        return np.asarray(plan.q[0], dtype=float)
+    q0 = plan.initial_q() if plan is not None else None
+    if q0 is not None:
+        return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
     return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
@@ -93,13 +95,13 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
         far, marked ``failed`` or ``interrupted``.
     """
     loop = ClosedLoop(scenario, log=True)
-    plan = plan_scenario(scenario) if scenario.controller.law == "global_plan" else None
+    plan = prepare(scenario)  # the law's offline work (global_plan: its plan), or None
     q0 = initial_configuration(scenario, plan)
     loop.reset(q0)
     controller = build_controller(scenario, plan)
     observe, step = loop.observe, loop.step
     velocity = controller.velocity_list
-    set_time = getattr(controller, "set_time", None)  # time-indexed controllers (plans)
+    set_time = controller.set_time  # a no-op but for time-indexed controllers (plans)
     status, error = "ok", None
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
@@ -109,8 +111,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                 obs = observe()
                 r, ref = obs.reading, obs.ref
                 t = r.t
-                if set_time is not None:
-                    set_time(t)
+                set_time(t)
                 rec = step(velocity(r.q, obs.feedback, ref.x, ref.xdot))
                 if rec.error is not None:
                     status, error = "failed", rec.error
@@ -126,7 +127,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     wall = time.perf_counter() - t_wall
     log = loop.log
     data = _derive(scenario, loop.plant, log)
-    report = controller.report() if hasattr(controller, "report") else None
+    report = controller.report()
     plan_summary = plan.summary() if plan is not None else None
     return RunLog(data, log.states, status, error, wall, q0, report, plan_summary)
 

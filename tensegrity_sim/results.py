@@ -45,7 +45,7 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         The summary (as written).
     """
     from tensegrity_sim import __version__
-    from tensegrity_sim.metrics import summary_metrics
+    from tensegrity_sim.metrics import log_metrics
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,16 +68,13 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         "wall_time_s": log.wall_time,
         "real_time_factor": sim_time / log.wall_time if log.wall_time > 0 else None,
         "q0": log.q0.tolist(),
+        "controller_label": scenario.controller.label(),
         "controller_report": log.controller_report,
         "plan": log.plan,
         "scenario": scenario.to_dict(),
     }
     if len(D):
-        summary |= summary_metrics(
-            log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
-            log.group("cable_tension"), log.group("spring"), scenario.params,
-            scenario.path.rcm, scenario.path.convention, q=log.group("q"),
-        )  # fmt: skip
+        summary |= log_metrics(scenario, log)
     atomic_write_json(out / "summary.json", summary)
     return summary
 

@@ -98,7 +98,8 @@ class RunLog(NamedTuple):
         q0: Initial configuration [m], shape (4,).
         controller_report: What the controller reports about itself (e.g. ``sns``: ticks
             where the task was infeasible and scaled, and when), or None.
-        plan: For ``global_plan``: the plan's summary (cost integral, minimum margin), or None.
+        plan: The summary of the law's preparation (``global_plan``: its plan's cost integral,
+            minimum margin), or None.
     """
 
     data: np.ndarray
