@@ -12,7 +12,7 @@ from controllers.params import Params
 from tensegrity_sim.path import rcm_from_pose, tool_axis
 
 if TYPE_CHECKING:
-    from tensegrity_sim.loop import RunLog
+    from tensegrity_sim.runlog import RunLog
     from tensegrity_sim.scenario import Scenario
 
 __all__ = ["RcmErrors", "log_metrics", "rcm_errors", "summary_metrics"]
@@ -150,17 +150,10 @@ def log_metrics(scenario: Scenario, log: RunLog) -> dict[str, Any]:
 
     Args:
         scenario: The scenario that was run.
-        log: ``loop.RunLog`` with at least one row.
+        log: ``runlog.RunLog`` with at least one row.
     """
-    from tensegrity_sim.loop import COLUMNS
-
-    col = {n: i for i, n in enumerate(COLUMNS)}
-    D = log.data
     return summary_metrics(
-        D[:, 1:4], D[:, col["R0_ref"]], D[:, col["phi_ref"]],
-        D[:, [col[f"sat_{a}"] for a in ACT]],
-        D[:, [col["tension_c1"], col["tension_c2"]]],
-        D[:, [col[c] for c in COLUMNS if c.startswith("spring_")]], scenario.params,
-        scenario.path.rcm, scenario.path.convention,
-        q=D[:, [col[f"rho_{a}"] for a in ACT]], t=D[:, 0],
+        log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
+        log.group("cable_tension"), log.group("spring"), scenario.params,
+        scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
     )  # fmt: skip
