@@ -70,3 +70,21 @@ def test_viewer_run_is_paced_and_unchanged(tmp_path: Path) -> None:
     ta = np.loadtxt(tmp_path / "plain" / "timeseries.csv", delimiter=",", skiprows=1)
     tb = np.loadtxt(tmp_path / "live" / "timeseries.csv", delimiter=",", skiprows=1)
     assert np.array_equal(ta, tb)
+
+
+def test_on_tick_sees_every_tick_and_changes_nothing() -> None:
+    """simulate(on_tick=f) calls f once per tick with the loop and its record, same numbers."""
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO, {"sim.duration": 0.2, "path.speed": 0.02})
+    seen: list[float] = []
+
+    def observer(loop, rec) -> None:
+        seen.append(rec.obs.reading.t)
+        assert loop.plant.time > rec.obs.reading.t  # called after the tick advanced
+
+    a = simulate(scenario, progress=False)
+    b = simulate(scenario, progress=False, on_tick=observer)
+    assert np.array_equal(a.data, b.data) and np.array_equal(a.states, b.states)
+    assert seen == list(a.data[:, 0])
