@@ -2,10 +2,22 @@
 
 Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
 plug-ins: each registers itself in ``controllers.registry`` when its module is imported; the
-built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``).
+built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``,
+``shape_lag``).
 """
 
-from controllers import costs, ik, kinematics, limits, planned, redundancy, registry, statics, units
+from controllers import (
+    costs,
+    ik,
+    kinematics,
+    limits,
+    planned,
+    redundancy,
+    registry,
+    shape_lag,
+    statics,
+    units,
+)
 from controllers.base import Controller
 from controllers.costs import (
     DistanceToLimitsCost,
@@ -46,6 +58,7 @@ __all__ = [
     "pinv_3x4",
     "planned",
     "redundancy",
+    "shape_lag",
     "register_cost",
     "register_law",
     "registry",

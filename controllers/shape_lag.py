@@ -1,0 +1,258 @@
+"""Eq. 14 with the shape lag inverted: a law that holds the RCM at speed (law "shape_lag").
+
+At the paper's 5 mm/s the structure is quasi-static and forward(measured q) is the pose. At
+50 mm/s it is not: the free coordinates of the two crosses (Eq. 4's q_u and the rail shifts)
+lag their equilibrium, and the true pose differs from forward(q) by the *dynamic deviation*
+d (docs/dynamics-at-speed.md). The small-motion model of ``controllers.dynamics`` predicts d
+from the measured actuator motion alone. With e = z_f - z_f,eq(z_a) the free coordinates'
+departure from their equilibrium for the actuated lengths z_a (K_ff z_f,eq = -K_fa z_a, the
+springs' stiffness without the servos), the model's rows of the free coordinates give
+
+    M_ff e'' + C_ff e' + K_ff e = -B_e z_a'' - D_e z_a',   d = C_f e,
+    B_e = M_fa - M_ff K_ff^-1 K_fa,   D_e = C_fa - C_ff K_ff^-1 K_fa
+
+(D_e is nearly zero: every damper of the plant is parallel to a spring with the same c/K, so
+the quasi-static shape moves without viscous lag; the lag is inertial). With xi = e' + G z_a',
+G = M_ff^-1 B_e, the input is the actuator velocity itself (no derivative):
+
+    e' = xi - G z_a',   xi' = -M_ff^-1 (K_ff e + C_ff (xi - G z_a') + D_e z_a'),
+
+discretised exactly (zero-order hold) over each control period and driven by the measured
+actuator rates (q_k - q_{k-1}) / dt. The law then asks the *true* pose y = forward(q) + d to
+follow the reference: dy/dt = J qdot + C_f (xi - G qdot), so
+
+    (J - C_f G) qdot = xdot* - C_f xi + P (y_hat - x*),   y_hat = forward(q) + d_hat,
+
+solved with the pseudo-inverse of the "dynamic Jacobian" J_d = J - C_f G (the pose velocity
+right after a jump of the actuator velocity, when the light free coordinates have been
+kicked), plus Eq. 14's null-space term projected with J_d's null vector (so it does not move
+the predicted pose either):
+
+    qdot = J_d^+ [xdot* - C_f xi + P (y_hat - x*)] - k (I - J_d^+ J_d) grad h.
+
+``compensation`` scales d_hat, xi and G (0 gives Eq. 14 with feed-forward exactly). The model
+is linearised again at the measured q every ``relinearize`` seconds.
+
+With ``estimator = "tracker"`` the fed-back pose x is a tracker's (noisy, ``latency`` seconds
+old); the law then corrects the model's estimate with it: y_hat = forward(q) + d_hat + c, where
+c low-passes (time constant ``tracker_filter``) the tracker's pose minus the model's estimate
+of ``latency`` ago (a latency-compensated complementary estimate).
+
+Units (SI): q [m], x [m, m, rad], gains [1/s], k [m^2/s] for h_a, times [s].
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers import checks, dynamics, kinematics
+from controllers.costs import Cost, JointLimitCost
+from controllers.errors import ConfigError
+from controllers.linalg import null_vector, pinv_3x4
+from controllers.params import Params
+from controllers.registry import register_law
+from controllers.settings import Setting, setting
+from controllers.task import NullSpaceSettings, TaskController
+from controllers.units import PAPER_GAINS_SI
+
+__all__ = ["ESTIMATORS", "ShapeLagController", "ShapeLagSettings"]
+
+ESTIMATORS = ("joint", "tracker")
+_F = slice(4, 12)  # the free coordinates of controllers.dynamics.COORDINATES
+_A = slice(0, 4)  # the actuated ones
+
+
+class _LagModel:
+    """The shape-lag filter of one linearisation: continuous matrices and a cached ZOH."""
+
+    __slots__ = ("A", "B", "Cf", "G", "_dt", "_Ad", "_Bd")
+
+    def __init__(self, q: np.ndarray, params: Params) -> None:
+        lin = dynamics.linearize(q, params)
+        Ks = lin.K.copy()
+        Ks[_A, _A] -= np.diag(lin.kp)  # the springs' stiffness: servos excluded
+        Cs = lin.C_damping.copy()
+        Cs[_A, _A] -= np.diag(lin.kv)
+        M = lin.M
+        S = np.linalg.solve(Ks[_F, _F], Ks[_F, _A])  # z_f,eq = -S z_a
+        Be = M[_F, _A] - M[_F, _F] @ S
+        De = Cs[_F, _A] - Cs[_F, _F] @ S
+        Mi = np.linalg.inv(M[_F, _F])
+        self.G = Mi @ Be
+        self.A = np.block([[np.zeros((8, 8)), np.eye(8)], [-Mi @ Ks[_F, _F], -Mi @ Cs[_F, _F]]])
+        self.B = np.vstack([-self.G, Mi @ Cs[_F, _F] @ self.G - Mi @ De])
+        self.Cf = lin.C[:, _F]
+        self._dt = -1.0
+        self._Ad = self._Bd = None
+
+    def advance(self, s: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+        """The state after dt [s] under the constant actuator rate u [m/s] (exact ZOH)."""
+        if dt != self._dt:
+            aug = np.zeros((20, 20))
+            aug[:16, :16] = self.A * dt
+            aug[:16, 16:] = self.B * dt
+            E = dynamics._expm(aug)
+            self._Ad, self._Bd, self._dt = E[:16, :16], E[:16, 16:], dt
+        return self._Ad @ s + self._Bd @ u
+
+
+class ShapeLagController(TaskController):
+    """Eq. 14 with feed-forward, steering the model's true pose (module docstring).
+
+    Args:
+        params: Robot parameters.
+        gains: Diagonal of -P [1/s].
+        k: Null-space gain >= 0 [m^2/s for h_a].
+        cost: The secondary objective h (default: ``JointLimitCost``, Eq. 15).
+        compensation: Fraction of the predicted lag compensated, in [0, 1.5] (0: Eq. 14 + FF).
+        feedforward: Add J_d^+ xdot*.
+        relinearize: Period of the model's re-linearisation [s], > 0.
+        estimator: ``"joint"`` (x is forward(q)) or ``"tracker"`` (x from a pose tracker).
+        latency: The tracker's latency [s] (``estimator = "tracker"``).
+        tracker_filter: Time constant of the tracker correction [s] (> 0).
+        damping: DLS factor lambda >= 0 [-].
+        speed_limit: None, or the largest |qdot_i| [m/s].
+
+    Raises:
+        ConfigError: a setting is out of range.
+    """
+
+    __slots__ = ("_cost", "_ff", "_gains", "_k", "_lam", "_lam2", "_params", "_vmax",
+                 "_c", "_period", "_est", "_lat", "_tau", "_model", "_t_lin", "_s", "_q_prev",
+                 "_t_prev", "_t_now", "_hist", "_corr")  # fmt: skip
+
+    def __init__(
+        self,
+        params: Params,
+        gains: Sequence[float] = PAPER_GAINS_SI,
+        k: float = 1.0,
+        cost: Cost | None = None,
+        compensation: float = 1.0,
+        feedforward: bool = True,
+        relinearize: float = 0.1,
+        estimator: str = "joint",
+        latency: float = 0.0,
+        tracker_filter: float = 0.2,
+        damping: float = 0.0,
+        speed_limit: float | Sequence[float] | None = None,
+    ) -> None:
+        self._setup_task(params, gains, feedforward, damping, speed_limit)
+        self._k = checks.nonnegative(k, "k", unit="m^2/(s [h])")
+        if cost is None:
+            cost = JointLimitCost(params)
+        if not callable(getattr(cost, "gradient_list", None)):
+            raise ConfigError(f"cost = {cost!r}: expected a cost object (see controllers.costs)")
+        self._cost = cost
+        self._c = checks.real(compensation, "compensation", lo=0.0, hi=1.5)
+        self._period = checks.positive(relinearize, "relinearize", unit="s")
+        self._est = checks.choice(estimator, "estimator", ESTIMATORS)
+        self._lat = checks.real(latency, "latency", lo=0.0, hi=1.0, unit="s")
+        self._tau = checks.positive(tracker_filter, "tracker_filter", unit="s")
+        self._model: _LagModel | None = None
+        self._t_lin = -math.inf
+        self._s = np.zeros(16)
+        self._q_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+        self._t_now = 0.0
+        self._hist: deque[np.ndarray] = deque()
+        self._corr = np.zeros(3)
+
+    def set_time(self, t: float) -> None:
+        """Advance the shape-lag filter to t [s] (called by the loop before each tick)."""
+        self._t_now = t
+
+    def velocity(self, q, x, x_ref, xdot_ref=None) -> np.ndarray:
+        """qdot [m/s], shape (4,), from measured q [m] (4,), fed-back x (3,), x* and xdot*.
+
+        Raises:
+            ValueError: xdot_ref missing.
+        """
+        if xdot_ref is None and self._ff:
+            raise ValueError("feedforward=True needs xdot_ref")
+        q = np.asarray(q, dtype=float)
+        t = self._t_now
+        if self._q_prev is None:  # first tick: at rest in equilibrium (the loop's start)
+            self._q_prev, self._t_prev = q.copy(), t
+        dt = t - self._t_prev
+        if dt > 0:
+            u = (q - self._q_prev) / dt  # measured actuator rate over the last period
+            self._s = self._model.advance(self._s, u, dt)
+        if t - self._t_lin >= self._period - 1e-12:
+            self._model, self._t_lin = _LagModel(q, self._params), t
+        self._q_prev, self._t_prev = q.copy(), t
+        m, c = self._model, self._c
+        e, xi = self._s[:8], self._s[8:]
+        fq = kinematics.forward(q, self._params)
+        y_model = fq + c * (m.Cf @ e)
+        if self._est == "tracker":
+            y_model = y_model + self._tracker_correction(np.asarray(x, float), y_model, dt)
+        g = np.asarray(self._gains)
+        w = (np.asarray(xdot_ref, float) if self._ff else np.zeros(3)) - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
+        J = kinematics.jacobian(q, self._params)
+        Jd = J - c * (m.Cf @ m.G)
+        qd = pinv_3x4(Jd, self._lam) @ w
+        if self._k:
+            n = null_vector(Jd)
+            qd = qd - self._k * n * float(n @ np.asarray(self._cost.gradient_list(q.tolist())))
+        return np.asarray(self.limit_speed(qd.tolist()))
+
+    def _tracker_correction(self, x: np.ndarray, y_model: np.ndarray, dt: float) -> np.ndarray:
+        """Low-passed (tracker pose - the model's estimate of ``latency`` ago) [m, m, rad]."""
+        self._hist.append(y_model - self._corr)
+        n = round(self._lat / dt) if dt > 0 else 0
+        while len(self._hist) > n + 1:
+            self._hist.popleft()
+        old = self._hist[0]
+        if dt > 0:
+            self._corr = self._corr + min(1.0, dt / self._tau) * (x - old - self._corr)
+        return self._corr
+
+    def report(self) -> dict[str, Any]:
+        """The law's settings as used."""
+        return {"compensation": self._c, "relinearize_s": self._period, "estimator": self._est}
+
+
+@dataclass(frozen=True)
+class ShapeLagSettings(NullSpaceSettings):
+    """Scenario keys of law "shape_lag": Eq. 14's (``NullSpaceSettings``; feed-forward on by
+    default) and the model's."""
+
+    feedforward: bool = setting(True, Setting.boolean(doc="add J_d^+ xdot* (on by default here)"))
+    compensation: float = setting(1.0, Setting.number(
+        lo=0.0, hi=1.5, doc="fraction of the predicted shape lag compensated (0: Eq. 14 + FF)"))
+    relinearize: float = setting(0.1, Setting.number(
+        lo=1e-3, hi=100.0, unit="s", doc="period of the model's re-linearisation"))
+    estimator: str = setting("joint", Setting.choice(
+        ESTIMATORS, doc="pose estimate: forward(q) + model lag, or corrected by a tracker"))
+    latency: float = setting(0.0, Setting.number(
+        lo=0.0, hi=1.0, unit="s", doc="the tracker's latency (estimator = 'tracker')"))
+    tracker_filter: float = setting(0.2, Setting.number(
+        lo=1e-3, hi=100.0, unit="s", doc="time constant of the tracker correction"))  # fmt: skip
+
+    def controller_settings(self) -> dict[str, Any]:
+        """Eq. 14's settings and the model's."""
+        return super().controller_settings() | {
+            "compensation": self.compensation,
+            "relinearize": self.relinearize,
+            "estimator": self.estimator,
+            "latency": self.latency,
+            "tracker_filter": self.tracker_filter,
+        }
+
+    def label(self) -> str:
+        """E.g. "shape-lag inversion, h_a, k = 1e+06"."""
+        est = ", tracker" if self.estimator == "tracker" else ""
+        return f"shape-lag inversion{est}, {self.cost_settings.label()}, k = {self.k:g}"
+
+    def caption(self) -> str:
+        """The law in words and k."""
+        return f"Eq. 14 + feed-forward, shape lag inverted (model),  {self.k_text()}"
+
+
+register_law("shape_lag", ShapeLagController, ShapeLagSettings)
