@@ -58,11 +58,11 @@ __all__ = [
     "pinv_3x4",
     "planned",
     "redundancy",
-    "shape_lag",
     "register_cost",
     "register_law",
     "registry",
     "self_motion_optimum",
+    "shape_lag",
     "statics",
     "units",
 ]

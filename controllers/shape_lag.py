@@ -71,7 +71,7 @@ _A = slice(0, 4)  # the actuated ones
 class _LagModel:
     """The shape-lag filter of one linearisation: continuous matrices and a cached ZOH."""
 
-    __slots__ = ("A", "B", "Cf", "G", "_dt", "_Ad", "_Bd")
+    __slots__ = ("A", "B", "Cf", "G", "_Ad", "_Bd", "_dt")
 
     def __init__(self, q: np.ndarray, params: Params) -> None:
         lin = dynamics.linearize(q, params)
@@ -123,9 +123,29 @@ class ShapeLagController(TaskController):
         ConfigError: a setting is out of range.
     """
 
-    __slots__ = ("_cost", "_ff", "_gains", "_k", "_lam", "_lam2", "_params", "_vmax",
-                 "_c", "_period", "_est", "_lat", "_tau", "_model", "_t_lin", "_s", "_q_prev",
-                 "_t_prev", "_t_now", "_hist", "_corr")  # fmt: skip
+    __slots__ = (
+        "_c",
+        "_corr",
+        "_cost",
+        "_est",
+        "_ff",
+        "_gains",
+        "_hist",
+        "_k",
+        "_lam",
+        "_lam2",
+        "_lat",
+        "_model",
+        "_params",
+        "_period",
+        "_q_prev",
+        "_s",
+        "_t_lin",
+        "_t_now",
+        "_t_prev",
+        "_tau",
+        "_vmax",
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -193,7 +213,8 @@ class ShapeLagController(TaskController):
         if self._est == "tracker":
             y_model = y_model + self._tracker_correction(np.asarray(x, float), y_model, dt)
         g = np.asarray(self._gains)
-        w = (np.asarray(xdot_ref, float) if self._ff else np.zeros(3)) - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
+        ff = np.asarray(xdot_ref, float) if self._ff else np.zeros(3)
+        w = ff - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
         J = kinematics.jacobian(q, self._params)
         Jd = J - c * (m.Cf @ m.G)
         qd = pinv_3x4(Jd, self._lam) @ w
@@ -224,14 +245,28 @@ class ShapeLagSettings(NullSpaceSettings):
     default) and the model's."""
 
     feedforward: bool = setting(True, Setting.boolean(doc="add J_d^+ xdot* (on by default here)"))
-    compensation: float = setting(1.0, Setting.number(
-        lo=0.0, hi=1.5, doc="fraction of the predicted shape lag compensated (0: Eq. 14 + FF)"))
-    relinearize: float = setting(0.1, Setting.number(
-        lo=1e-3, hi=100.0, unit="s", doc="period of the model's re-linearisation"))
-    estimator: str = setting("joint", Setting.choice(
-        ESTIMATORS, doc="pose estimate: forward(q) + model lag, or corrected by a tracker"))
-    latency: float = setting(0.0, Setting.number(
-        lo=0.0, hi=1.0, unit="s", doc="the tracker's latency (estimator = 'tracker')"))
+    compensation: float = setting(
+        1.0,
+        Setting.number(
+            lo=0.0, hi=1.5, doc="fraction of the predicted shape lag compensated (0: Eq. 14 + FF)"
+        ),
+    )
+    relinearize: float = setting(
+        0.1,
+        Setting.number(lo=1e-3, hi=100.0, unit="s", doc="period of the model's re-linearisation"),
+    )
+    estimator: str = setting(
+        "joint",
+        Setting.choice(
+            ESTIMATORS, doc="pose estimate: forward(q) + model lag, or corrected by a tracker"
+        ),
+    )
+    latency: float = setting(
+        0.0,
+        Setting.number(
+            lo=0.0, hi=1.0, unit="s", doc="the tracker's latency (estimator = 'tracker')"
+        ),
+    )
     tracker_filter: float = setting(0.2, Setting.number(
         lo=1e-3, hi=100.0, unit="s", doc="time constant of the tracker correction"))  # fmt: skip
 

@@ -25,6 +25,7 @@ from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.scenario import Scenario
+from tensegrity_sim.tracker import Tracker
 
 __all__ = [
     "COLUMNS",
@@ -129,7 +130,8 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     """Run the scenario's closed loop.
 
     Per control tick: measure q and the pose, feed back x (joint: forward(q_m); pose: the
-    simulation's pose + seeded noise), qdot = controller(q_m, x, x*, xdot*), cmd += qdot dt
+    simulation's pose + seeded noise, delayed by the latency: ``tracker.Tracker``),
+    qdot = controller(q_m, x, x*, xdot*), cmd += qdot dt
     clipped to the joint limits (a clipped tick is saturation), command, step the physics.
 
     Returns:
@@ -147,7 +149,9 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     path = scenario.path
     rng = np.random.default_rng(scenario.seed)
     fb_pose = scenario.feedback.kind == "pose"
-    sig_p, sig_a = scenario.feedback.noise_position, scenario.feedback.noise_angle
+    fbs = scenario.feedback
+    tracker = Tracker(fbs.latency_ticks(sim.control_rate), fbs.noise_position, fbs.noise_angle,
+                      rng)  # fmt: skip
 
     nsub = sim.substeps
     dtc = nsub * plant.timestep
@@ -187,11 +191,7 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                     sx.item(om, 2),
                     math.atan2(R.item(plat, 6), R.item(plat, 0)),
                 )
-                if fb_pose:
-                    e = rng.normal(size=3) if (sig_p or sig_a) else (0.0, 0.0, 0.0)
-                    fb = (pose[0] + sig_p * e[0], pose[1] + sig_p * e[1], pose[2] + sig_a * e[2])
-                else:
-                    fb = fwd(q[0], q[1], q[2], q[3], L, lp, math)
+                fb = tracker.measure(pose) if fb_pose else fwd(q[0], q[1], q[2], q[3], L, lp, math)
                 ref = path.reference(t)
                 set_time(t)
                 qd = velocity(q, fb, ref.x, ref.xdot)

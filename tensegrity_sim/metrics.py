@@ -79,8 +79,11 @@ def summary_metrics(
         rcm: O_RCM [m].
         convention: RCM convention.
         q: Measured actuator lengths [m], shape (n, 4): adds the distance to the joint limits,
-            the mean h_a (Eq. 15, p1 = p2 = 1) and the mean spring energy U1 + U2.
-        t: Times of the samples [s], shape (n,): adds when the actuators saturated, when the
+            the mean h_a (Eq. 15, p1 = p2 = 1), the mean spring energy U1 + U2 and the dynamic
+            deviation x - forward(q) (mean and max of its position part [mm], mean |phi| part
+            [deg]).
+        t: Times of the samples [s], shape (n,): adds the smallest cable pull after the first
+            second, when the actuators saturated, when the
             distance to the joint limits was smallest (with ``q``) and the time integrals of
             h_a and of U1 + U2 (trapezoidal rule, with ``q``).
     """
@@ -110,6 +113,10 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         any_sat = np.any(saturated, axis=1)
+        late = t >= t[0] + 1.0  # after the first second (the start from rest)
+        out["min_cable_tension_after_1s_N"] = (
+            float(np.min(cable_tension[late])) if late.any() else None
+        )
         out["saturation_t_range_s"] = (
             [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
         )
@@ -117,6 +124,12 @@ def summary_metrics(
         margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
         ha = JointLimitCost(params).value(q)
         U = statics.potential_energy(q, params)
+        # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
+        dev = np.asarray(x, dtype=float) - kinematics.forward(q, params)
+        dxy = np.hypot(dev[:, 0], dev[:, 1])
+        out["mean_dynamic_deviation_mm"] = float(np.mean(dxy) * 1e3)
+        out["max_dynamic_deviation_mm"] = float(np.max(dxy) * 1e3)
+        out["mean_dynamic_deviation_deg"] = float(np.degrees(np.mean(np.abs(dev[:, 2]))))
         out["min_joint_margin_mm"] = float(np.min(margin) * 1e3)
         out["mean_h_a"] = float(np.mean(ha))
         out["mean_spring_energy_J"] = float(np.mean(U))

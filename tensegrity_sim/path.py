@@ -24,6 +24,8 @@ from controllers.errors import ConfigError
 
 __all__ = [
     "CONVENTIONS",
+    "EXCITATIONS",
+    "Excitation",
     "RcmPath",
     "Reference",
     "Waypoint",
@@ -33,6 +35,7 @@ __all__ = [
 ]
 
 CONVENTIONS = ("paper", "normal")
+EXCITATIONS = ("step", "chirp")
 _SIGN = {"paper": -1.0, "normal": 1.0}  # x-offset of O_m from the RCM is sign * R0 sin(phi)
 
 
@@ -108,6 +111,53 @@ def _sign(convention: str) -> float:
 
 
 @dataclass(frozen=True)
+class Excitation:
+    """A test reference about the first waypoint instead of the path: a step or a chirp.
+
+    The offset (dR0, dphi) = (R0_amplitude, phi_amplitude) * w(tau), tau = t - start [s]
+    (from the path's start time): a step, w = 1 for tau >= 0; a chirp,
+    w = sin(2 pi (f0 tau + (f1 - f0) tau^2 / (2 duration))), a sine whose frequency sweeps
+    linearly from f0 to f1 over ``duration``, 0 outside [0, duration].
+
+    Attributes:
+        kind: ``"step"`` or ``"chirp"``.
+        R0_amplitude: Amplitude on R0 [m].
+        phi_amplitude: Amplitude on phi [rad].
+        start: Delay of the step / the chirp's start after the path's start time [s].
+        duration: Length of the reference after ``start`` [s].
+        f0: Chirp start frequency [Hz].
+        f1: Chirp end frequency [Hz].
+    """
+
+    kind: str
+    R0_amplitude: float = 0.0
+    phi_amplitude: float = 0.0
+    start: float = 0.5
+    duration: float = 3.0
+    f0: float = 0.1
+    f1: float = 5.0
+
+    def offset(self, tau: float) -> tuple[float, float, float, float]:
+        """(dR0 [m], dphi [rad], their rates [m/s], [rad/s]) at tau [s] after the start."""
+        if tau < 0.0:
+            return 0.0, 0.0, 0.0, 0.0
+        if self.kind == "step":
+            return self.R0_amplitude, self.phi_amplitude, 0.0, 0.0
+        if tau > self.duration:
+            return 0.0, 0.0, 0.0, 0.0
+        k = (self.f1 - self.f0) / self.duration
+        arg = 2.0 * math.pi * (self.f0 * tau + 0.5 * k * tau * tau)
+        w, dw = math.sin(arg), math.cos(arg) * 2.0 * math.pi * (self.f0 + k * tau)
+        return (self.R0_amplitude * w, self.phi_amplitude * w,
+                self.R0_amplitude * dw, self.phi_amplitude * dw)  # fmt: skip
+
+    def extremes(self) -> tuple[tuple[float, float], ...]:
+        """The offsets (dR0, dphi) the reference reaches at its extremes [m, rad]."""
+        a, b = self.R0_amplitude, self.phi_amplitude
+        return ((a, b),) if self.kind == "step" else ((a, b), (-a, -b))
+
+
+@dataclass(frozen=True)
 class RcmPath:
     """A path of waypoints about the RCM, travelled at constant speed.
 
@@ -117,6 +167,7 @@ class RcmPath:
         rcm: O_RCM in the base frame [m].
         convention: ``"paper"`` or ``"normal"``.
         start_time: Time the reference starts moving; before it, x* = first waypoint [s].
+        excitation: A step or chirp about the first waypoint replacing the path, or None.
     """
 
     waypoints: tuple[Waypoint, ...]
@@ -124,6 +175,7 @@ class RcmPath:
     rcm: tuple[float, float] = (0.0, 0.5)
     convention: str = "paper"
     start_time: float = 0.0
+    excitation: Excitation | None = None
 
     def __post_init__(self) -> None:
         _sign(self.convention)
@@ -159,13 +211,20 @@ class RcmPath:
 
     @property
     def end_time(self) -> float:
-        """Time the last waypoint is reached [s]."""
+        """Time the last waypoint is reached [s] (an excitation: start + its duration)."""
+        ex = self.excitation
+        if ex is not None:
+            return self.start_time + ex.start + ex.duration
         return self.segment_times[-1]
 
     def polar(self, t: float) -> tuple[float, float, float, float]:
         """(R0, phi, dR0/dt, dphi/dt) at time t [s] (held at the ends)."""
         ts = self.segment_times
         w = self.waypoints
+        ex = self.excitation
+        if ex is not None:
+            dr, dp, vr, vp = ex.offset(t - self.start_time - ex.start)
+            return w[0].R0 + dr, w[0].phi + dp, vr, vp
         if t <= ts[0]:
             return w[0].R0, w[0].phi, 0.0, 0.0
         if t >= ts[-1]:

@@ -7,12 +7,16 @@ may be given in the paper's units, converted once by ``controllers.units``)::
     [robot]            Params fields (Table 1 unless overridden)
     [rcm]              point = [x, y] [m]; convention = "paper" | "normal"
     [path]             speed [m/s]; [[path.waypoint]] name, R0 [m], phi [rad]
+    [reference]        kind = "path" (default) | "step" | "chirp" about the first waypoint:
+                       R0_amplitude [m], phi_amplitude [rad], start [s], duration [s],
+                       f0, f1 [Hz] (chirp); written back only when not "path"
     [sim]              timestep [s], control_rate [Hz], settle_time [s], hold_time [s],
                        duration = "path" | seconds, gravity
     [initial]          rule = "optimal" | "given"; cost; q = [4 lengths] for "given"
     [controller]       law = a registered law; the rest are that law's keys (its settings
                        class, ``controllers.registry``), e.g. units, P, k, cost, p1, p2
-    [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad]
+    [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad],
+                       latency [s] (a multiple of the control period)
     [[compare.variant]] name, set = { "dotted.key" = value, ... }
     [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
 
@@ -56,7 +60,7 @@ from controllers import checks, registry, tomlio
 from controllers.errors import ConfigError
 from controllers.params import Params, params_from_mapping
 from controllers.settings import CostSettings, LawSettings, Setting
-from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
+from tensegrity_sim.path import CONVENTIONS, EXCITATIONS, Excitation, RcmPath, Waypoint
 
 __all__ = [
     "FeedbackSettings",
@@ -126,11 +130,25 @@ class FeedbackSettings:
         kind: ``"joint"``: forward(measured lengths); ``"pose"``: the simulation's pose.
         noise_position: Std of Gaussian noise added to x, y of ``pose`` feedback [m].
         noise_angle: Std of Gaussian noise added to phi of ``pose`` feedback [rad].
+        latency: Delay of ``pose`` feedback [s], a multiple of the control period (0: none;
+            written to the resolved scenario only when set).
     """
 
     kind: str = "joint"
     noise_position: float = 0.0
     noise_angle: float = 0.0
+    latency: float = 0.0
+
+    def latency_ticks(self, control_rate: float) -> int:
+        """The latency in control ticks at ``control_rate`` [Hz]."""
+        return round(self.latency * control_rate)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The section as plain data; ``latency`` only when set (older scenarios' hashes)."""
+        d = _asdict(self)
+        if not self.latency:
+            d.pop("latency")
+        return d
 
 
 @dataclass(frozen=True)
@@ -212,13 +230,19 @@ class Scenario:
                     {"name": w.name, "R0": w.R0, "phi": w.phi} for w in self.path.waypoints
                 ],
             },
+            **self._reference_dict(),
             "sim": _asdict(self.sim),
             "initial": {k: v for k, v in _asdict(self.initial).items() if v is not None},
             "controller": self.controller_section(),
-            "feedback": _asdict(self.feedback),
+            "feedback": self.feedback.to_dict(),
             "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
             "published": {k: dict(v) for k, v in self.published.items()},
         }
+
+    def _reference_dict(self) -> dict[str, Any]:
+        """``{"reference": ...}`` for a step or chirp; nothing for the path (older hashes)."""
+        ex = self.path.excitation
+        return {} if ex is None else {"reference": _asdict(ex)}
 
     def to_toml(self) -> str:
         """The resolved scenario as TOML; loading it gives back an equal scenario."""
@@ -254,7 +278,8 @@ def _asdict(obj: Any) -> dict[str, Any]:
 
 
 # --- parsing ---------------------------------------------------------------------------
-_TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "sim", "initial",
+_TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "reference", "sim",
+        "initial",
         "controller", "feedback", "compare", "published"}  # fmt: skip
 
 
@@ -364,7 +389,9 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         wr.done()
         waypoints.append(Waypoint(R0, phi, wname))
     pr.done()
-    path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle)
+    excitation = _excitation(data.get("reference", {}), where)
+    path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle,
+                   excitation=excitation)  # fmt: skip
 
     ir = _Reader(data.get("initial", {}), "initial", where)
     rule = ir.choice("rule", "optimal", INITIAL_RULES)
@@ -382,9 +409,16 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         fr.choice("kind", "joint", FEEDBACK),
         fr.number("noise_position", 0.0, 0.0, 0.01, unit="m"),
         fr.number("noise_angle", 0.0, 0.0, 0.1, unit="rad"),
+        fr.number("latency", 0.0, 0.0, 1.0, unit="s"),
     )
     if feedback.kind == "joint" and (feedback.noise_position or feedback.noise_angle):
         raise fr.fail("kind", "joint", '"pose" when noise is set (joint feedback is exact)')
+    if feedback.kind == "joint" and feedback.latency:
+        raise fr.fail("kind", "joint", '"pose" when latency is set (joint feedback is exact)')
+    ticks = feedback.latency * rate
+    if abs(ticks - round(ticks)) > 1e-6:
+        period = f"a multiple of the control period 1/control_rate = {1 / rate:g} s"
+        raise fr.fail("latency", feedback.latency, period)
     fr.done()
 
     variants = _variants(data.get("compare", {}), controller, where)
@@ -407,6 +441,28 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
+
+
+def _excitation(table: Any, where: str) -> Excitation | None:
+    """The ``[reference]`` section: None for ``kind = "path"`` (no other key allowed then)."""
+    r = _Reader(table, "reference", where)
+    kind = r.choice("kind", "path", ("path", *EXCITATIONS))
+    if kind == "path":
+        r.done()
+        return None
+    ex = Excitation(
+        kind,
+        r.number("R0_amplitude", 0.0, -0.05, 0.05, unit="m"),
+        r.number("phi_amplitude", 0.0, -0.5, 0.5, unit="rad"),
+        r.number("start", 0.5, 0.0, 600.0, unit="s"),
+        r.number("duration", 3.0, 0.0, 600.0, lo_open=True, unit="s"),
+        r.number("f0", 0.1, 0.0, 50.0, lo_open=True, unit="Hz"),
+        r.number("f1", 5.0, 0.0, 50.0, lo_open=True, unit="Hz"),
+    )
+    if not (ex.R0_amplitude or ex.phi_amplitude):
+        raise r.fail("R0_amplitude", 0.0, "an amplitude != 0 on R0 or phi (phi_amplitude)")
+    r.done()
+    return ex
 
 
 def _load_plugins(names: Any, where: str) -> tuple[str, ...]:
@@ -595,6 +651,17 @@ def check_scenario(scenario: Scenario) -> None:
     from tensegrity_sim.reachability import check_path_reachable
 
     check_path_reachable(scenario.path, scenario.params, scenario.source)
+    ex = scenario.path.excitation
+    if ex is not None:
+        w = scenario.path.waypoints[0]
+        for dr, dp in ex.extremes():
+            check_path_reachable(
+                RcmPath((w, Waypoint(w.R0 + dr, w.phi, "R0 extreme"),
+                         Waypoint(w.R0 + dr, w.phi + dp, "reference extreme")) if dr and dp
+                        else (w, Waypoint(w.R0 + dr, w.phi + dp, "reference extreme")),
+                        1.0, scenario.path.rcm, scenario.path.convention),
+                scenario.params, f"{scenario.source}: [reference]",
+            )  # fmt: skip
     if scenario.initial.rule == "given":
         problems = kinematics.admissibility(scenario.initial.q, scenario.params)
         if problems:
