@@ -153,7 +153,7 @@ class ShapeLagController(TaskController):
         gains: Sequence[float] = PAPER_GAINS_SI,
         k: float = 1.0,
         cost: Cost | None = None,
-        compensation: float = 1.0,
+        compensation: float = 0.6,
         feedforward: bool = True,
         relinearize: float = 0.1,
         estimator: str = "joint",
@@ -246,7 +246,7 @@ class ShapeLagSettings(NullSpaceSettings):
 
     feedforward: bool = setting(True, Setting.boolean(doc="add J_d^+ xdot* (on by default here)"))
     compensation: float = setting(
-        1.0,
+        0.6,
         Setting.number(
             lo=0.0, hi=1.5, doc="fraction of the predicted shape lag compensated (0: Eq. 14 + FF)"
         ),
