@@ -91,9 +91,9 @@ def test_latency_setting_is_validated_and_not_written_when_off(tmp_path):
     assert s.to_dict()["feedback"]["latency"] == 0.02
     with pytest.raises(ConfigError, match="multiple of the control period"):
         base.with_overrides(pose | {"feedback.latency": 0.003})
-    with pytest.raises(ConfigError, match="feedback.kind"):
+    with pytest.raises(ConfigError, match=r"feedback\.kind"):
         base.with_overrides({"feedback.latency": 0.004})
-    with pytest.raises(ConfigError, match="feedback.latency = -0.004 is out of range"):
+    with pytest.raises(ConfigError, match=r"feedback\.latency = -0\.004 is out of range"):
         base.with_overrides(pose | {"feedback.latency": -0.004})
 
 
@@ -125,7 +125,7 @@ def test_step_reference_values():
     w = path.waypoints[0]
     before, after = path.reference(ex.start - 1e-3), path.reference(ex.start + 1e-3)
     assert (before.R0, before.phi) == (w.R0, w.phi)
-    assert after.R0 == pytest.approx(w.R0 + ex.R0_amplitude)
+    assert pytest.approx(w.R0 + ex.R0_amplitude) == after.R0
     assert after.phi == pytest.approx(w.phi + ex.phi_amplitude)
     assert after.xdot == (0.0, 0.0, 0.0) or np.allclose(after.xdot, 0.0)
     assert s.duration == pytest.approx(ex.start + ex.duration)
@@ -152,11 +152,11 @@ def test_chirp_reference_derivative_matches_finite_differences():
 def test_reference_section_is_validated():
     base = load_scenario(ROOT / "scenarios" / "paper_fig3.toml")
     assert "reference" not in base.to_dict()
-    with pytest.raises(ConfigError, match="reference.kind"):
+    with pytest.raises(ConfigError, match=r"reference\.kind"):
         base.with_overrides({"reference.kind": "ramp"})
-    with pytest.raises(ConfigError, match="reference.R0_amplitude"):
+    with pytest.raises(ConfigError, match=r"reference\.R0_amplitude"):
         base.with_overrides({"reference.kind": "step"})
-    with pytest.raises(ConfigError, match="reference.f1"):
+    with pytest.raises(ConfigError, match=r"reference\.f1"):
         base.with_overrides({"reference.kind": "chirp", "reference.R0_amplitude": 1e-3,
                              "reference.f1": 0.0})  # fmt: skip
     with pytest.raises(ConfigError, match="reference"):
@@ -215,20 +215,22 @@ def test_fast_50mms_goal_cable_pull():
 
 
 def test_dynamic_deviation_is_zero_for_a_static_log():
-    from tensegrity_sim.metrics import summary_metrics
     from controllers import kinematics
+    from tensegrity_sim.metrics import summary_metrics
 
     p = Params()
     q = np.tile([0.27, 0.25, 0.08, 0.06], (5, 1))
     x = kinematics.forward(q, p)
     t = np.linspace(0.0, 2.0, 5)
-    m = summary_metrics(x, np.full(5, 0.235), x[:, 2], np.zeros((5, 4)), np.full((5, 2), 3.0),
-                        kinematics.spring_lengths(q, p), p, (0.0, 0.5), "paper", q=q, t=t)  # fmt: skip
+    ell = kinematics.spring_lengths(q, p)
+    sat, ten = np.zeros((5, 4)), np.full((5, 2), 3.0)
+    m = summary_metrics(x, np.full(5, 0.235), x[:, 2], sat, ten, ell, p, (0.0, 0.5), "paper",
+                        q=q, t=t)  # fmt: skip
     assert m["mean_dynamic_deviation_mm"] == pytest.approx(0.0, abs=1e-9)
     assert m["min_cable_tension_after_1s_N"] == 3.0
     x2 = x.copy()
     x2[:, 0] += 1e-3
-    m2 = summary_metrics(x2, np.full(5, 0.235), x[:, 2], np.zeros((5, 4)), np.full((5, 2), 3.0),
-                         kinematics.spring_lengths(q, p), p, (0.0, 0.5), "paper", q=q, t=t)  # fmt: skip
+    m2 = summary_metrics(x2, np.full(5, 0.235), x[:, 2], sat, ten, ell, p, (0.0, 0.5), "paper",
+                         q=q, t=t)  # fmt: skip
     assert m2["mean_dynamic_deviation_mm"] == pytest.approx(1.0)
     assert math.isclose(m2["max_dynamic_deviation_mm"], 1.0)
