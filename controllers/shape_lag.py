@@ -153,7 +153,7 @@ class ShapeLagController(TaskController):
         gains: Sequence[float] = PAPER_GAINS_SI,
         k: float = 1.0,
         cost: Cost | None = None,
-        compensation: float = 0.6,
+        compensation: float | Sequence[float] = (0.8, 0.5, 1.0),
         feedforward: bool = True,
         relinearize: float = 0.1,
         estimator: str = "joint",
@@ -169,7 +169,8 @@ class ShapeLagController(TaskController):
         if not callable(getattr(cost, "gradient_list", None)):
             raise ConfigError(f"cost = {cost!r}: expected a cost object (see controllers.costs)")
         self._cost = cost
-        self._c = checks.real(compensation, "compensation", lo=0.0, hi=1.5)
+        self._c = np.array(checks.vector(compensation, "compensation", 3, lo=0.0, hi=1.5,
+                                         scalar=True))  # fmt: skip
         self._period = checks.positive(relinearize, "relinearize", unit="s")
         self._est = checks.choice(estimator, "estimator", ESTIMATORS)
         self._lat = checks.real(latency, "latency", lo=0.0, hi=1.0, unit="s")
@@ -216,7 +217,7 @@ class ShapeLagController(TaskController):
         ff = np.asarray(xdot_ref, float) if self._ff else np.zeros(3)
         w = ff - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
         J = kinematics.jacobian(q, self._params)
-        Jd = J - c * (m.Cf @ m.G)
+        Jd = J - c[:, None] * (m.Cf @ m.G)
         qd = pinv_3x4(Jd, self._lam) @ w
         if self._k:
             n = null_vector(Jd)
@@ -236,7 +237,7 @@ class ShapeLagController(TaskController):
 
     def report(self) -> dict[str, Any]:
         """The law's settings as used."""
-        return {"compensation": self._c, "relinearize_s": self._period, "estimator": self._est}
+        return {"compensation": self._c.tolist(), "relinearize_s": self._period, "estimator": self._est}
 
 
 @dataclass(frozen=True)
@@ -245,12 +246,12 @@ class ShapeLagSettings(NullSpaceSettings):
     default) and the model's."""
 
     feedforward: bool = setting(True, Setting.boolean(doc="add J_d^+ xdot* (on by default here)"))
-    compensation: float = setting(
-        0.6,
-        Setting.number(
-            lo=0.0, hi=1.5, doc="fraction of the predicted shape lag compensated (0: Eq. 14 + FF)"
-        ),
-    )
+    compensation: float | tuple[float, float, float] = setting(
+        (0.8, 0.5, 1.0),
+        Setting.vector(3, lo=0.0, hi=1.5, scalar=True,
+                       doc="fraction of the predicted shape lag compensated in x, y, phi "
+                       "(one value for all three; 0: Eq. 14 + FF)"),
+    )  # fmt: skip
     relinearize: float = setting(
         0.1,
         Setting.number(lo=1e-3, hi=100.0, unit="s", doc="period of the model's re-linearisation"),

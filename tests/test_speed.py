@@ -45,7 +45,7 @@ def test_shape_lag_is_registered_and_defaults_feed_forward():
     assert "shape_lag" in registry.law_names()
     s = ShapeLagSettings()
     kw = s.controller_settings()
-    assert kw["feedforward"] is True and kw["compensation"] == 0.6
+    assert kw["feedforward"] is True and kw["compensation"] == (0.8, 0.5, 1.0)
     c = registry.make_controller("shape_lag", Params(), **kw)
     assert isinstance(c, ShapeLagController)
 
