@@ -237,7 +237,8 @@ class ShapeLagController(TaskController):
 
     def report(self) -> dict[str, Any]:
         """The law's settings as used."""
-        return {"compensation": self._c.tolist(), "relinearize_s": self._period, "estimator": self._est}
+        return {"compensation": self._c.tolist(), "relinearize_s": self._period,
+                "estimator": self._est}  # fmt: skip
 
 
 @dataclass(frozen=True)
