@@ -30,8 +30,12 @@ the predicted pose either):
 
     qdot = J_d^+ [xdot* - C_f xi + P (y_hat - x*)] - k (I - J_d^+ J_d) grad h.
 
-``compensation`` scales d_hat, xi and G (0 gives Eq. 14 with feed-forward exactly). The model
-is linearised again at the measured q every ``relinearize`` seconds.
+``compensation`` c = (c_x, c_y, c_phi) scales the model's rows: C_f becomes diag(c) C_f in
+d_hat, in the xi term and in J_d (0 gives Eq. 14 with feed-forward exactly). Full inversion
+(c = 1) is out of reach: J - C_f G is singular in x (a jump of the actuator velocities does not
+move the platform sideways at once) and nearly so in y for the bars; the default (0.8, 0.5, 1)
+is the best measured at 50 mm/s (docs/dynamics-at-speed.md). The model is linearised again at
+the measured q every ``relinearize`` seconds.
 
 With ``estimator = "tracker"`` the fed-back pose x is a tracker's (noisy, ``latency`` seconds
 old); the law then corrects the model's estimate with it: y_hat = forward(q) + d_hat + c, where
@@ -110,7 +114,8 @@ class ShapeLagController(TaskController):
         gains: Diagonal of -P [1/s].
         k: Null-space gain >= 0 [m^2/s for h_a].
         cost: The secondary objective h (default: ``JointLimitCost``, Eq. 15).
-        compensation: Fraction of the predicted lag compensated, in [0, 1.5] (0: Eq. 14 + FF).
+        compensation: Fraction of the predicted lag compensated in x, y, phi, each in [0, 1.5]
+            (one value for all three; 0: Eq. 14 + FF).
         feedforward: Add J_d^+ xdot*.
         relinearize: Period of the model's re-linearisation [s], > 0.
         estimator: ``"joint"`` (x is forward(q)) or ``"tracker"`` (x from a pose tracker).
@@ -185,7 +190,8 @@ class ShapeLagController(TaskController):
         self._corr = np.zeros(3)
 
     def set_time(self, t: float) -> None:
-        """Advance the shape-lag filter to t [s] (called by the loop before each tick)."""
+        """The time of the coming tick t [s] (called by the loop before each tick); the filter
+        advances to it in ``velocity``, with the measured lengths."""
         self._t_now = t
 
     def velocity(self, q, x, x_ref, xdot_ref=None) -> np.ndarray:
@@ -226,7 +232,7 @@ class ShapeLagController(TaskController):
 
     def _tracker_correction(self, x: np.ndarray, y_model: np.ndarray, dt: float) -> np.ndarray:
         """Low-passed (tracker pose - the model's estimate of ``latency`` ago) [m, m, rad]."""
-        self._hist.append(y_model - self._corr)
+        self._hist.append(y_model)
         n = round(self._lat / dt) if dt > 0 else 0
         while len(self._hist) > n + 1:
             self._hist.popleft()

@@ -207,21 +207,30 @@ def _fig_tensions(out, runs) -> list[Path]:
 
 def sweep_figure(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], x_key: str,
                  metric: str, other_keys: Sequence[str]) -> list[Path]:  # fmt: skip
-    """A metric against one swept key, one line per combination of the other keys."""
+    """A metric against one swept key, one line per combination of the other keys (a key of
+    names, e.g. ``controller.law``, is drawn as categories in grid order)."""
+    names = [r[x_key] for r in rows if not isinstance(r.get(x_key), int | float)]
+    cats = list(dict.fromkeys(names))
+
+    def xpos(v: Any) -> float:
+        return float(cats.index(v)) if cats else float(v)
+
     groups: dict[tuple, list[tuple[float, float]]] = {}
     for r in rows:
         if not isinstance(r.get(metric), int | float) or r.get(metric) is None:
             continue
         g = tuple(r[k] for k in other_keys)
-        groups.setdefault(g, []).append((float(r[x_key]), float(r[metric])))
+        groups.setdefault(g, []).append((xpos(r[x_key]), float(r[metric])))
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for g, pts in sorted(groups.items(), key=lambda kv: str(kv[0])):
         pts.sort()
         xs, ys = zip(*pts, strict=True)
         label = ", ".join(f"{k} = {v}" for k, v in zip(other_keys, g, strict=True)) or metric
         ax.plot(xs, ys, "o-", label=label)
-    xs_all = [float(r[x_key]) for r in rows if isinstance(r.get(x_key), int | float)]
-    if xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 50:
+    xs_all = [] if cats else [float(r[x_key]) for r in rows]
+    if cats:
+        ax.set_xticks(range(len(cats)), [str(c) for c in cats])
+    elif xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 50:
         ax.set_xscale("log")
     elif (
         xs_all
