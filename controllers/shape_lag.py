@@ -25,16 +25,19 @@ follow the reference: dy/dt = J qdot + C_f (xi - G qdot), so
 
 solved with the pseudo-inverse of the "dynamic Jacobian" J_d = J - C_f G (the pose velocity
 right after a jump of the actuator velocity, when the light free coordinates have been
-kicked), plus Eq. 14's null-space term projected with J_d's null vector (so it does not move
-the predicted pose either):
+kicked), around Eq. 14's null-space motion qdot_n = -k (I - J^+ J) grad h (the static
+self-motion, J qdot_n = 0), whose kick J_d qdot_n the task part cancels:
 
-    qdot = J_d^+ [xdot* - C_f xi + P (y_hat - x*)] - k (I - J_d^+ J_d) grad h.
+    qdot = qdot_n + J_d^+ [xdot* - C_f xi + P (y_hat - x*) - J_d qdot_n].
+
+(Projecting the gradient with J_d's null vector instead moves forward(q): at the h_a optimum
+q0 it commands 0.66 m/s at t = 0 and a 1 mm radius error at rest.)
 
 ``compensation`` c = (c_x, c_y, c_phi) scales the model's rows: C_f becomes diag(c) C_f in
 d_hat, in the xi term and in J_d (0 gives Eq. 14 with feed-forward exactly). Full inversion
-(c = 1) is out of reach: J - C_f G is singular in x (a jump of the actuator velocities does not
-move the platform sideways at once) and nearly so in y for the bars; the default (0.8, 0.5, 1)
-is the best measured at 50 mm/s (docs/dynamics-at-speed.md). The model is linearised again at
+in x is out of reach: J - C_f G is singular in x (a jump of the actuator velocities does not
+move the platform sideways at once); the default (0.8, 1, 1) is the best measured at 50 mm/s
+(docs/dynamics-at-speed.md). The model is linearised again at
 the measured q every ``relinearize`` seconds.
 
 With ``estimator = "tracker"`` the fed-back pose x is a tracker's (noisy, ``latency`` seconds
@@ -158,7 +161,7 @@ class ShapeLagController(TaskController):
         gains: Sequence[float] = PAPER_GAINS_SI,
         k: float = 1.0,
         cost: Cost | None = None,
-        compensation: float | Sequence[float] = (0.8, 0.5, 1.0),
+        compensation: float | Sequence[float] = (0.8, 1.0, 1.0),
         feedforward: bool = True,
         relinearize: float = 0.1,
         estimator: str = "joint",
@@ -224,10 +227,12 @@ class ShapeLagController(TaskController):
         w = ff - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
         J = kinematics.jacobian(q, self._params)
         Jd = J - c[:, None] * (m.Cf @ m.G)
-        qd = pinv_3x4(Jd, self._lam) @ w
-        if self._k:
-            n = null_vector(Jd)
-            qd = qd - self._k * n * float(n @ np.asarray(self._cost.gradient_list(q.tolist())))
+        qd_n = np.zeros(4)
+        if self._k:  # the static self-motion (J's null vector), as in Eq. 14
+            n = null_vector(J)
+            qd_n = -self._k * n * float(n @ np.asarray(self._cost.gradient_list(q.tolist())))
+        # the task part also cancels the null motion's kick on the free coordinates
+        qd = qd_n + pinv_3x4(Jd, self._lam) @ (w - Jd @ qd_n)
         return np.asarray(self.limit_speed(qd.tolist()))
 
     def _tracker_correction(self, x: np.ndarray, y_model: np.ndarray, dt: float) -> np.ndarray:
@@ -254,7 +259,7 @@ class ShapeLagSettings(NullSpaceSettings):
 
     feedforward: bool = setting(True, Setting.boolean(doc="add J_d^+ xdot* (on by default here)"))
     compensation: float | tuple[float, float, float] = setting(
-        (0.8, 0.5, 1.0),
+        (0.8, 1.0, 1.0),
         Setting.vector(3, lo=0.0, hi=1.5, scalar=True,
                        doc="fraction of the predicted shape lag compensated in x, y, phi "
                        "(one value for all three; 0: Eq. 14 + FF)"),

@@ -45,7 +45,7 @@ def test_shape_lag_is_registered_and_defaults_feed_forward():
     assert "shape_lag" in registry.law_names()
     s = ShapeLagSettings()
     kw = s.controller_settings()
-    assert kw["feedforward"] is True and kw["compensation"] == (0.8, 0.5, 1.0)
+    assert kw["feedforward"] is True and kw["compensation"] == (0.8, 1.0, 1.0)
     c = registry.make_controller("shape_lag", Params(), **kw)
     assert isinstance(c, ShapeLagController)
 
@@ -234,3 +234,19 @@ def test_dynamic_deviation_is_zero_for_a_static_log():
                          q=q, t=t)  # fmt: skip
     assert m2["mean_dynamic_deviation_mm"] == pytest.approx(1.0)
     assert math.isclose(m2["max_dynamic_deviation_mm"], 1.0)
+
+
+def test_sweep_figure_draws_a_key_of_names(tmp_path):
+    from tensegrity_sim.plots import sweep_figure
+
+    rows = [
+        {"reference.kind": k, "controller.law": law, "mean_radius_error_mm": v}
+        for (k, law), v in zip(
+            [("step", "a"), ("step", "b"), ("chirp", "a"), ("chirp", "b")],
+            [1.0, 2.0, 3.0, 4.0],
+            strict=True,
+        )
+    ]
+    figs = sweep_figure(tmp_path, rows, "reference.kind", "mean_radius_error_mm",
+                        ["controller.law"])  # fmt: skip
+    assert figs[0].is_file() and figs[0].stat().st_size > 0
