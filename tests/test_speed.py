@@ -167,11 +167,14 @@ def test_reference_section_is_validated():
 def test_fast_50mms_loads_with_its_comparison():
     s = load_scenario(FAST)
     assert s.path.speed == 0.05
-    assert [v.name for v in s.variants] == ["eq14", "eq14_ff", "shape_lag"]
-    laws = [s.with_overrides(v.set).controller for v in s.variants]
-    assert [type(c).law for c in laws] == ["gradient_projection", "gradient_projection",
-                                           "shape_lag"]  # fmt: skip
-    assert [c.feedforward for c in laws] == [False, True, True]
+    names = ["eq14", "eq14_ff", "shape_lag", "eq14_ff_1khz", "shape_lag_1khz"]
+    assert [v.name for v in s.variants] == names
+    runs = [s.with_overrides(v.set) for v in s.variants]
+    assert [type(r.controller).law for r in runs] == ["gradient_projection", "gradient_projection",
+                                                      "shape_lag", "gradient_projection",
+                                                      "shape_lag"]  # fmt: skip
+    assert [r.controller.feedforward for r in runs] == [False, True, True, True, True]
+    assert [r.sim.control_rate for r in runs] == [250.0, 250.0, 250.0, 1000.0, 1000.0]
 
 
 def _run(scenario, variant, **over):
@@ -205,12 +208,21 @@ def test_fast_50mms_goal_errors_and_saturation():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="not reached at 250 Hz: the set-points are held for a control period, a cable "
-    "moving at v gets kp v / f = 1e5 N/m x 0.04 m/s / 250 Hz = 16 N of set-point step per tick "
-    "and its 3-17 N pull goes to 0 (docs/dynamics-at-speed.md)",
+    reason="not reached at 250 Hz: the set-points are held for a control period, so a cable "
+    "moving at v gets a set-point step kp v / f per tick (1e5 N/m x 0.02 m/s / 250 Hz = 8 N) "
+    "and its 3-17 N pull touches 0 (docs/dynamics-at-speed.md)",
 )
-def test_fast_50mms_goal_cable_pull():
+def test_fast_50mms_goal_cable_pull_at_250hz():
     m = _run(load_scenario(FAST), "shape_lag")
+    assert m["min_cable_tension_after_1s_N"] >= 0.5
+
+
+@pytest.mark.slow
+def test_fast_50mms_every_goal_at_1khz():
+    m = _run(load_scenario(FAST), "shape_lag_1khz")
+    assert m["mean_radius_error_mm"] <= 0.1
+    assert m["mean_angle_error_deg"] <= 0.05
+    assert m["saturation_any_fraction"] == 0.0
     assert m["min_cable_tension_after_1s_N"] >= 0.5
 
 
