@@ -262,3 +262,33 @@ def test_sweep_figure_draws_a_key_of_names(tmp_path):
     figs = sweep_figure(tmp_path, rows, "reference.kind", "mean_radius_error_mm",
                         ["controller.law"])  # fmt: skip
     assert figs[0].is_file() and figs[0].stat().st_size > 0
+
+
+def test_shape_lag_model_predicts_the_dynamic_deviation_of_a_run():
+    """The law's filter, replayed on the measured lengths of Eq. 14 + feed-forward at 50 mm/s
+    (3 s: the start and corner B), predicts the measured deviation x - forward(q)."""
+    from controllers import kinematics
+    from controllers.shape_lag import _LagModel
+    from tensegrity_sim.loop import COLUMNS
+
+    s = load_scenario(FAST)
+    v = next(v for v in s.variants if v.name == "eq14_ff")
+    sc = s.with_overrides(dict(v.set) | {"sim.duration": 3.0})
+    D = simulate(sc, progress=False).data
+    col = {n: i for i, n in enumerate(COLUMNS)}
+    q = D[:, [col[f"rho_{a}"] for a in ("b1", "b2", "c1", "c2")]]
+    x = D[:, [col["x"], col["y"], col["phi"]]]
+    dev = x - kinematics.forward(q, sc.params)
+    dt = 1.0 / sc.sim.control_rate
+    state, pred, model = np.zeros(16), np.zeros((len(q), 3)), None
+    for k in range(len(q)):
+        if k % 25 == 0:  # every 0.1 s, as the law's default
+            model = _LagModel(q[k], sc.params)
+        pred[k] = model.Cf @ state[:8]
+        if k + 1 < len(q):
+            state = model.advance(state, (q[k + 1] - q[k]) / dt, dt)
+    measured = np.hypot(dev[:, 0], dev[:, 1]).mean()
+    residual = np.hypot(*(dev - pred)[:, :2].T).mean()
+    assert measured > 1e-4  # 0.1 mm: the lag is there
+    assert residual < 0.25 * measured
+    assert np.abs(dev - pred)[:, 2].mean() < 0.25 * np.abs(dev[:, 2]).mean()
