@@ -367,12 +367,13 @@ def test_make_controller_builds_both_laws():
     assert type(b) is GradientProjectionController
     assert b.k == 0.5 and b.cost == JointLimitCost(P, p1=2.0)
     assert make_controller("gradient_projection", P).cost == JointLimitCost(P)
-    assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns"}
+    assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns", "shape_lag"}
 
 
 def test_make_controller_unknown_name_lists_valid_names():
     """An unknown controller name raises ConfigError listing both valid names."""
-    with pytest.raises(ConfigError, match=r"'qp'.*global_plan, gradient_projection, pinv, sns"):
+    names = "global_plan, gradient_projection, pinv, shape_lag, sns"
+    with pytest.raises(ConfigError, match=rf"'qp'.*{names}"):
         make_controller("qp", P)
 
 
