@@ -60,7 +60,7 @@ import numpy as np
 
 from controllers import checks, dynamics, kinematics
 from controllers.costs import Cost, JointLimitCost
-from controllers.errors import ConfigError
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.linalg import null_vector, pinv_3x4
 from controllers.params import Params
 from controllers.registry import register_law
@@ -214,7 +214,11 @@ class ShapeLagController(TaskController):
             u = (q - self._q_prev) / dt  # measured actuator rate over the last period
             self._s = self._model.advance(self._s, u, dt)
         if t - self._t_lin >= self._period - 1e-12:
-            self._model, self._t_lin = _LagModel(q, self._params), t
+            try:
+                self._model, self._t_lin = _LagModel(q, self._params), t
+            except InadmissibleError:  # measured q just outside the model's domain: keep
+                if self._model is None:  # the last linearisation (none yet: cannot start)
+                    raise
         self._q_prev, self._t_prev = q.copy(), t
         m, c = self._model, self._c
         e, xi = self._s[:8], self._s[8:]
