@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from controllers.errors import TensegrityError
+from tensegrity_sim.runlog import COLUMNS, RunLog
 from tensegrity_sim.store import atomic_write_bytes, atomic_write_json, atomic_write_text, csv_text
 
 if TYPE_CHECKING:
-    from tensegrity_sim.loop import RunLog
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
@@ -45,7 +45,6 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         The summary (as written).
     """
     from tensegrity_sim import __version__
-    from tensegrity_sim.loop import COLUMNS
     from tensegrity_sim.metrics import log_metrics
 
     out = Path(out_dir)
@@ -57,7 +56,7 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     atomic_write_bytes(out / "states.npy", buf.getvalue())
 
     D = log.data
-    sim_time = float(D[-1, 0]) if len(D) else 0.0
+    sim_time = float(log.column("t")[-1]) if len(D) else 0.0
     summary: dict[str, Any] = {
         "status": log.status,
         "error": log.error,
