@@ -292,3 +292,21 @@ def test_shape_lag_model_predicts_the_dynamic_deviation_of_a_run():
     assert measured > 1e-4  # 0.1 mm: the lag is there
     assert residual < 0.25 * measured
     assert np.abs(dev - pred)[:, 2].mean() < 0.25 * np.abs(dev[:, 2]).mean()
+
+
+def test_closed_loop_reset_empties_the_delay_line():
+    """A new episode (``ClosedLoop.reset``) starts with the tracker's first measurement, not the
+    last episode's delayed poses."""
+    from tensegrity_sim.loop import initial_configuration
+    from tensegrity_sim.tick import ClosedLoop
+
+    s = load_scenario(FAST).with_overrides({"feedback.kind": "pose", "feedback.latency": 0.02})
+    loop = ClosedLoop(s)
+    q0 = initial_configuration(s)
+    obs = loop.reset(q0)
+    for _ in range(10):
+        loop.step([0.02, -0.02, 0.01, -0.01])
+        obs = loop.observe()
+    assert obs.feedback != tuple(obs.reading.pose)  # 5 ticks late while moving
+    obs = loop.reset(q0)
+    assert obs.feedback == tuple(obs.reading.pose)
