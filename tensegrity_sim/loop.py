@@ -4,7 +4,7 @@ This is the only place where the controllers' world and the plant's world meet. 
 controller's internals: a controller is a ``controllers.base.Controller`` (``velocity_list``,
 ``set_time``, ``report``), built by name from the registry with the law's settings.
 A tick is ``tick.ClosedLoop``'s (observe, step); the loop logs each tick's record into a
-``runlog.TickBuffer`` and computes every derived column afterwards, vectorised.
+``tick.TickBuffer`` and computes every derived column afterwards, vectorised.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from tensegrity_sim.laws import Preparation, prepare
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
-from tensegrity_sim.runlog import COLUMNS, RunLog, TickBuffer, column, group
+from tensegrity_sim.runlog import COLUMNS, RunLog, column, group
 from tensegrity_sim.scenario import Scenario
-from tensegrity_sim.tick import ClosedLoop
+from tensegrity_sim.tick import ClosedLoop, TickBuffer
 
 __all__ = [
     "COLUMNS",  # re-exported from runlog, where the columns are defined

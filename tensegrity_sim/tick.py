@@ -11,6 +11,7 @@ environment's step is one loop tick, not a second loop.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -21,12 +22,14 @@ from controllers.kinematics import _forward_terms
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import Reference
 from tensegrity_sim.plant import Plant, Reading
-from tensegrity_sim.runlog import TickBuffer
+from tensegrity_sim.runlog import COLUMNS, N_LOGGED
 
 if TYPE_CHECKING:
+    import mujoco
+
     from tensegrity_sim.scenario import Scenario
 
-__all__ = ["ClosedLoop", "Observation", "TickRecord"]
+__all__ = ["ClosedLoop", "Observation", "TickBuffer", "TickRecord"]
 
 # Builds the per-tick NamedTuples without their Python-level __new__ (a frame less each); the
 # fields are passed in their declared order.
@@ -214,3 +217,72 @@ class ClosedLoop:
         if log is not None:
             log.append(rec)
         return rec
+
+
+class TickBuffer:
+    """The loop's log while it runs: rows of up to n ticks, preallocated, filled per tick.
+
+    Per tick, ``Plant.record(geometry_view, rows * geometry_stride)`` fills the next row of
+    ``geometry`` (the state at t), then ``append`` logs the tick's record.
+
+    Args:
+        n: Room for n ticks.
+        model: The plant's MuJoCo model (array sizes).
+
+    Attributes:
+        geometry: Per tick [qpos..., ten_length...] of the state at t, shape
+            (n, nq + ntendon).
+        geometry_view: ``geometry`` as a writable byte view.
+        geometry_stride: Bytes per row of ``geometry``.
+        rows: Ticks appended so far.
+    """
+
+    __slots__ = ("_buf", "_mem", "_nq", "_pack", "_row_bytes", "geometry", "geometry_stride",
+                 "geometry_view", "rows")  # fmt: skip
+
+    def __init__(self, n: int, model: mujoco.MjModel) -> None:
+        width = N_LOGGED + model.nu  # a row: the LOGGED columns, then the servo forces
+        self._buf = np.zeros((n, width))
+        # struct writes a row of Python floats into the buffer at half the cost of numpy's
+        # sequence assignment (the same IEEE doubles)
+        self._pack = struct.Struct(f"={width}d").pack_into
+        self._mem = self._buf.data
+        self._row_bytes = width * self._buf.itemsize
+        self._nq = model.nq
+        self.geometry = np.zeros((n, model.nq + model.ntendon))
+        self.geometry_view = memoryview(self.geometry).cast("B")
+        self.geometry_stride = self.geometry.shape[1] * self.geometry.itemsize
+        self.rows = 0
+
+    def append(self, rec: TickRecord) -> None:
+        """Log one tick's record: its fields into the ``LOGGED`` groups, in that order, and
+        its servo forces."""
+        i = self.rows
+        obs = rec.obs
+        r, ref = obs.reading, obs.ref
+        self._pack(self._mem, i * self._row_bytes, r.t, *r.pose, *ref.x, ref.R0, *obs.feedback,
+                   *r.q, *rec.cmd, *rec.qdot, *rec.sat, *rec.actuator_force)  # fmt: skip
+        self.rows = i + 1
+
+    def data(self) -> np.ndarray:
+        """The time series of the rows so far, shape (rows, len(COLUMNS)): the ``LOGGED``
+        columns filled, the ``DERIVED`` ones zero (for the caller to compute)."""
+        out = np.zeros((self.rows, len(COLUMNS)))
+        out[:, :N_LOGGED] = self._buf[: self.rows, :N_LOGGED]
+        return out
+
+    @property
+    def actuator_force(self) -> np.ndarray:
+        """Servo forces [N] of the rows so far (order b1, b2, c1, c2), shape (rows, nu)."""
+        return self._buf[: self.rows, N_LOGGED:]
+
+    @property
+    def states(self) -> np.ndarray:
+        """Replay states [t, qpos...] of the rows so far, shape (rows, 1 + nq)."""
+        n = self.rows
+        return np.column_stack([self._buf[:n, COLUMNS.index("t")], self.geometry[:n, : self._nq]])
+
+    @property
+    def tendon_lengths(self) -> np.ndarray:
+        """Tendon lengths [m] of the rows so far, shape (rows, ntendon)."""
+        return self.geometry[: self.rows, self._nq :]
