@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import io
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import matplotlib
 
@@ -18,12 +18,24 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controllers import kinematics
+from controllers.errors import ConfigError
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.results import read_timeseries
 from tensegrity_sim.scenario import Scenario, load_scenario
 from tensegrity_sim.store import atomic_write_bytes
 
-__all__ = ["compare_figures", "sweep_figure", "variant_style"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "ComparedRun",
+    "compare_figures",
+    "figure_names",
+    "load_runs",
+    "register_figure",
+    "sweep_figure",
+    "variant_style",
+]
 
 _EXTRA = ["#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
@@ -62,19 +74,59 @@ def _save(fig, out: Path, stem: str) -> list[Path]:
     return paths
 
 
-def _load_runs(batch_dir: Path, names: Sequence[str]):
+class ComparedRun(NamedTuple):
+    """One run of a comparison, as a figure function receives it.
+
+    Attributes:
+        name: The variant's name (its folder).
+        scenario: Its resolved scenario (``scenario.toml``).
+        ts: Its ``timeseries.csv`` by column (SI units).
+        style: Its matplotlib line style (``variant_style``).
+    """
+
+    name: str
+    scenario: Scenario
+    ts: dict[str, np.ndarray]
+    style: dict[str, Any]
+
+
+FigureFn = Callable[[Sequence[ComparedRun]], "Figure"]
+_FIGURES: dict[str, FigureFn] = {}
+
+
+def register_figure(stem: str, fn: FigureFn) -> FigureFn:
+    """Add a figure to every comparison: ``fn(runs)`` returns a matplotlib Figure, which
+    ``compare_figures`` writes as ``<stem>.png`` and ``<stem>.svg`` (in registration order).
+
+    Raises:
+        ConfigError: if another function already has that stem.
+    """
+    if _FIGURES.get(stem, fn) is not fn:
+        raise ConfigError(f"figure {stem!r} is already registered (taken: {', '.join(_FIGURES)})")
+    _FIGURES[stem] = fn
+    return fn
+
+
+def figure_names() -> tuple[str, ...]:
+    """The registered figures' stems, in the order they are written."""
+    return tuple(_FIGURES)
+
+
+def load_runs(batch_dir: str | Path, names: Sequence[str]) -> list[ComparedRun]:
+    """The finished runs of a comparison folder, in legend order (unfinished ones left out)."""
     runs = []
     for i, n in enumerate(names):
-        d = batch_dir / n
+        d = Path(batch_dir) / n
         if not (d / "timeseries.csv").exists():
             continue
         s = load_scenario(d / "scenario.toml")
-        runs.append((n, s, read_timeseries(d / "timeseries.csv"), variant_style(s, i)))
+        runs.append(ComparedRun(n, s, read_timeseries(d / "timeseries.csv"), variant_style(s, i)))
     return runs
 
 
 def compare_figures(batch_dir: str | Path, names: Sequence[str]) -> list[Path]:
-    """Fig. 3 top and bottom, actuators, springs and tensions for the runs of a comparison.
+    """Every registered figure (Fig. 3 top and bottom, actuators, springs, tensions, and any
+    plug-in's) for the runs of a comparison, computed from the run folders alone.
 
     Args:
         batch_dir: Folder holding one run folder per name.
@@ -84,20 +136,17 @@ def compare_figures(batch_dir: str | Path, names: Sequence[str]) -> list[Path]:
         The files written (PNG and SVG of each figure).
     """
     out = Path(batch_dir)
-    runs = _load_runs(out, names)
+    runs = load_runs(out, names)
     if not runs:
         return []
     files: list[Path] = []
-    files += _fig_paths(out, runs)
-    files += _fig_errors(out, runs)
-    files += _fig_actuators(out, runs)
-    files += _fig_springs(out, runs)
-    files += _fig_tensions(out, runs)
+    for stem, fn in _FIGURES.items():
+        files += _save(fn(runs), out, stem)
     return files
 
 
-def _fig_paths(out, runs) -> list[Path]:
-    s0 = runs[0][1]
+def _fig_paths(runs: Sequence[ComparedRun]) -> Figure:
+    s0 = runs[0].scenario
     path = s0.path
     pts = path.points(5e-4)
     ref = pose_from_rcm(pts[:, 0], pts[:, 1], path.rcm, path.convention)
@@ -125,15 +174,15 @@ def _fig_paths(out, runs) -> list[Path]:
     ax.set_title(f"Cartesian paths of O_m — {s0.name} (convention '{path.convention}')")
     ax.legend(loc="center", fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, out, "fig3_paths")
+    return fig
 
 
-def _fig_errors(out, runs) -> list[Path]:
+def _fig_errors(runs: Sequence[ComparedRun]) -> Figure:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     for name, s, ts, style in runs:
         a1.plot(ts["t"], ts["radius_error"] * 1e3, label=_label(name, s), **style)
         a2.plot(ts["t"], np.degrees(ts["angle_error"]), label=_label(name, s), **style)
-    _waypoint_lines((a1, a2), runs[0][1])
+    _waypoint_lines((a1, a2), runs[0].scenario)
     a1.set_ylabel("radius error [mm]")
     a2.set_ylabel("angle error [deg]")
     a2.set_xlabel("time [s]")
@@ -141,7 +190,7 @@ def _fig_errors(out, runs) -> list[Path]:
     a1.legend(fontsize=8)
     for a in (a1, a2):
         a.grid(alpha=0.3)
-    return _save(fig, out, "fig3_errors")
+    return fig
 
 
 def _waypoint_lines(axes, s: Scenario) -> None:
@@ -152,8 +201,8 @@ def _waypoint_lines(axes, s: Scenario) -> None:
                          textcoords="offset points", fontsize=8, color="0.4")  # fmt: skip
 
 
-def _fig_actuators(out, runs) -> list[Path]:
-    p = runs[0][1].params
+def _fig_actuators(runs: Sequence[ComparedRun]) -> Figure:
+    p = runs[0].scenario.params
     fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
     for ax, a, lo, hi in zip(axes.flat, ("b1", "b2", "c1", "c2"), p.q_min, p.q_max, strict=True):
         for name, s, ts, style in runs:
@@ -166,11 +215,11 @@ def _fig_actuators(out, runs) -> list[Path]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Actuator lengths (measured) and their limits (dashed)")
-    return _save(fig, out, "actuators")
+    return fig
 
 
-def _fig_springs(out, runs) -> list[Path]:
-    p = runs[0][1].params
+def _fig_springs(runs: Sequence[ComparedRun]) -> Figure:
+    p = runs[0].scenario.params
     r = kinematics.spring_ranges(p)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharex=True)
     for ax, spring, (lo, hi), title in (
@@ -187,10 +236,10 @@ def _fig_springs(out, runs) -> list[Path]:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    return _save(fig, out, "springs")
+    return fig
 
 
-def _fig_tensions(out, runs) -> list[Path]:
+def _fig_tensions(runs: Sequence[ComparedRun]) -> Figure:
     fig, ax = plt.subplots(figsize=(8, 3.4))
     for name, s, ts, style in runs:
         for c, alpha in (("c1", 1.0), ("c2", 0.5)):
@@ -202,7 +251,13 @@ def _fig_tensions(out, runs) -> list[Path]:
     ax.set_title("Cable tensions (a cable must stay taut: > 0)")
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
-    return _save(fig, out, "tensions")
+    return fig
+
+
+for _stem, _fn in (("fig3_paths", _fig_paths), ("fig3_errors", _fig_errors),
+                   ("actuators", _fig_actuators), ("springs", _fig_springs),
+                   ("tensions", _fig_tensions)):  # fmt: skip
+    register_figure(_stem, _fn)
 
 
 def sweep_figure(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], x_key: str,
