@@ -47,9 +47,6 @@ __all__ = [
     "make_dm_env",
 ]
 
-ENV_ID = "tensegrity_sim/RcmTracking-v0"
-"""The Gymnasium id (registered on import when gymnasium is installed)."""
-
 try:
     import gymnasium  # noqa: F401
 except ImportError:  # the rl extra is not installed: the dm_env environment still works

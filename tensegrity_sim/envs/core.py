@@ -30,6 +30,7 @@ from controllers.errors import ConfigError
 from tensegrity_sim.scenario import Scenario
 
 __all__ = [
+    "ENV_ID",
     "OBSERVATION",
     "RcmTracking",
     "RewardWeights",
@@ -38,6 +39,8 @@ __all__ = [
     "load_env_scenario",
 ]
 
+ENV_ID = "tensegrity_sim/RcmTracking-v0"
+"""The Gymnasium id (registered when ``tensegrity_sim.envs`` is imported with gymnasium)."""
 OBSERVATION = (
     *("rho_b1", "rho_b2", "rho_c1", "rho_c2"),  # measured actuator lengths [m]
     *("x_fb", "y_fb", "phi_fb"),  # the pose fed back [m, m, rad]

@@ -12,8 +12,13 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from tensegrity_sim.envs import ENV_ID
-from tensegrity_sim.envs.core import OBSERVATION, RcmTracking, RewardWeights, load_env_scenario
+from tensegrity_sim.envs.core import (
+    ENV_ID,
+    OBSERVATION,
+    RcmTracking,
+    RewardWeights,
+    load_env_scenario,
+)
 from tensegrity_sim.scenario import Scenario
 
 __all__ = ["ENV_ID", "RcmTrackingEnv", "register"]
