@@ -23,6 +23,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tensegrity_sim.envs.core import (
+    ENV_ID,
     OBSERVATION,
     RcmTracking,
     RewardWeights,
