@@ -22,8 +22,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
             "chosen for a video a person watches to the end: the whole run in about 20 s "
             "(--speed auto; the paper's 120 s run at x6, the tool moving 30 mm/s on screen), "
             "30 frames/s, 720 pixels high (captions legible, a two-run comparison 1920x720), "
-            "frames rendered by one process per core (the paper comparison in about a minute "
-            "on 2 cores)."
+            "frames rendered by one process per core (the paper comparison: 602 frames, "
+            "about 2 minutes of CPU, shared by the cores)."
         ),
     )
     p.add_argument(
