@@ -2,8 +2,9 @@
 throughput of N environments stepped together in worker processes (``envs.vector``, and
 ``gymnasium.vector.AsyncVectorEnv`` for reference).
 
-Each figure is the best of ``repeat`` episodes of the scenario (wall time per step or tick,
-the policy or controller included: Eq. 14 in both, so the difference is the environment's).
+Each figure is the best of ``repeat`` episodes of the scenario, timed in turn (wall time per
+step or tick, the policy or controller included: Eq. 14 in both, so the difference is the
+environment's).
 """
 
 from __future__ import annotations
@@ -67,28 +68,35 @@ def _episode_gym(env, policy) -> float:
 
 
 def bench_env(scenario: Scenario, repeat: int = 3) -> EnvBench:
-    """Time the loop's tick and both environments' steps on the scenario (best of repeat)."""
+    """Time the loop's tick and both environments' steps on the scenario.
+
+    The four are timed in turn, ``repeat`` rounds, best of each kept: a shared machine's load
+    drifts, and interleaving gives each the same chances.
+    """
     import gymnasium as gym
 
     import tensegrity_sim.envs as envs
     from tensegrity_sim.loop import simulate
 
-    loop = min(simulate(scenario, progress=False).wall_time for _ in range(repeat))
     wrapped = gym.make(envs.ENV_ID, scenario=scenario, record=True)
     bare = wrapped.unwrapped
     policy = envs.ControllerPolicy(scenario, bare.task.plan)
-    n = bare.task.steps
-    gym_w = min(_episode_gym(wrapped, policy) for _ in range(repeat))
-    gym_b = min(_episode_gym(bare, policy) for _ in range(repeat))
     dm = envs.make_dm_env(scenario)
-    best = np.inf
-    for _ in range(repeat):
+    n = bare.task.steps
+
+    def episode_dm() -> float:
         ts = dm.reset()
         t0 = time.perf_counter()
         while not ts.last():
             ts = dm.step(policy(ts.observation))
-        best = min(best, time.perf_counter() - t0)
-    return EnvBench(n, loop / n, gym_w / n, gym_b / n, best / n)
+        return time.perf_counter() - t0
+
+    best = [np.inf] * 4
+    for _ in range(repeat):
+        times = (simulate(scenario, progress=False).wall_time, _episode_gym(wrapped, policy),
+                 _episode_gym(bare, policy), episode_dm())  # fmt: skip
+        best = [min(b, t) for b, t in zip(best, times, strict=True)]
+    return EnvBench(n, *(b / n for b in best))
 
 
 def _make(scenario_path: str, overrides: dict):

@@ -167,7 +167,8 @@ class RcmTracking:
         self._done = True
         self._error: str | None = None
         self.last_record = None
-        self._wall = 0.0
+        self._t0: float = 0.0
+        self._t_end: float | None = None
 
     # --- episode ---------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -184,8 +185,8 @@ class RcmTracking:
         self._count = 0
         self._done = False
         self._error = None
-        self._wall = 0.0
         self.last_record = None
+        self._t0, self._t_end = time.perf_counter(), None
         return self._vector(obs), {"t": obs.reading.t}
 
     def step(self, action) -> StepResult:
@@ -196,34 +197,56 @@ class RcmTracking:
         """
         if self._done:
             raise ConfigError("step() after the episode ended: call reset() first")
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (4,):
-            raise ConfigError(f"action: expected 4 actuator velocities [m/s], got shape {a.shape}")
-        hi = self._hi
-        qdot = [min(max(v, -h), h) for v, h in zip(a.tolist(), hi, strict=True)]
-        t0 = time.perf_counter()
-        rec = self.last_record = self.loop.step(qdot)  # logs the tick when recording
+        if type(action) is np.ndarray and action.shape == (4,):
+            a0, a1, a2, a3 = action.tolist()  # the usual case, fast
+        else:
+            a = np.asarray(action, dtype=float).reshape(-1)
+            if a.shape != (4,):
+                raise ConfigError(
+                    f"action: expected 4 actuator velocities [m/s], got shape {a.shape}"
+                )
+            a0, a1, a2, a3 = a.tolist()
+        # Clip to the action box, unrolled (a NaN stays NaN: the tick then fails on it).
+        h0, h1, h2, h3 = self._hi
+        if a0 > h0:
+            a0 = h0
+        elif a0 < -h0:
+            a0 = -h0
+        if a1 > h1:
+            a1 = h1
+        elif a1 < -h1:
+            a1 = -h1
+        if a2 > h2:
+            a2 = h2
+        elif a2 < -h2:
+            a2 = -h2
+        if a3 > h3:
+            a3 = h3
+        elif a3 < -h3:
+            a3 = -h3
+        rec = self.last_record = self.loop.step([a0, a1, a2, a3])  # logs it when recording
         self._count += 1
         f, (c1, c2) = rec.actuator_force, self._cables
-        slack = int(-f[c1] <= SLACK_PULL) + int(-f[c2] <= SLACK_PULL)
-        saturated = int(sum(rec.sat))
+        slack = (-f[c1] <= SLACK_PULL) + (-f[c2] <= SLACK_PULL)
+        sat = rec.sat
+        saturated = int(sat[0] + sat[1] + sat[2] + sat[3])
         w = self.weights
         cost = w.saturation * saturated + w.slack * slack
         if rec.error is not None:
             self._done, self._error = True, rec.error
-            self._wall += time.perf_counter() - t0
+            self._t_end = time.perf_counter()
             info = {"t": rec.obs.reading.t, "radius_error": math.nan, "angle_error": math.nan,
                     "saturated": saturated, "slack": slack, "error": rec.error}  # fmt: skip
             return StepResult(self._vector(rec.obs), -(cost + w.failure), True, False, info)
         obs = self.loop.observe()
-        self._wall += time.perf_counter() - t0
         x, y, phi = obs.reading.pose
         ref = obs.ref
         radius = abs(math.hypot(x - self._rcm[0], y - self._rcm[1]) - ref.R0)
         angle = abs(phi - ref.phi)
         cost += w.radius * radius * 1e3 + w.angle * math.degrees(angle)
         truncated = self._count >= self.steps
-        self._done = truncated
+        if truncated:
+            self._done, self._t_end = True, time.perf_counter()
         info = {"t": obs.reading.t, "radius_error": radius, "angle_error": angle,
                 "saturated": saturated, "slack": slack, "error": None}  # fmt: skip
         return StepResult(self._vector(obs), -cost, False, truncated, info)
@@ -252,5 +275,8 @@ class RcmTracking:
             status = "failed"
         else:
             status = "ok" if self._count >= self.steps else "interrupted"
+        # Wall time from reset to the episode's end (or now): the agent's time included, as a
+        # run's includes its controller's.
+        wall = (self._t_end if self._t_end is not None else time.perf_counter()) - self._t0
         return RunLog(derive_log(self.scenario, self.loop.plant, log), log.states, status,
-                      self._error, self._wall, np.asarray(self.q0, dtype=float))  # fmt: skip
+                      self._error, wall, np.asarray(self.q0, dtype=float))  # fmt: skip
