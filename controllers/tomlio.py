@@ -14,23 +14,49 @@ from typing import Any
 
 from controllers.errors import ConfigError
 
-__all__ = ["dumps", "read_toml"]
+__all__ = ["MAX_BYTES", "dumps", "read_toml"]
+
+MAX_BYTES = 4 * 2**20
+"""Largest TOML input read [bytes] (the project's files are a few kB)."""
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     """Parse a TOML file (data only), or raise ConfigError naming the file.
 
     Args:
-        path: The file.
+        path: The file (UTF-8 text of at most ``MAX_BYTES``).
         what: What the file is, for the message ("scenario", "parameter").
+
+    Raises:
+        ConfigError: the file is missing, a folder, unreadable, too large, not UTF-8 text or
+            not valid TOML (the message says which, and where).
     """
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as f:
+            raw = f.read(MAX_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such {what} file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder; expected a {what} file (TOML)") from None
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read the {what} file: {e.strerror or e}") from None
+    if len(raw) > MAX_BYTES:
+        raise ConfigError(f"{path}: larger than {MAX_BYTES // 2**20} MiB; a {what} file is "
+                          "a short TOML text")  # fmt: skip
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); a "
+            f"{what} file is TOML, UTF-8 encoded"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
 
 
 def _scalar(v: Any) -> str:

@@ -5,6 +5,13 @@ worker processes (local process pool, or a Dask distributed cluster); a point wh
 already holds an ``ok`` summary with the same scenario hash is not run again, so an interrupted
 batch (Ctrl-C, a killed worker) resumes where it stopped. Workers receive the resolved scenario
 as plain data and rebuild it, so nothing but data crosses process boundaries.
+
+Workers never outlive the batch's process: a local worker asks the kernel for SIGTERM when its
+parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and also watches its parent's pid (every
+platform, and Dask's local workers); on SIGTERM it stops the point it runs (its folder is
+written, status ``interrupted``) and exits. Ctrl-C, SIGTERM or SIGHUP to the batch's process
+(alone or with its group) stops the workers the same way; every point whose folder holds a
+finished summary is then recorded as done, the others as missing, and a rerun does only those.
 """
 
 from __future__ import annotations
@@ -13,8 +20,14 @@ import concurrent.futures as cf
 import contextlib
 import io
 import itertools
+import math
 import multiprocessing as mp
 import os
+import re
+import signal
+import socket
+import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -30,8 +43,11 @@ from tensegrity_sim.store import atomic_write_json
 
 __all__ = [
     "BACKENDS",
+    "MAX_POINTS",
+    "PLOT_METRICS",
     "BatchResult",
     "Point",
+    "check_scheduler",
     "flat_metrics",
     "grid_points",
     "parse_grid",
@@ -45,8 +61,13 @@ __all__ = [
 ]
 
 BACKENDS = ("local", "dask")
+MAX_POINTS = 10_000
+"""Most points one batch may have (a grid's product of value counts)."""
 # Test hook: a worker asked to run the point of this folder name exits at once (a killed worker).
 KILL_HOOK = "TENSEGRITY_SIM_KILL_POINT"
+STOP_GRACE = 20.0
+"""Time a stopped worker gets to write its interrupted point before it is killed [s]."""
+_WATCH_PERIOD = 0.5  # how often a worker checks that its parent is alive [s]
 
 
 @dataclass(frozen=True)
@@ -96,15 +117,98 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
     """
     from tensegrity_sim.loop import simulate
     from tensegrity_sim.results import write_run
+    from tensegrity_sim.store import remove_stale_temps
 
+    if _WORKER.stop:  # this worker was told to stop: start nothing new
+        raise KeyboardInterrupt
     if os.environ.get(KILL_HOOK) == Path(out_dir).name:
         os._exit(9)  # fault injection for tests: this worker dies as if killed by the OS
+    remove_stale_temps(out_dir)  # left by a process killed while it wrote this point
     scenario = scenario_from_dict(data, source)
-    log = simulate(scenario, progress=False)
-    summary = write_run(out_dir, scenario, log)
+    _WORKER.running = True
+    try:
+        log = simulate(scenario, progress=False)
+        summary = write_run(out_dir, scenario, log)
+    finally:
+        _WORKER.running = False
+    if _WORKER.stop and _WORKER.orphan():
+        os._exit(0)  # the parent is gone: the point is written, nobody waits for the result
     if log.status == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
         raise KeyboardInterrupt
     return summary
+
+
+class _WorkerState:
+    """What a worker process knows about itself (one per process; a plain stateful class)."""
+
+    def __init__(self) -> None:
+        self.parent: int | None = None  # pid of the batch's process, once guarded
+        self.stop = False
+        self.running = False
+
+    def orphan(self) -> bool:
+        return self.parent is not None and os.getppid() != self.parent
+
+
+_WORKER = _WorkerState()
+
+
+def _on_stop(signum: int, _frame: object) -> None:
+    """SIGTERM in a local worker: stop the running point (it is written) or exit if idle."""
+    if _WORKER.stop:
+        return  # already stopping (the group and the parent both sent it): finish writing
+    _WORKER.stop = True
+    if not _WORKER.running:
+        os._exit(0)
+    raise KeyboardInterrupt
+
+
+def _set_parent_death_signal(sig: int) -> None:
+    """Linux: ask the kernel to send ``sig`` to this process when its parent dies."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, sig, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+
+
+def _watch_parent(parent: int, on_orphan: Callable[[], None]) -> None:
+    """A daemon thread calling ``on_orphan`` once ``parent`` is no longer this one's parent."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(_WATCH_PERIOD)
+        on_orphan()
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def _local_worker_init(parent: int) -> None:
+    """Initializer of a local pool worker: ends with its parent, SIGTERM stops it cleanly.
+
+    Ctrl-C is ignored here: the parent coordinates it (it stops the workers with SIGTERM), so
+    a Ctrl-C to the whole group does not interrupt a worker twice.
+    """
+    _WORKER.parent = parent
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_stop)
+    _set_parent_death_signal(signal.SIGTERM)
+
+    def orphaned() -> None:  # no prctl, or the parent died before it was set
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(STOP_GRACE)
+        os._exit(1)
+
+    _watch_parent(parent, orphaned)
+
+
+def _dask_worker_guard(parent: int) -> None:
+    """Run on each Dask LocalCluster worker: exit when the batch's process is gone."""
+    if _WORKER.parent is None:
+        _WORKER.parent = parent
+        _watch_parent(parent, lambda: os._exit(1))
 
 
 def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
@@ -117,10 +221,13 @@ def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     return None
 
 
-def _local_executor(jobs: int) -> cf.Executor:
+def _local_executor(jobs: int) -> cf.ProcessPoolExecutor:
     # spawn: clean workers that inherit no MuJoCo/GL state from the parent; workers are
     # reused across points (imports once per worker, docs/benchmarks.md: throughput)
-    return cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"))
+    return cf.ProcessPoolExecutor(
+        jobs, mp_context=mp.get_context("spawn"), initializer=_local_worker_init,
+        initargs=(os.getpid(),),
+    )  # fmt: skip
 
 
 def run_points(
@@ -171,6 +278,14 @@ def run_points(
         submit_all = _submit_dask if backend == "dask" else _submit_local
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: keep what finished
             submit_all(todo, out, jobs, scheduler, summaries, errors, emit)
+        # A point can finish without its result reaching us (Ctrl-C, a worker killed after
+        # its last write): its folder says so.
+        for p in todo:
+            if p.name not in summaries and p.name not in errors:
+                s = _done(out / p.name, p.scenario)
+                if s is not None:
+                    summaries[p.name] = s
+                    emit("done", p.name, s)
     missing = [p.name for p in points if p.name not in summaries and p.name not in errors]
     return BatchResult(summaries, errors, missing, skipped, time.perf_counter() - t0)
 
@@ -185,14 +300,34 @@ def _submit_local(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
             _collect(p, lambda p=p: run_point(*_args(p, out)), summaries, errors, emit)
         return
     ex = _local_executor(min(jobs, len(todo)))
+    futures: dict[cf.Future, Point] = {}
     try:
-        futures = {ex.submit(run_point, *_args(p, out)): p for p in todo}
+        for p in todo:
+            futures[ex.submit(run_point, *_args(p, out))] = p
         for f in cf.as_completed(futures):
             _collect(futures[f], f.result, summaries, errors, emit)
     except BrokenProcessPool:
         pass  # a worker died: what finished is kept, the rest is reported missing
+    except KeyboardInterrupt:
+        _stop_pool(ex)  # Ctrl-C, SIGTERM: running points are written as interrupted
+        raise
     finally:
         ex.shutdown(wait=False, cancel_futures=True)
+
+
+def _stop_pool(ex: cf.ProcessPoolExecutor) -> None:
+    """Cancel what has not started, SIGTERM the workers, wait for them, kill what remains."""
+    ex.shutdown(wait=False, cancel_futures=True)
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    for proc in procs:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            proc.terminate()
+    deadline = time.monotonic() + STOP_GRACE
+    for proc in procs:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
 
 
 def _submit_dask(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
@@ -206,16 +341,58 @@ def _submit_dask(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
     if scheduler is None:
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                dashboard_address=None)  # fmt: skip
-    client = Client(scheduler or cluster)
+    else:
+        check_scheduler(scheduler)
     try:
+        client = Client(scheduler or cluster, timeout=_CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as e:
+        if cluster is not None:
+            cluster.close()
+        raise ConfigError(f"--scheduler {scheduler}: cannot connect: {e}") from None
+    try:
+        if cluster is not None:  # our own workers end with this process
+            client.run(_dask_worker_guard, os.getpid())
         futures = {client.submit(run_point, *_args(p, out), pure=False, retries=0): p
                    for p in todo}  # fmt: skip
         for f in as_completed(list(futures)):
             _collect(futures[f], f.result, summaries, errors, emit)
+    except KeyboardInterrupt:
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures))
+        raise
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+_CONNECT_TIMEOUT = 5.0  # [s] to reach a Dask scheduler (distributed's default is 30 s)
+
+
+def check_scheduler(address: str, timeout: float = _CONNECT_TIMEOUT) -> None:
+    """Check that something listens at a Dask scheduler address, quickly (before any run).
+
+    Args:
+        address: ``tcp://HOST:PORT`` (or ``tls://``, or bare ``HOST:PORT``).
+        timeout: Time allowed to connect [s].
+
+    Raises:
+        ConfigError: if the address is malformed or nothing answers there.
+    """
+    m = re.fullmatch(r"(?:(?:tcp|tls)://)?(\[[^\]]+\]|[^\s:/\[\]]+):(\d{1,5})/?", address.strip())
+    if not m or not 0 < int(m[2]) < 65536:
+        raise ConfigError(f"--scheduler {address!r}: allowed tcp://HOST:PORT, e.g. "
+                          "tcp://127.0.0.1:8786")  # fmt: skip
+    host, port = m[1].strip("[]"), int(m[2])
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as e:
+        why = e.strerror or str(e) or type(e).__name__
+        raise ConfigError(
+            f"--scheduler {address}: no Dask scheduler answers at {host}:{port} ({why}); start "
+            "one (`dask scheduler`) or omit --scheduler for a local cluster"
+        ) from None
 
 
 def _collect(p: Point, result: Callable[[], dict], summaries, errors, emit) -> None:
@@ -263,8 +440,16 @@ def parse_grid(specs: Iterable[str]) -> dict[str, list[Any]]:
 
 
 def grid_points(base: Scenario, grid: Mapping[str, Sequence[Any]]) -> list[Point]:
-    """The Cartesian product of the grid applied to the base scenario (validated up front)."""
+    """The Cartesian product of the grid applied to the base scenario (validated up front).
+
+    Raises:
+        ConfigError: a point is not a valid scenario, or the grid has more than MAX_POINTS.
+    """
     keys = list(grid)
+    size = math.prod(len(grid[k]) for k in keys)
+    if size > MAX_POINTS:
+        raise ConfigError(f"--grid: {size} points ({' x '.join(str(len(grid[k])) for k in keys)}"
+                          f"); allowed at most {MAX_POINTS} in one sweep")  # fmt: skip
     points = []
     for i, combo in enumerate(itertools.product(*(grid[k] for k in keys))):
         over = dict(zip(keys, combo, strict=True))
@@ -312,6 +497,18 @@ METRICS = (
     ("mean_h_a", "mean h_a (Eq. 15)"),
     ("mean_spring_energy_J", "mean spring energy U1 + U2 [J]"),
 )
+
+
+PLOT_METRICS = (
+    *(k for k, _ in METRICS),
+    *(f"saturation_{a}" for a in ("b1", "b2", "c1", "c2")),
+    "spring_violation_fraction",
+    "task_infeasible_fraction",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+)
+"""The numeric columns of ``flat_metrics`` (what ``sweep --metric`` may plot)."""
 
 
 def flat_metrics(summary: Mapping[str, Any]) -> dict[str, Any]:

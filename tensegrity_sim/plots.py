@@ -211,21 +211,33 @@ def _fig_tensions(out, runs) -> list[Path]:
 
 def sweep_figure(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], x_key: str,
                  metric: str, other_keys: Sequence[str]) -> list[Path]:  # fmt: skip
-    """A metric against one swept key, one line per combination of the other keys."""
+    """A metric against one swept key, one line per combination of the other keys.
+
+    A key whose values are not all numbers (a law's name, a gain vector) is placed on a
+    categorical axis, one tick per value in the order of the grid.
+    """
+    numeric = all(_is_number(r.get(x_key)) for r in rows)
+    cats: list[str] = []
+    for r in rows:
+        if not numeric and str(r.get(x_key)) not in cats:
+            cats.append(str(r.get(x_key)))
     groups: dict[tuple, list[tuple[float, float]]] = {}
     for r in rows:
-        if not isinstance(r.get(metric), int | float) or r.get(metric) is None:
+        if not _is_number(r.get(metric)):
             continue
-        g = tuple(r[k] for k in other_keys)
-        groups.setdefault(g, []).append((float(r[x_key]), float(r[metric])))
+        g = tuple(str(r[k]) for k in other_keys)  # str: list values are not hashable
+        x = float(r[x_key]) if numeric else float(cats.index(str(r[x_key])))
+        groups.setdefault(g, []).append((x, float(r[metric])))
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for g, pts in sorted(groups.items(), key=lambda kv: str(kv[0])):
         pts.sort()
         xs, ys = zip(*pts, strict=True)
         label = ", ".join(f"{k} = {v}" for k, v in zip(other_keys, g, strict=True)) or metric
         ax.plot(xs, ys, "o-", label=label)
-    xs_all = [float(r[x_key]) for r in rows if isinstance(r.get(x_key), int | float)]
-    if xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 50:
+    xs_all = [float(r[x_key]) for r in rows if numeric]
+    if not numeric:
+        ax.set_xticks(range(len(cats)), cats)
+    elif xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 50:
         ax.set_xscale("log")
     elif (
         xs_all
@@ -241,6 +253,10 @@ def sweep_figure(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], x_key: 
         ax.legend(fontsize=8)
     ax.set_title(f"{metric} against {x_key}")
     return _save(fig, Path(out_dir), f"sweep_{metric}")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _fmt(v: Any) -> str:

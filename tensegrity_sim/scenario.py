@@ -347,6 +347,9 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         )
     top = _Reader({k: data[k] for k in ("name", "description", "seed") if k in data}, "", where)
     name = top.string("name", Path(where).stem if where != "<dict>" else "scenario")
+    if not _is_folder_name(name):
+        raise top.fail("name", name, "a folder name: 1 to 100 characters, no / \\ or control "
+                       "characters, not . or .. (results/<name>/ is written)")  # fmt: skip
     description = top.string("description", "")
     seed = top.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -463,6 +466,15 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     return scenario
 
 
+def _is_folder_name(name: str) -> bool:
+    """A name usable as one folder (no path separators, no escape from results/)."""
+    return (
+        0 < len(name) <= 100
+        and name not in (".", "..")
+        and not any(c in "/\\" or not c.isprintable() for c in name)
+    )
+
+
 def _integer(r: _Reader, k: str, default: int, lo: int, hi: int) -> int:
     v = r.get(k, default)
     if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
@@ -499,8 +511,8 @@ def _variants(data: Any, controller: ControllerSettings, where: str) -> tuple[Va
     for i, it in enumerate(items):
         vr = _Reader(it, f"compare.variant[{i}]", where)
         name = vr.string("name", "")
-        if not name or not all(c.isalnum() or c in "_-." for c in name):
-            raise vr.fail("name", name, "a non-empty name of letters, digits, _ - .")
+        if not _is_folder_name(name) or not all(c.isalnum() or c in "_-." for c in name):
+            raise vr.fail("name", name, "a non-empty name of letters, digits, _ - . (not . or ..)")
         sets = vr.get("set", {})
         if not isinstance(sets, Mapping):
             raise vr.fail("set", sets, 'a table of "dotted.key" = value')

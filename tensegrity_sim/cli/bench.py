@@ -9,6 +9,7 @@ from tensegrity_sim.cli.common import (
     add_scenario,
     add_set,
     default_scenario,
+    int_option,
     load_scenario_arg,
 )
 
@@ -25,13 +26,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         default=default_scenario(),
     )
     add_set(p)
-    p.add_argument("--repeat", type=int, default=3, help="repeats, best kept (default 3)")
+    p.add_argument("--repeat", type=int_option(1, 1000), default=3,
+                   help="repeats, best kept, 1 to 1000 (default 3)")  # fmt: skip
     p.add_argument(
         "--throughput",
         action="store_true",
         help="instead: a sweep of --points points on --jobs workers vs one run",
     )
-    p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
+    p.add_argument("--points", type=int_option(1, 10_000),
+                   help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
     add_jobs(p)
     p.set_defaults(func=run)
     return p

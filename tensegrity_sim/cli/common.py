@@ -4,10 +4,12 @@ scenario or parameters they name, and the progress and exit code of a batch."""
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from controllers.errors import ConfigError
 from controllers.params import Params, load_params
 
 if TYPE_CHECKING:
@@ -15,6 +17,8 @@ if TYPE_CHECKING:
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
+    "MAX_JOBS",
+    "UsageError",
     "add_jobs",
     "add_out",
     "add_params",
@@ -24,11 +28,57 @@ __all__ = [
     "batch_events",
     "batch_exit",
     "default_scenario",
+    "float_option",
+    "int_option",
     "load_params_arg",
     "load_scenario_arg",
+    "out_dir",
     "overrides",
     "scenario_path",
 ]
+
+MAX_JOBS = 256
+"""Most worker processes ``--jobs`` may ask for (more is a fork bomb, not a speed-up)."""
+
+
+class UsageError(ConfigError):
+    """A command-line option is malformed or out of range (the package error, exit 2)."""
+
+
+def int_option(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer in [lo, hi] (the message says so)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed an integer in [{lo}, {hi}]")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def float_option(
+    lo: float = -math.inf, hi: float = math.inf, unit: str = ""
+) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in [lo, hi] (no nan, no inf)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: allowed a finite number in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+            )
+        return v
+
+    parse.__name__ = "number"
+    return parse
 
 
 def add_scenario(p: argparse.ArgumentParser, help: str = "scenario TOML", **kw: Any) -> None:
@@ -52,8 +102,9 @@ def add_out(p: argparse.ArgumentParser, help: str, metavar: str = "DIR", **kw: A
 
 
 def add_jobs(p: argparse.ArgumentParser) -> None:
-    """``--jobs N``: worker processes (None: one per core)."""
-    p.add_argument("--jobs", type=int, help="worker processes (default one per core)")
+    """``--jobs N``: worker processes, 1 to ``MAX_JOBS`` (None: one per core)."""
+    p.add_argument("--jobs", type=int_option(1, MAX_JOBS),
+                   help=f"worker processes, 1 to {MAX_JOBS} (default one per core)")  # fmt: skip
 
 
 def add_params(p: argparse.ArgumentParser) -> None:
@@ -77,6 +128,17 @@ def default_scenario() -> str:
     if local.exists():
         return str(local)
     return str(Path(__file__).resolve().parents[2] / "scenarios" / "paper_fig3.toml")
+
+
+def out_dir(arg: str | None, default: Path) -> Path:
+    """The output folder of ``--out`` (``default`` when not given), checked writable now.
+
+    Raises:
+        ConfigError: the folder is an existing file or cannot be created or written.
+    """
+    from tensegrity_sim.store import check_output_dir
+
+    return check_output_dir(Path(arg) if arg else default, "--out" if arg else "output folder")
 
 
 def scenario_path(arg: str) -> Path:

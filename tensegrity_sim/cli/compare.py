@@ -14,6 +14,7 @@ from tensegrity_sim.cli.common import (
     batch_events,
     batch_exit,
     load_scenario_arg,
+    out_dir,
 )
 
 __all__ = ["add_parser", "run"]
@@ -43,8 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_sim.store import atomic_write_text
 
     base = load_scenario_arg(args)
-    out = Path(args.out) if args.out else Path("results") / base.name
-    points = variant_points(base)
+    points = variant_points(base)  # every variant validated before anything runs
+    out = out_dir(args.out, Path("results") / base.name)
     print(f"compare {base.name}: variants {', '.join(p.name for p in points)} -> {out} "
           f"({args.jobs or 'one per core'} workers)")  # fmt: skip
     result = run_points(points, out, jobs=args.jobs, on_event=batch_events(args.quiet))

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from tensegrity_sim.cli.common import add_out, add_params, load_params_arg
+from tensegrity_sim.cli.common import add_out, add_params, load_params_arg, out_dir
 
 __all__ = ["add_parser", "run"]
 
@@ -22,6 +23,7 @@ def run(args: argparse.Namespace) -> int:
     """Write tensegrity.xml and scene.xml into ``--out``; returns 0."""
     from tensegrity_sim.mjcf import write_models
 
-    for f in write_models(args.out, load_params_arg(args.params)):
+    params = load_params_arg(args.params)
+    for f in write_models(out_dir(args.out, Path("models")), params):
         print(f"wrote {f}")
     return 0

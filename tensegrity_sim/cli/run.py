@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_out, add_quiet, add_scenario, add_set, load_scenario_arg
+from tensegrity_sim.cli.common import (
+    add_out,
+    add_quiet,
+    add_scenario,
+    add_set,
+    load_scenario_arg,
+    out_dir,
+)
 
 __all__ = ["add_parser", "print_summary", "run"]
 
@@ -27,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_sim.results import write_run
 
     scenario = load_scenario_arg(args)
-    out = Path(args.out) if args.out else Path("results") / scenario.name
+    out = out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
     print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
     log = simulate(scenario, progress=not args.quiet)
     summary = write_run(out, scenario, log)

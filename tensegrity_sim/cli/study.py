@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
-from tensegrity_sim.cli.common import add_out
+from controllers.errors import ConfigError
+from tensegrity_sim.cli.common import add_out, out_dir
 
 __all__ = ["add_parser", "run"]
 
@@ -33,12 +35,16 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_sim.study import CASES, run_case, write_study
 
     names = args.only or list(CASES)
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise ConfigError(f"--only {unknown[0]}: no such case; allowed: {', '.join(CASES)}")
+    out = out_dir(args.out, Path("results/redundancy-study"))
     results: dict[str, Any] = {}
     for name in names:
         r = run_case(CASES[name])
         results[name] = {"case": CASES[name]} | r
         print(_case_line(name, r), flush=True)
-    js, md = write_study(args.out, results)
+    js, md = write_study(out, results)
     print(f"wrote {js} and {md}")
     return 0
 

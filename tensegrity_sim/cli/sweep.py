@@ -15,6 +15,7 @@ from tensegrity_sim.cli.common import (
     batch_events,
     batch_exit,
     load_scenario_arg,
+    out_dir,
 )
 
 __all__ = ["add_parser", "run"]
@@ -43,7 +44,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="a running Dask scheduler (default: a local cluster of --jobs workers)",
     )
     add_jobs(p)
-    p.add_argument("--metric", default="mean_radius_error_mm", help="metric to plot")
+    p.add_argument(
+        "--metric",
+        default="mean_radius_error_mm",
+        help="metric to plot (a column of sweep.csv, e.g. max_radius_error_mm)",
+    )
     p.add_argument("--x", metavar="KEY", help="swept key on the plot's x axis (default first)")
     add_out(p, "output folder (default results/<name>_sweep)")
     add_set(p)
@@ -55,6 +60,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Run every point, write sweep.csv, summary.json and the plot; exit code as ``batch_exit``."""
     from tensegrity_sim.batch import (
+        PLOT_METRICS,
+        check_scheduler,
         grid_points,
         parse_grid,
         rows_csv,
@@ -67,8 +74,19 @@ def run(args: argparse.Namespace) -> int:
 
     base = load_scenario_arg(args)
     grid = parse_grid(args.grid)
-    points = grid_points(base, grid)  # every point validated before anything runs
-    out = Path(args.out) if args.out else Path("results") / f"{base.name}_sweep"
+    # every option, point and output checked before anything runs
+    x_key = args.x or next(iter(grid))
+    if x_key not in grid:
+        raise ConfigError(f"--x {x_key}: not a swept key; allowed: {', '.join(grid)}")
+    if args.metric not in PLOT_METRICS:
+        raise ConfigError(f"--metric {args.metric}: no such metric; allowed: "
+                          f"{', '.join(PLOT_METRICS)}")  # fmt: skip
+    if args.scheduler and args.backend != "dask":
+        raise ConfigError(f"--scheduler {args.scheduler}: applies to --backend dask only")
+    points = grid_points(base, grid)
+    out = out_dir(args.out, Path("results") / f"{base.name}_sweep")
+    if args.scheduler:
+        check_scheduler(args.scheduler)
     print(f"sweep {base.name}: {len(points)} points over {', '.join(grid)} -> {out} "
           f"(backend {args.backend})")  # fmt: skip
     result = run_points(points, out, jobs=args.jobs, backend=args.backend,
@@ -76,9 +94,6 @@ def run(args: argparse.Namespace) -> int:
     index = write_batch_index(out, "sweep", base, points, result)
     rows = sweep_rows(index, list(grid))
     atomic_write_text(out / "sweep.csv", rows_csv(rows))
-    x_key = args.x or next(iter(grid))
-    if x_key not in grid:
-        raise ConfigError(f"--x {x_key}: not a swept key; swept: {', '.join(grid)}")
     figs = sweep_figure(out, rows, x_key, args.metric, [k for k in grid if k != x_key])
     print(rows_csv(rows))
     print(f"wrote {out}/sweep.csv, {out}/summary.json, {figs[0]} (and .svg)")

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from tensegrity_sim.cli.common import add_params, add_quiet, load_params_arg
+from tensegrity_sim.cli.common import add_params, add_quiet, int_option, load_params_arg
 
 __all__ = ["add_parser", "run"]
 
@@ -14,8 +14,10 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``validate`` sub-command (func = ``run``)."""
     p = subparsers.add_parser("validate", help="settled MuJoCo poses vs the analytic forward model")
-    p.add_argument("--samples", type=int, default=100, help="random configurations (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--samples", type=int_option(1, 100_000), default=100,
+                   help="random configurations, 1 to 100000 (default 100)")  # fmt: skip
+    p.add_argument("--seed", type=int_option(0, 2**63 - 1), default=0,
+                   help="random seed >= 0 (default 0)")  # fmt: skip
     add_params(p)
     add_quiet(p)
     p.set_defaults(func=run)

@@ -8,9 +8,21 @@ from pathlib import Path
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.cli.common import add_out, add_scenario, add_set, overrides, scenario_path
+from tensegrity_sim.cli.common import (
+    add_out,
+    add_scenario,
+    add_set,
+    float_option,
+    int_option,
+    out_dir,
+    overrides,
+    scenario_path,
+)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["MAX_ROW", "add_parser", "run"]
+
+MAX_ROW = 10**7
+"""Most poses x values of a in one R0 row of the map (memory: 32 bytes each, 320 MB)."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -24,17 +36,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_scenario(p, "scenario TOML (or a run folder)")
     add_out(p, "output folder (default results/<name>-workspace)")
-    p.add_argument("--n-R0", type=int, default=121, help="grid points over R0 (default 121)")
-    p.add_argument("--n-phi", type=int, default=121, help="grid points over phi (default 121)")
+    p.add_argument("--n-R0", type=int_option(2, 10_000), default=121,
+                   help="grid points over R0, 2 to 10000 (default 121)")  # fmt: skip
+    p.add_argument("--n-phi", type=int_option(2, 10_000), default=121,
+                   help="grid points over phi, 2 to 10000 (default 121)")  # fmt: skip
     p.add_argument(
         "--n-a",
-        type=int,
+        type=int_option(3, 1_000_000),
         default=401,
-        help="grid points over the self-motion parameter a (default 401)",
+        help="grid points over the self-motion parameter a, 3 to 10^6 (default 401)",
     )
     p.add_argument(
         "--R0-range",
-        type=float,
+        type=float_option(0.0, 1e4, "mm"),
         nargs=2,
         metavar=("MIN", "MAX"),
         default=(20.0, 320.0),
@@ -42,7 +56,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument(
         "--phi-range",
-        type=float,
+        type=float_option(-180.0, 180.0, "deg"),
         nargs=2,
         metavar=("MIN", "MAX"),
         default=(-50.0, 50.0),
@@ -72,10 +86,16 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(src, overrides(args.set))
     if args.n_R0 < 2 or args.n_phi < 2 or args.n_a < 3:
         raise ConfigError("--n-R0 and --n-phi must be >= 2, --n-a >= 3")
+    if args.n_phi * args.n_a > MAX_ROW:
+        raise ConfigError(f"--n-phi {args.n_phi} x --n-a {args.n_a} = {args.n_phi * args.n_a}"
+                          f" poses x values of a per row; allowed at most {MAX_ROW}")  # fmt: skip
     lo_r, hi_r = args.R0_range
     if not 0 < lo_r < hi_r:
-        raise ConfigError(f"--R0-range {lo_r} {hi_r}: expected 0 < MIN < MAX [mm]")
-    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-workspace"
+        raise ConfigError(f"--R0-range {lo_r:g} {hi_r:g}: allowed 0 < MIN < MAX [mm]")
+    if not args.phi_range[0] < args.phi_range[1]:
+        raise ConfigError(f"--phi-range {args.phi_range[0]:g} {args.phi_range[1]:g}: allowed "
+                          "-180 <= MIN < MAX <= 180 [deg]")  # fmt: skip
+    out = out_dir(args.out, Path("results") / f"{scenario.name}-workspace")
     path, p = scenario.path, scenario.params
     R0 = np.linspace(lo_r, hi_r, args.n_R0) * 1e-3
     phi = np.radians(np.linspace(args.phi_range[0], args.phi_range[1], args.n_phi))

@@ -19,6 +19,7 @@ from tensegrity_sim.render.replay import (
     compare_runs,
     output_path,
 )
+from tensegrity_sim.store import check_output_dir, check_output_file
 
 __all__ = ["render_compare", "render_run", "render_scenario"]
 
@@ -68,6 +69,7 @@ def render_run(
     """
     run_dir = Path(run_dir)
     path, gif = output_path(out, run_dir / "video", gif)
+    check_output_file(path)
     fps, size = _defaults(fps, size, gif, compare=False)
     progress = sys.stderr.isatty() if progress is None else progress
     runs = [(None, run_dir)]
@@ -113,6 +115,8 @@ def render_scenario(
     # Fail on bad video settings before simulating (the camera is checked with the model).
     check_timing(fps, speed, gif)
     check_size(size, gif)
+    check_output_file(path)
+    check_output_dir(run_dir, "run folder")
     write_run(run_dir, scenario, simulate(scenario, progress=progress))
     return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows)
 
@@ -147,6 +151,7 @@ def render_compare(
     compare_dir = Path(compare_dir)
     runs = compare_runs(compare_dir)
     path, gif = output_path(out, compare_dir / "compare", gif)
+    check_output_file(path)
     fps, size = _defaults(fps, size, gif, compare=True)
     progress = sys.stderr.isatty() if progress is None else progress
     return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows))

@@ -115,7 +115,7 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
         RenderError: if a file is missing, states.npy is not rows of finite numbers, or
             timeseries.csv lacks a column the overlays need.
     """
-    from tensegrity_sim.results import read_timeseries
+    from tensegrity_sim.results import read_states, read_timeseries
     from tensegrity_sim.scenario import load_scenario
 
     folder = Path(folder)
@@ -128,11 +128,8 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
             f"{', '.join(_REQUIRED)}; write one with `tensegrity-sim run`)"
         )
     scenario = load_scenario(folder / "scenario.toml")
-    try:
-        states = np.load(folder / "states.npy", allow_pickle=False)
-    except ValueError as e:
-        raise RenderError(f"{folder / 'states.npy'}: not a plain numpy array: {e}") from None
-    if states.ndim != 2 or len(states) == 0 or not np.isfinite(states).all():
+    states = read_states(folder / "states.npy")
+    if len(states) == 0:
         raise RenderError(
             f"{folder / 'states.npy'}: expected rows [t, qpos...] of finite numbers, got an "
             f"array of shape {states.shape}"
