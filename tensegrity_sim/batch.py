@@ -39,7 +39,7 @@ from typing import Any
 from controllers.errors import ConfigError, TensegrityError
 from tensegrity_sim.results import read_summary
 from tensegrity_sim.scenario import Scenario, parse_override, scenario_from_dict
-from tensegrity_sim.store import atomic_write_json
+from tensegrity_sim.store import atomic_write_json, remove_stale_temps
 
 __all__ = [
     "BACKENDS",
@@ -95,6 +95,8 @@ class BatchResult:
         missing: Points not run (interrupted batch, killed worker).
         skipped: Points reused from an earlier batch (same scenario hash, status ok).
         wall_time: Wall time of the batch [s].
+        stopped_by: The signal that stopped the batch (SIGINT for Ctrl-C, SIGTERM, SIGHUP),
+            0 if none did.
     """
 
     summaries: dict[str, dict[str, Any]]
@@ -102,6 +104,7 @@ class BatchResult:
     missing: list[str]
     skipped: list[str]
     wall_time: float
+    stopped_by: int = 0
 
     @property
     def complete(self) -> bool:
@@ -117,7 +120,6 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
     """
     from tensegrity_sim.loop import simulate
     from tensegrity_sim.results import write_run
-    from tensegrity_sim.store import remove_stale_temps
 
     if _WORKER.stop:  # this worker was told to stop: start nothing new
         raise KeyboardInterrupt
@@ -125,14 +127,16 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
         os._exit(9)  # fault injection for tests: this worker dies as if killed by the OS
     remove_stale_temps(out_dir)  # left by a process killed while it wrote this point
     scenario = scenario_from_dict(data, source)
-    _WORKER.running = True
+    _WORKER.phase = "simulating"
     try:
         log = simulate(scenario, progress=False)
+        _WORKER.phase = "writing"  # a stop now waits for the folder to be complete
         summary = write_run(out_dir, scenario, log)
     finally:
-        _WORKER.running = False
-    if _WORKER.stop and _WORKER.orphan():
-        os._exit(0)  # the parent is gone: the point is written, nobody waits for the result
+        _WORKER.phase = "idle"
+    if _WORKER.stop:
+        os._exit(0)  # stopped (SIGTERM, or the parent died): the point is written, its folder
+        # says so (the parent reads it back), there is nothing left to do
     if log.status == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
         raise KeyboardInterrupt
     return summary
@@ -144,10 +148,7 @@ class _WorkerState:
     def __init__(self) -> None:
         self.parent: int | None = None  # pid of the batch's process, once guarded
         self.stop = False
-        self.running = False
-
-    def orphan(self) -> bool:
-        return self.parent is not None and os.getppid() != self.parent
+        self.phase = "idle"  # or "simulating", "writing"
 
 
 _WORKER = _WorkerState()
@@ -155,12 +156,11 @@ _WORKER = _WorkerState()
 
 def _on_stop(signum: int, _frame: object) -> None:
     """SIGTERM in a local worker: stop the running point (it is written) or exit if idle."""
-    if _WORKER.stop:
-        return  # already stopping (the group and the parent both sent it): finish writing
-    _WORKER.stop = True
-    if not _WORKER.running:
+    if _WORKER.phase == "idle":
         os._exit(0)
-    raise KeyboardInterrupt
+    first, _WORKER.stop = not _WORKER.stop, True
+    if first and _WORKER.phase == "simulating":
+        raise KeyboardInterrupt  # the loop ends the run as interrupted; its rows are written
 
 
 def _set_parent_death_signal(sig: int) -> None:
@@ -257,6 +257,7 @@ def run_points(
         raise ConfigError(f"--backend {backend!r}: allowed {', '.join(BACKENDS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(out)  # an index write killed half-way (kill -9 of an earlier batch)
     names = [p.name for p in points]
     if len(set(names)) != len(names):
         raise ConfigError("batch point names must be unique")
@@ -274,10 +275,13 @@ def run_points(
         else:
             summaries[p.name], _ = s, skipped.append(p.name)
             emit("skip", p.name, s)
+    stopped_by = 0
     if todo:
         submit_all = _submit_dask if backend == "dask" else _submit_local
-        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: keep what finished
+        try:
             submit_all(todo, out, jobs, scheduler, summaries, errors, emit)
+        except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM (cli.Terminated): keep what finished
+            stopped_by = int(getattr(e, "signum", signal.SIGINT))
         # A point can finish without its result reaching us (Ctrl-C, a worker killed after
         # its last write): its folder says so.
         for p in todo:
@@ -287,7 +291,7 @@ def run_points(
                     summaries[p.name] = s
                     emit("done", p.name, s)
     missing = [p.name for p in points if p.name not in summaries and p.name not in errors]
-    return BatchResult(summaries, errors, missing, skipped, time.perf_counter() - t0)
+    return BatchResult(summaries, errors, missing, skipped, time.perf_counter() - t0, stopped_by)
 
 
 def _args(p: Point, out: Path) -> tuple[dict[str, Any], str, str]:
@@ -317,8 +321,8 @@ def _submit_local(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
 
 def _stop_pool(ex: cf.ProcessPoolExecutor) -> None:
     """Cancel what has not started, SIGTERM the workers, wait for them, kill what remains."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())  # shutdown forgets them
     ex.shutdown(wait=False, cancel_futures=True)
-    procs = list((getattr(ex, "_processes", None) or {}).values())
     for proc in procs:
         with contextlib.suppress(OSError, ValueError, AttributeError):
             proc.terminate()

@@ -181,7 +181,8 @@ def batch_events(quiet: bool) -> Callable[[str, str, dict | None], None]:
 
 
 def batch_exit(result: BatchResult) -> int:
-    """Print what is missing, in error or failed; exit code 130, 1 or 0 (in that order)."""
+    """Print what is missing, in error or failed; exit code 128 + the signal that stopped the
+    batch (130 for Ctrl-C, 143 for SIGTERM) if any is missing, else 1 or 0."""
     if result.missing:
         print(f"missing (interrupted; rerun the same command to do only these): "
               f"{', '.join(result.missing)}")  # fmt: skip
@@ -191,5 +192,5 @@ def batch_exit(result: BatchResult) -> int:
     if failed:
         print(f"failed runs: {', '.join(failed)}")
     if result.missing:
-        return 130
+        return 128 + (result.stopped_by or 2)
     return 1 if (result.errors or failed) else 0
