@@ -405,7 +405,10 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         wr.done()
         waypoints.append(Waypoint(R0, phi, wname))
     pr.done()
-    path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle)
+    try:
+        path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle)
+    except ConfigError as e:  # the path's own checks name no file
+        raise ConfigError(f"{where}: {e}") from None
 
     ir = _Reader(data.get("initial", {}), "initial", where)
     rule = ir.choice("rule", "optimal", INITIAL_RULES)

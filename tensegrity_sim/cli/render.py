@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_out, add_quiet, add_set, overrides
+from tensegrity_sim.cli.common import add_out, add_quiet, add_set, float_option, overrides
 
 __all__ = ["add_parser", "run"]
 
@@ -29,10 +29,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_out(p, "video file, .mp4 or .gif (default: <run_dir>/video.mp4, <DIR>/compare.mp4)",
             metavar="FILE")  # fmt: skip
-    p.add_argument("--fps", type=float, help="frames per second (default 30; GIF 10)")
+    p.add_argument("--fps", type=float_option(0.0, 240.0),
+                   help="frames per second, at most 240 (default 30; GIF 10)")  # fmt: skip
     p.add_argument("--size", metavar="WxH", help="frame size per run (default 1280x720; "
                    "compare 960x720 per panel; GIF 640x360), at most 1920x1080")  # fmt: skip
-    p.add_argument("--speed", type=float, default=1.0,
+    p.add_argument("--speed", type=float_option(0.0, 1e6), default=1.0,
                    help="simulated seconds per video second (default 1)")  # fmt: skip
     p.add_argument("--camera", default="front",
                    help="camera: front (default), close, or fit (framed to the run)")  # fmt: skip

@@ -138,10 +138,11 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
     need = ("t", "x", "y", "phi", "R0_ref", "radius_error", "angle_error", "tension_c1",
             "tension_c2")  # fmt: skip
     absent = [c for c in need if c not in series]
-    if absent or len(series["t"]) == 0:
-        raise RenderError(
-            f"{folder / 'timeseries.csv'}: missing columns {', '.join(absent) or '(no rows)'}"
-        )
+    if absent:
+        raise RenderError(f"{folder / 'timeseries.csv'}: missing columns {', '.join(absent)}")
+    if len(series["t"]) == 0:
+        raise RenderError(f"{folder / 'timeseries.csv'}: a header and no rows (the run "
+                          "stopped before its first tick): nothing to replay")  # fmt: skip
     status, error = "ok", None
     if (folder / "summary.json").is_file():
         from tensegrity_sim.results import read_summary
