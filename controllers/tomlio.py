@@ -71,12 +71,17 @@ def _scalar(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_ESCAPES.get(c, c) for c in v) + '"'
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_scalar(x) for x in v) + "]"
     if isinstance(v, Mapping):
         return "{ " + ", ".join(f"{_key(k)} = {_scalar(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+# A TOML basic string holds no control character but tab (and no lone surrogate in UTF-8).
+_ESCAPES = {chr(i): f"\\u{i:04x}" for i in [*range(0x20), 0x7F] if i != 0x09}
+_ESCAPES |= {"\\": "\\\\", '"': '\\"', "\n": "\\n"}
 
 
 def _key(k: str) -> str:

@@ -459,10 +459,10 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     variants = _variants(data.get("compare", {}), controller, where)
     published = data.get("published", {})
     if not isinstance(published, Mapping) or not all(
-        isinstance(v, Mapping) and all(isinstance(x, int | float) for x in v.values())
+        isinstance(v, Mapping) and all(_is_finite_number(x) for x in v.values())
         for v in published.values()
     ):
-        raise ConfigError(f"{where}: [published.<variant>] tables must hold numbers")
+        raise ConfigError(f"{where}: [published.<variant>] tables must hold finite numbers")
     names = {v.name for v in variants}
     for k in published:
         if k not in names:
@@ -476,6 +476,10 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
+
+
+def _is_finite_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _is_folder_name(name: str) -> bool:

@@ -23,6 +23,17 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Hypothesis profiles: a few hundred examples per property in CI, 10 000 with --slow."""
+    from hypothesis import HealthCheck, settings
+
+    common = {"deadline": None, "suppress_health_check": [HealthCheck.function_scoped_fixture,
+                                                          HealthCheck.too_slow]}  # fmt: skip
+    settings.register_profile("ci", max_examples=200, **common)
+    settings.register_profile("slow", max_examples=10_000, **common)
+    settings.load_profile("slow" if config.getoption("--slow") else "ci")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.getoption("--slow"):
         return

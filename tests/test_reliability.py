@@ -19,6 +19,7 @@ from tensegrity_sim.cli import validate as validate_cli
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = str(ROOT / "scenarios" / "paper_fig3.toml")
 TINY = ["--set", "sim.duration=0.01", "--quiet"]
+ESCAPE = "/".join(["..", "..", "escape"])  # a name that would write two folders up
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +89,7 @@ CASES = [
     ("run-truncated-npy", ["render", "{truncated_npy}"], ["states.npy", "not a readable"]),
     ("run-no-states", ["render", "{no_states}"], ["missing states.npy"]),
     # --- names that would write outside the output folder
-    ("name-dotdot", ["run", PAPER, "--set", "name='../../escape'"], ["name", "../../escape"]),
+    ("name-dotdot", ["run", PAPER, "--set", f"name='{ESCAPE}'"], ["name", ESCAPE]),
     ("name-slash", ["run", PAPER, "--set", "name='a/b'"], ["name = 'a/b'", "folder name"]),
     ("variant-dotdot", ["compare", PAPER, "--set", "compare.variant=[{name='..'}]"],
      ["compare.variant[0].name", "'..'"]),
