@@ -34,9 +34,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from controllers import costs, kinematics
+from controllers import checks, costs, kinematics
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.params import Params
+from tensegrity_sim.laws import register_preparation
 from tensegrity_sim.path import RcmPath
 from tensegrity_sim.reachability import joint_margin
 
@@ -113,6 +114,14 @@ class Plan(NamedTuple):
             "dt_s": float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0,
             "n_a": self.n_a,
         }
+
+    def controller_settings(self) -> dict[str, Any]:
+        """The plan arrays for ``controllers.planned.PlannedController`` (a ``Preparation``)."""
+        return {"plan_t": self.t, "plan_q": self.q, "plan_qdot": self.qdot}
+
+    def initial_q(self) -> np.ndarray:
+        """A planned run starts on its plan: q*(t_0) [m], shape (4,)."""
+        return np.asarray(self.q[0], dtype=float)
 
 
 def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
@@ -223,22 +232,15 @@ def plan_path(
             reason where the set of reachable candidates becomes empty).
     """
     h = _make_cost(cost, params, cost_settings)
-    if not (math.isfinite(dt) and dt > 0):
-        raise ConfigError(f"dt = {dt!r}: expected a duration > 0 [s]")
-    if n_a < 3:
-        raise ConfigError(f"n_a = {n_a!r}: expected >= 3")
-    if not (math.isfinite(margin) and margin >= 0):
-        raise ConfigError(f"margin = {margin!r}: expected a length >= 0 [m]")
-    if isinstance(refine, bool) or not isinstance(refine, int) or refine < 0:
-        raise ConfigError(f"refine = {refine!r}: expected an integer >= 0")
+    dt = checks.positive(dt, "dt", unit="s")
+    n_a = checks.integer(n_a, "n_a", lo=3)
+    margin = checks.nonnegative(margin, "margin", unit="m")
+    refine = checks.integer(refine, "refine", lo=0)
     if adot_max is None:
-        if not (math.isfinite(qdot_max) and qdot_max > 0):
-            raise ConfigError(f"qdot_max = {qdot_max!r}: expected a speed > 0 [m/s]")
+        qdot_max = checks.positive(qdot_max, "qdot_max", unit="m/s")
         bound = math.nan
     else:
-        if not (math.isfinite(adot_max) and adot_max > 0):
-            raise ConfigError(f"adot_max = {adot_max!r}: expected a rate > 0 [m/s]")
-        bound, qdot_max = float(adot_max), math.nan
+        bound, qdot_max = checks.positive(adot_max, "adot_max", unit="m/s"), math.nan
     T = path.end_time if t_end is None else float(t_end)
     n = max(2, math.ceil(T / dt - 1e-9) + 1)
     t = np.linspace(0.0, T, n)
@@ -377,19 +379,20 @@ def _check_alive(V: np.ndarray, k: int, t, X, ok, path: RcmPath) -> None:
 def plan_scenario(scenario: Scenario, **overrides: Any) -> Plan:
     """The plan of a scenario: its path, robot, cost (and p1, p2 for h_a) and speed limit.
 
-    Settings come from ``scenario.controller`` (``plan_dt`` [s], ``plan_n_a``,
-    ``plan_qdot_max`` [m/s], ``margin`` [m]); keyword overrides win. The plan covers the
-    whole run (``scenario.duration``).
+    Settings come from ``scenario.controller`` (``cost`` and its settings, ``plan_dt`` [s],
+    ``plan_n_a``, ``plan_qdot_max`` [m/s], ``margin`` [m]: ``controllers.planned.PlanSettings``);
+    keyword overrides win. The plan covers the whole run (``scenario.duration``). Registered as
+    the preparation of law "global_plan" (``tensegrity_sim.laws``).
 
     Args:
         scenario: A loaded scenario.
         **overrides: Keyword arguments of ``plan_path`` (e.g. cost="distance_to_limits").
     """
-    c = scenario.controller
+    c = scenario.settings_as("global_plan")
     cost = overrides.pop("cost", c.cost)
     cs = overrides.pop("cost_settings", None)
-    if cs is None and cost == "joint_limits":
-        cs = {"p1": c.p1, "p2": c.p2}
+    if cs is None:
+        cs = scenario.cost_settings(cost).to_dict()
     kw: dict[str, Any] = {
         "dt": c.plan_dt,
         "n_a": c.plan_n_a,
@@ -408,14 +411,11 @@ def planned_controller_settings(scenario: Scenario, plan: Plan, k_q: float | Non
     limit of the scenario, the plan arrays, and the null-space tracking gain k_q [1/s] (the
     scenario's ``k_q`` if present, else 2 1/s).
     """
-    c = scenario.controller
-    return {
-        "gains": c.gains_si(),
-        "feedforward": c.feedforward,
-        "damping": c.damping,
-        "speed_limit": c.speed_limit_si(),
-        "plan_t": plan.t,
-        "plan_q": plan.q,
-        "plan_qdot": plan.qdot,
-        "k_q": float(k_q if k_q is not None else c.k_q),
-    }
+    c = scenario.settings_as("global_plan")
+    kw = c.controller_settings() | plan.controller_settings()
+    if k_q is not None:
+        kw["k_q"] = float(k_q)
+    return kw
+
+
+register_preparation("global_plan", plan_scenario)

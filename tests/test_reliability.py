@@ -130,7 +130,7 @@ CASES = [
     ("missing-scenario", ["run"], ["required: SCENARIO"]),
     ("unknown-command", ["frobnicate"], ["invalid choice: 'frobnicate'"]),
     ("set-no-equals", ["run", PAPER, "--set", "controller.k"], ["--set", "section.key=value"]),
-    ("set-unknown-key", ["run", PAPER, "--set", "controller.kk=1"], ["unknown key controller.kk"]),
+    ("set-unknown-key", ["run", PAPER, "--set", "controller.kk=1"], ["controller.kk: unknown key"]),
     # --- outputs, checked before any simulation
     ("run-out-is-a-file", ["run", PAPER, "--out", "{afile}"], ["--out", "afile", "existing file"]),
     ("run-out-under-a-file", ["run", PAPER, "--out", "{under_file}"], ["--out", "cannot write"]),
