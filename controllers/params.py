@@ -98,14 +98,19 @@ def _fail(key: str, value: float, allowed: str) -> ConfigError:
 
 def _validate(p: Params) -> None:
     """Relations between the fields (each is a finite number of the right sign already):
-    raise ConfigError naming key, value and the allowed range for a non-physical set."""
+    raise ConfigError naming key, value and the allowed range for a non-physical set.
+
+    One policy for both crosses: over the whole stroke box the springs must never go below
+    their free length (they would go slack), and some configuration of the box must have
+    them within their range; the corner where they are longest may exceed l0 + delta, which is
+    then a configuration-level limit (``kinematics.admissibility``, like the joint limits).
+    """
     if p.rho_b_min >= p.rho_b_max:
         raise _fail("rho_b_min", p.rho_b_min, f"< rho_b_max = {p.rho_b_max} m")
     if p.rho_c_min >= p.rho_c_max:
         raise _fail("rho_c_min", p.rho_c_min, f"< rho_c_max = {p.rho_c_max} m")
-    # Bar cross: side s = |q_b| / 2 (Eq. 1) is smallest at the lower corner of the box. Springs
-    # shorter than l0b would go slack, so rho_b_min must keep s >= l0b; the box's upper corner
-    # may exceed l0b + delta_eb (Table 1 does), which is then a configuration-level limit.
+    # Bar cross: side s = |q_b| / 2 (Eq. 1) is shortest at the box's lower corner and longest
+    # at its upper corner (Table 1's upper corner exceeds l0b + delta_eb).
     rb_lo = 2.0 * p.l0b / math.sqrt(2.0)
     if p.rho_b_min < rb_lo - 1e-12:
         raise _fail(
@@ -120,8 +125,9 @@ def _validate(p: Params) -> None:
             p.rho_b_min,
             f"<= sqrt(2)*(l0b + delta_eb) = {rb_hi:.6g} m (no admissible bar configuration)",
         )
-    # Cable cross: a = sqrt(L^2 - rho_c1 rho_c2) (Eq. 2) must exist and stay in
-    # [l0c, l0c + delta_ec] over the whole box, and the cross must close: rho_c1 + rho_c2 < 2L.
+    # Cable cross: a = sqrt(L^2 - rho_c1 rho_c2) (Eq. 2) is shortest at the box's upper corner
+    # (it must exist there and stay >= l0c; the cross closes: rho_c1 + rho_c2 < 2L) and longest
+    # at its lower corner, which may exceed l0c + delta_ec.
     rc_hi = math.sqrt(max(p.L**2 - p.l0c**2, 0.0))
     if p.rho_c_max > rc_hi + 1e-12:
         raise _fail(
@@ -129,14 +135,13 @@ def _validate(p: Params) -> None:
             p.rho_c_max,
             f"<= sqrt(L^2 - l0c^2) = {rc_hi:.6g} m (cable-cross springs must not go below l0c)",
         )
-    a_max = math.sqrt(p.L**2 - p.rho_c_min**2)
-    if a_max > p.l0c + p.delta_ec + 1e-12:
-        lo = math.sqrt(max(p.L**2 - (p.l0c + p.delta_ec) ** 2, 0.0))
+    rc_lo = math.sqrt(max(p.L**2 - (p.l0c + p.delta_ec) ** 2, 0.0))
+    if p.rho_c_max < rc_lo - 1e-12:
         raise _fail(
-            "rho_c_min",
-            p.rho_c_min,
-            f">= sqrt(L^2 - (l0c + delta_ec)^2) = {lo:.6g} m "
-            "(cable-cross springs must not exceed l0c + delta_ec)",
+            "rho_c_max",
+            p.rho_c_max,
+            f">= sqrt(L^2 - (l0c + delta_ec)^2) = {rc_lo:.6g} m (no admissible cable "
+            "configuration: the springs would exceed l0c + delta_ec everywhere)",
         )
 
 
@@ -165,7 +170,10 @@ def load_params(path: str | Path) -> Params:
     """
     path = Path(path)
     data = read_toml(path, "parameter")
-    table = data.get("params", data) if isinstance(data.get("params", data), dict) else data
+    if "params" in data and not isinstance(data["params"], dict):
+        raise checks.type_error("params", data["params"], "a [params] table of Params fields",
+                                str(path))  # fmt: skip
+    table = data.get("params", data)
     if "params" in data and len(data) > 1:
         extra = ", ".join(k for k in data if k != "params")
         raise ConfigError(f"{path}: unknown top-level key(s) {extra}; only [params] is allowed")

@@ -227,16 +227,33 @@ def test_rho_c_max_too_large_for_cable_springs(tmp_path):
     assert "below l0c" in msg
 
 
-def test_rho_c_min_too_small_for_cable_springs(tmp_path):
-    """rho_c_min below sqrt(L^2 - (l0c+delta_ec)^2) (a > l0c + delta_ec) is rejected."""
-    # With Table 1 the bound is sqrt(L^2 - (0.2)^2) = 0: shorten delta_ec to make it bite.
-    path, msg = _error_for(tmp_path, delta_ec=0.09, rho_c_min=0.02)
+def test_rho_c_max_too_small_for_any_admissible_cable_configuration(tmp_path):
+    """rho_c_max below sqrt(L^2 - (l0c+delta_ec)^2) (a > l0c + delta_ec over the whole box: no
+    admissible cable configuration) is rejected with the bound, as rho_b_min is for the bars."""
+    path, msg = _error_for(tmp_path, delta_ec=0.09, rho_c_min=0.02, rho_c_max=0.05)
     bound = math.sqrt(0.2**2 - 0.19**2)
     assert path in msg
-    assert "params.rho_c_min = 0.02 is out of range" in msg
+    assert "params.rho_c_max = 0.05 is out of range" in msg
     assert f">= sqrt(L^2 - (l0c + delta_ec)^2) = {bound:.6g} m" in msg
-    assert "must not exceed l0c + delta_ec" in msg
-    assert Params(delta_ec=0.09, rho_c_min=0.07).rho_c_min == 0.07
+    assert "no admissible cable configuration" in msg
+    assert Params(delta_ec=0.09, rho_c_min=0.02, rho_c_max=0.07).rho_c_max == 0.07
+
+
+def test_one_spring_range_policy_for_both_crosses():
+    """A stroke whose long-spring corner leaves the springs' range is a valid design for the
+    cable cross as for the bar cross (Table 1's bar box does): the corner's configurations are
+    refused one by one, the rest of the box is admissible."""
+    from controllers import kinematics
+
+    p = Params(L=0.24, l0c=0.11, delta_ec=0.12, rho_c_min=0.03, rho_c_max=0.19)
+    assert math.sqrt(p.L**2 - p.rho_c_min**2) > p.l0c + p.delta_ec  # corner beyond the range
+    corner = [0.3, 0.3, p.rho_c_min, p.rho_c_min]
+    assert any(m.startswith("spring c_") for m in kinematics.admissibility(corner, p))
+    assert not kinematics.admissibility([0.3, 0.3, 0.12, 0.12], p)
+    t1 = Params()  # the bar cross of Table 1: its upper corner exceeds l0b + delta_eb
+    assert math.hypot(t1.rho_b_max, t1.rho_b_max) / 2 > t1.l0b + t1.delta_eb
+    upper = kinematics.admissibility([t1.rho_b_max, t1.rho_b_max, 0.1, 0.1], t1)
+    assert any(m.startswith("spring b_") for m in upper)
 
 
 def test_direct_construction_has_no_file_prefix():

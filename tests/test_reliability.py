@@ -82,6 +82,11 @@ CASES = [
     ("params-folder", ["validate", "--params", "{folder}"], ["folder.toml", "is a folder"]),
     ("params-binary", ["validate", "--params", "{binary}"], ["binary.toml", "not UTF-8"]),
     ("params-missing", ["model", "--params", "nope.toml"], ["nope.toml", "no such parameter"]),
+    ("params-scalar", ["validate", "--params", "{params5}"],
+     ["params5.toml", "params = 5", "a [params] table"]),
+    ("params-nan", ["run", PAPER, "--set", "robot.rho_b_min=nan"], ["robot.rho_b_min = nan"]),
+    ("duration-inf", ["run", PAPER, "--set", "sim.duration=inf"], ["sim.duration = inf"]),
+    ("duration-nan", ["run", PAPER, "--set", "sim.duration=nan"], ["sim.duration = nan"]),
     # --- run folders (render reads them)
     ("run-header-only-csv", ["render", "{header_only}"], ["timeseries.csv", "no rows"]),
     ("run-bad-csv", ["render", "{bad_csv}"], ["timeseries.csv", "line 2", "numbers"]),
