@@ -8,7 +8,10 @@ replaced by functions that fail the test if reached.
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -205,7 +208,6 @@ def test_an_internal_error_is_one_line_and_its_trace_is_written(monkeypatch, cap
 
 def test_sigterm_inside_a_command_is_an_interruption(monkeypatch, capsys):
     """SIGTERM while a command runs stops it as Ctrl-C does: exit 143, one line."""
-    import os
     import signal
 
     def wait_for_term(args):
@@ -239,3 +241,28 @@ def test_sweep_over_text_valued_keys_plots_them_as_categories(tmp_path):
     assert (out / "sweep_mean_radius_error_mm.png").stat().st_size > 1000
     rows = (out / "sweep.csv").read_text().splitlines()
     assert len(rows) == 5 and rows[1].startswith("p0000,pinv,")
+
+
+def test_a_full_disk_is_one_line_naming_the_file(monkeypatch, capsys, tmp_path):
+    """The system refusing a write (ENOSPC) is not a bug: one line with the file, exit 74."""
+    import errno
+
+    def full(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device", str(dst))
+
+    monkeypatch.setattr("tensegrity_sim.store.os.replace", full)
+    assert cli.main(["model", "--out", str(tmp_path / "models")]) == cli.EXIT_OS
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "No space left on device" in err and "tensegrity.xml" in err
+    assert not list((tmp_path / "models").iterdir())  # no half-written file left behind
+
+
+def test_a_closed_stdout_ends_quietly(tmp_path):
+    """`tensegrity-sim ... | head`: the reader leaves, the command ends with 141, no trace."""
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the first line
+    proc = subprocess.run([sys.executable, "-m", "tensegrity_sim", "model", "--out",
+                           str(tmp_path / "m")], cwd=ROOT, stdout=w, stderr=subprocess.PIPE,
+                          text=True, timeout=120)  # fmt: skip
+    os.close(w)
+    assert proc.returncode == 141 and proc.stderr == "", proc.stderr

@@ -7,8 +7,9 @@ SCENARIO) are declared once, in ``tensegrity_sim.cli.common``.
 
 What reaches the user is one line on stderr, never a Python traceback: the package error
 (``TensegrityError``, bad input or option, exit 2), an interruption (Ctrl-C, SIGTERM or SIGHUP:
-what finished is kept, exit 128 + signal), or for a bug an "internal error" line naming the
-file the full trace was written to (exit 70; ``TENSEGRITY_SIM_TRACEBACK=1`` re-raises instead).
+what finished is kept, exit 128 + signal), the system refusing a write (disk full, exit 74), or
+for a bug an "internal error" line naming the file the full trace was written to (exit 70;
+``TENSEGRITY_SIM_TRACEBACK=1`` re-raises instead).
 """
 
 from __future__ import annotations
@@ -39,10 +40,12 @@ from tensegrity_sim.cli import (
 )
 from tensegrity_sim.cli.common import UsageError
 
-__all__ = ["COMMANDS", "EXIT_INTERNAL", "Terminated", "build_parser", "main"]
+__all__ = ["COMMANDS", "EXIT_INTERNAL", "EXIT_OS", "Terminated", "build_parser", "main"]
 
 EXIT_INTERNAL = 70
 """Exit code of an internal error (a bug): sysexits' EX_SOFTWARE."""
+EXIT_OS = 74
+"""Exit code when the system refuses a read or write (disk full, I/O error): EX_IOERR."""
 _TRACE_ENV = "TENSEGRITY_SIM_TRACEBACK"
 
 COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, study)
@@ -80,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code.
 
     0 success, 1 a run or check failed, 2 a TensegrityError (bad input, before any simulation),
-    130 Ctrl-C, 128 + n for signal n (SIGTERM 143, SIGHUP 129), 70 an internal error.
+    130 Ctrl-C, 128 + n for signal n (SIGTERM 143, SIGHUP 129), 141 stdout closed by its
+    reader, 74 the system refused a write (disk full), 70 an internal error.
     """
     try:
         with _signals_as_interrupts():
@@ -99,6 +103,11 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as e:  # the system refused (disk full, quota, I/O error): not a bug
+        what = f"{e.filename}: " if e.filename else ""
+        print(f"error: {what}{e.strerror or e} (the system refused a read or write)",
+              file=sys.stderr)  # fmt: skip
+        return EXIT_OS
     except Exception as e:
         if os.environ.get(_TRACE_ENV):
             raise
