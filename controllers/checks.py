@@ -200,7 +200,8 @@ def vector(
     allowed = f"an array of {n} finite values{each}" + (" (or one for all)" if scalar else "")
     if scalar and _is_number(value):
         value_list: Sequence[Any] = [value] * n
-    elif isinstance(value, list | tuple | np.ndarray) and np.ndim(value) == 1:
+    elif isinstance(value, list | tuple) or (isinstance(value, np.ndarray) and value.ndim == 1):
+        # (np.ndim of a ragged list raises: a list's items are checked one by one below)
         value_list = list(value)
     else:
         raise type_error(key, value, f"an array of {n} numbers", where, allowed)

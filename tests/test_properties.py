@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import event, given
+from hypothesis import event, example, given
 from hypothesis import strategies as st
 
 from controllers import tomlio
@@ -117,6 +117,9 @@ def edit(draw) -> tuple[str, Any]:
 
 
 @given(edits=st.lists(edit(), min_size=1, max_size=4))
+@example(edits=[("rcm.point", [[], 0])])  # found by the --slow run: a ragged array
+@example(edits=[("sim.duration", math.inf)])
+@example(edits=[("description", "tab\t, NUL \x00 and bell \x07")])  # written to scenario.toml
 def test_scenario_files_load_or_fail_with_the_package_error(tmp_path, edits):
     """A scenario file with 1 to 4 keys set to anything: a Scenario or a ConfigError. A loaded
     scenario writes a scenario.toml that loads back to the same scenario (same hash)."""
