@@ -96,6 +96,12 @@ def _fail(key: str, value: float, allowed: str) -> ConfigError:
     return checks.fail(f"params.{key}", value, allowed)
 
 
+def _leg(h: float, a: float) -> float:
+    """sqrt(max(h^2 - a^2, 0)) for h > 0, without overflow for huge values (h^2 would)."""
+    r = a / h
+    return h * math.sqrt(max((1.0 - r) * (1.0 + r), 0.0))
+
+
 def _validate(p: Params) -> None:
     """Relations between the fields (each is a finite number of the right sign already):
     raise ConfigError naming key, value and the allowed range for a non-physical set.
@@ -128,14 +134,14 @@ def _validate(p: Params) -> None:
     # Cable cross: a = sqrt(L^2 - rho_c1 rho_c2) (Eq. 2) is shortest at the box's upper corner
     # (it must exist there and stay >= l0c; the cross closes: rho_c1 + rho_c2 < 2L) and longest
     # at its lower corner, which may exceed l0c + delta_ec.
-    rc_hi = math.sqrt(max(p.L**2 - p.l0c**2, 0.0))
+    rc_hi = _leg(p.L, p.l0c)
     if p.rho_c_max > rc_hi + 1e-12:
         raise _fail(
             "rho_c_max",
             p.rho_c_max,
             f"<= sqrt(L^2 - l0c^2) = {rc_hi:.6g} m (cable-cross springs must not go below l0c)",
         )
-    rc_lo = math.sqrt(max(p.L**2 - (p.l0c + p.delta_ec) ** 2, 0.0))
+    rc_lo = _leg(p.L, p.l0c + p.delta_ec)
     if p.rho_c_max < rc_lo - 1e-12:
         raise _fail(
             "rho_c_max",

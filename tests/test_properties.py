@@ -112,7 +112,7 @@ def edit(draw) -> tuple[str, Any]:
     """A key and a value: near its valid value half the time, anything otherwise."""
     key = draw(st.sampled_from(KEYS))
     if _get(BASE, key) is not None and draw(st.booleans()):
-        return key, draw(_near(_get(BASE, key)))
+        return key, draw(_near(copy.deepcopy(_get(BASE, key))))  # (a copy: BASE stays as is)
     return key, draw(toml_values)
 
 
@@ -154,6 +154,7 @@ PARAM_KEYS = [*Params().to_dict(), "bogus"]
     table=st.dictionaries(st.sampled_from(PARAM_KEYS), toml_values, max_size=5),
     wrap=st.sampled_from(["params", "top", "params-scalar", "extra"]),
 )
+@example(table={"L": 1e308}, wrap="params")  # found by the --slow run: L**2 overflowed
 def test_parameter_files_load_or_fail_with_the_package_error(tmp_path, table, wrap):
     """A parameter file ([params] table, top-level keys, `params = <scalar>`, extra tables):
     Params or a ConfigError; loaded Params write a file that loads back equal."""
