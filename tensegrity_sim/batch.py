@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from controllers.errors import ConfigError, TensegrityError
+from tensegrity_sim.health import finished
 from tensegrity_sim.results import read_summary
 from tensegrity_sim.scenario import Scenario, parse_override, scenario_from_dict
 from tensegrity_sim.store import atomic_write_json, remove_stale_temps
@@ -216,7 +217,7 @@ def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
         s = read_summary(out)
     except (TensegrityError, ValueError):
         return None
-    if s.get("status") == "ok" and s.get("scenario_hash") == scenario.hash():
+    if finished(s.get("status")) and s.get("scenario_hash") == scenario.hash():
         return s
     return None
 
@@ -573,9 +574,12 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
             "",
             "Missing (rerun the same command to complete): " + ", ".join(index["missing"]),
         ]
-    failed = [n for n in names if n in runs and runs[n].get("status") != "ok"]
+    failed = [n for n in names if n in runs and not finished(runs[n].get("status"))]
     for n in failed:
         lines.append(f"- {n}: {runs[n].get('status')}: {runs[n].get('error')}")
+    warned = [(n, w) for n in names if n in runs for w in runs[n].get("warnings") or ()]
+    if warned:
+        lines += ["", "Warnings (the run finished, but):"] + [f"- {n}: {w}" for n, w in warned]
     return "\n".join(lines) + "\n"
 
 

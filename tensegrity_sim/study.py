@@ -39,6 +39,7 @@ from tensegrity_sim.batch import (
     variant_points,
     write_batch_index,
 )
+from tensegrity_sim.health import finished
 from tensegrity_sim.results import read_summary, read_timeseries
 from tensegrity_sim.scenario import Scenario, load_scenario
 from tensegrity_sim.store import atomic_write_text
@@ -361,5 +362,5 @@ def study(out: str | Path, only: Sequence[str] | None = None, jobs: int | None =
     incomplete = [f"{tag}/{n}" for tag, b in batches.items() for n in [*b.missing, *b.errors]]
     if incomplete:
         print(f"not finished (rerun the same command to do only these): {', '.join(incomplete)}")
-    ok = all(r.get("status") == "ok" for r in results.values())
+    ok = all(finished(r.get("status")) for r in results.values())
     return 0 if ok and not incomplete else 1

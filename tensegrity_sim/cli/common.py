@@ -174,6 +174,8 @@ def batch_events(quiet: bool) -> Callable[[str, str, dict | None], None]:
             radius = s.get("mean_radius_error_mm") if s else None
             more = f", mean radius error {radius:.4f} mm" if radius is not None else ""
             print(f"  {name}: {s.get('status') if s else '?'}{more}{err}", flush=True)
+            for w in (s or {}).get("warnings") or ():
+                print(f"    warning: {w}", flush=True)
         elif event == "error":
             print(f"  {name}: ERROR {s['error'] if s else ''}", flush=True)
 
@@ -188,9 +190,14 @@ def batch_exit(result: BatchResult) -> int:
               f"{', '.join(result.missing)}")  # fmt: skip
     if result.errors:
         print(f"errors: {', '.join(result.errors)}")
-    failed = [n for n, s in result.summaries.items() if s.get("status") != "ok"]
+    from tensegrity_sim.health import finished
+
+    failed = [n for n, s in result.summaries.items() if not finished(s.get("status"))]
     if failed:
         print(f"failed runs: {', '.join(failed)}")
+    warned = [n for n, s in result.summaries.items() if s.get("warnings")]
+    if warned:
+        print(f"runs with warnings (finished; see summary.md): {', '.join(warned)}")
     if result.missing:
         return 128 + (result.stopped_by or 2)
     return 1 if (result.errors or failed) else 0

@@ -40,13 +40,15 @@ def run(args: argparse.Namespace) -> int:
     summary = write_run(out, scenario, log)
     print_summary(summary)
     print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
-    return {"ok": 0, "failed": 1, "interrupted": 130}[log.status]
+    return {"ok": 0, "warnings": 0, "failed": 1}.get(summary["status"], 130)
 
 
 def print_summary(s: dict) -> None:
     """The headline figures of a run's summary.json (mm, degrees, N, s)."""
     sat = ", ".join(f"{100 * v:.2f} %" for v in s.get("saturation_fraction", []))
     print(f"  status            {s['status']}" + (f": {s['error']}" if s.get("error") else ""))
+    for w in s.get("warnings") or ():
+        print(f"  warning           {w}")
     if "mean_radius_error_mm" not in s:
         return
     print(
@@ -59,8 +61,9 @@ def print_summary(s: dict) -> None:
     )
     print(f"  tool-axis error   mean {s['mean_axis_error_deg']:.4f} deg")
     print(f"  saturation        b1, b2, c1, c2: {sat}")
+    pull = round(s["min_cable_tension_N"], 3) + 0.0  # + 0.0: a slack cable is 0, not -0.000
     print(
-        f"  min cable tension {s['min_cable_tension_N']:.3f} N;  spring-range violations "
+        f"  min cable tension {pull:.3f} N;  spring-range violations "
         f"{100 * s['spring_range_violations']['any_fraction']:.2f} % of ticks"
     )
     print(
