@@ -14,6 +14,7 @@ from tensegrity_sim.render.replay import (
     DEFAULT_SIZE,
     GIF_FPS,
     GIF_SIZE,
+    RenderError,
     check_size,
     check_timing,
     compare_runs,
@@ -68,6 +69,8 @@ def render_run(
         RenderError: on bad input (folder, camera, size, fps) or when no GL backend works.
     """
     run_dir = Path(run_dir)
+    if not run_dir.is_dir():  # before the output check, which would create it
+        raise RenderError(f"{run_dir}: no such run folder")
     path, gif = output_path(out, run_dir / "video", gif)
     check_output_file(path)
     fps, size = _defaults(fps, size, gif, compare=False)
