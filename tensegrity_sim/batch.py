@@ -135,9 +135,8 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
         summary = write_run(out_dir, scenario, log)
     finally:
         _WORKER.phase = "idle"
-    if _WORKER.stop:
-        os._exit(0)  # stopped (SIGTERM, or the parent died): the point is written, its folder
-        # says so (the parent reads it back), there is nothing left to do
+        if _WORKER.stop:  # stopped (SIGTERM, or the parent died) during the point: what could be
+            os._exit(0)  # written is; the parent reads the folder back; nothing left to do
     if log.status == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
         raise KeyboardInterrupt
     return summary
