@@ -197,6 +197,7 @@ WORK = (
     "tensegrity_sim.loop.simulate",
     "tensegrity_sim.batch.run_points",
     "tensegrity_sim.validate.validate",
+    "tensegrity_sim.validate_dynamics.validate_dynamics",
     "tensegrity_sim.bench.bench_closed_loop",
     "tensegrity_sim.bench.bench_throughput",
     "tensegrity_sim.workspace.workspace_map",
@@ -249,7 +250,14 @@ PATHS = ["{short}", "afile", "folder", "nope.toml", "binary.toml", "afile/sub", 
          "v.gif", "folder/v.mp4", "v.avi"]  # fmt: skip
 OPTIONS = {
     "model": {"--params": PATHS, "--out": PATHS},
-    "validate": {"--samples": NUMBERS, "--seed": NUMBERS, "--params": PATHS, "--quiet": None},
+    "validate": {
+        "--samples": NUMBERS,
+        "--seed": NUMBERS,
+        "--params": PATHS,
+        "--quiet": None,
+        "--dynamics": None,
+        "--out": PATHS,
+    },
     "run": {"--set": None, "--out": PATHS, "--quiet": None},
     "compare": {"--set": None, "--out": PATHS, "--jobs": NUMBERS, "--quiet": None},
     "sweep": {

@@ -109,6 +109,8 @@ CASES = [
      ["--jobs", "'-3'"]),
     ("jobs-text", ["compare", PAPER, "--jobs", "many"], ["--jobs", "'many'"]),
     ("samples-0", ["validate", "--samples", "0"], ["--samples", "'0'", "[1, 100000]"]),
+    ("dynamics-out-is-a-folder", ["validate", "--dynamics", "--out", "{folder}"],
+     ["--out", "existing folder"]),
     ("seed-negative", ["validate", "--seed", "-1"], ["--seed", "'-1'"]),
     ("repeat-0", ["bench", PAPER, "--repeat", "0"], ["--repeat", "'0'"]),
     ("points-negative", ["bench", PAPER, "--throughput", "--points", "-1"], ["--points", "'-1'"]),
@@ -167,6 +169,7 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr("tensegrity_sim.loop.simulate", reached)
     monkeypatch.setattr("tensegrity_sim.batch.run_points", reached)
     monkeypatch.setattr("tensegrity_sim.validate.validate", reached)
+    monkeypatch.setattr("tensegrity_sim.validate_dynamics.validate_dynamics", reached)
 
 
 @pytest.mark.parametrize(("argv", "words"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
