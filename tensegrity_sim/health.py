@@ -24,7 +24,9 @@ __all__ = [
     "FINISHED",
     "SLACK_N",
     "Health",
+    "count_chunk",
     "finished",
+    "health_of_counts",
     "run_health",
     "status_with_health",
     "tracking_band",
@@ -88,47 +90,69 @@ def _xy_gains(scenario: Scenario) -> tuple[float, ...]:
     return tuple(float(g) for g in c.gains_si()[:2]) if hasattr(c, "gains_si") else ()
 
 
-def run_health(
+def count_chunk(
     scenario: Scenario,
     cable_tension: np.ndarray,
     spring_lengths: np.ndarray,
     radius_error: np.ndarray,
-) -> Health:
-    """The health checks of a run's log.
+) -> tuple[int, int, int, float]:
+    """What the health checks count in some consecutive ticks of a run.
 
     Args:
         scenario: The scenario run.
         cable_tension: Cable pulls [N], shape (n, 2).
         spring_lengths: Equivalent spring lengths [m], shape (n, 6), ``kinematics.SPRING_NAMES``.
         radius_error: | |O_m - O_RCM| - R0*(t) | [m], shape (n,).
+
+    Returns:
+        (ticks, slack ticks, spring-violation ticks, sum of the radius errors [m]); counts of
+        consecutive chunks add up to the run's.
     """
     n = len(radius_error)
-    slack = np.any(~(np.asarray(cable_tension) >= SLACK_N), axis=1) if n else np.zeros(0, bool)
+    if not n:
+        return 0, 0, 0, 0.0
+    slack = np.any(~(np.asarray(cable_tension) >= SLACK_N), axis=1)  # (NaN is slack too)
     ranges = kinematics.spring_ranges(scenario.params)
     ell = np.asarray(spring_lengths)
-    out = np.any((ell < ranges[:, 0]) | (ell > ranges[:, 1]), axis=1) if n else slack
+    out = np.any((ell < ranges[:, 0]) | (ell > ranges[:, 1]), axis=1)
+    return n, int(slack.sum()), int(out.sum()), float(np.sum(radius_error))
+
+
+def health_of_counts(scenario: Scenario, ticks: int, slack: int, out: int,
+                     radius_sum: float) -> Health:  # fmt: skip
+    """The health of a run from its counts (``count_chunk``, summed over its chunks)."""
     band = tracking_band(scenario)
-    mean = float(np.mean(radius_error)) if n else 0.0
+    mean = radius_sum / ticks if ticks else 0.0
     warnings = []
-    if slack.any():
+    if slack:
         warnings.append(
-            f"slack cables: {int(slack.sum())} of {n} ticks ({100 * slack.mean():.1f} %) with a "
+            f"slack cables: {slack} of {ticks} ticks ({100 * slack / ticks:.1f} %) with a "
             f"cable pulling < {SLACK_N:g} N (the model assumes taut cables)"
         )
-    if out.any():
+    if out:
         warnings.append(
-            f"spring-range violations: {int(out.sum())} of {n} ticks ({100 * out.mean():.1f} %)"
+            f"spring-range violations: {out} of {ticks} ticks ({100 * out / ticks:.1f} %)"
             " with a spring outside [l0, l0 + delta]"
         )
-    if band > 0 and not mean <= band:
+    if ticks and band > 0 and not mean <= band:
         warnings.append(
             f"tracking: mean radius error {1e3 * mean:.3f} mm beyond the band "
             f"{1e3 * band:.3f} mm (path speed / smallest x, y gain + 3 sigma of the noise)"
         )
-    return Health(
-        int(slack.sum()), float(slack.mean()) if n else 0.0, int(out.sum()),
-        float(out.mean()) if n else 0.0, 1e3 * band, 1e3 * mean, tuple(warnings),
-    )  # fmt: skip
+    frac = (lambda k: k / ticks) if ticks else (lambda k: 0.0)
+    return Health(slack, frac(slack), out, frac(out), 1e3 * band, 1e3 * mean, tuple(warnings))
+
+
+def run_health(
+    scenario: Scenario,
+    cable_tension: np.ndarray,
+    spring_lengths: np.ndarray,
+    radius_error: np.ndarray,
+) -> Health:
+    """The health checks of a run's whole log (arrays as ``count_chunk``)."""
+    return health_of_counts(
+        scenario, *count_chunk(scenario, cable_tension, spring_lengths, radius_error)
+    )
 
 
 def status_with_health(status: str, health: Health) -> str:

@@ -1,0 +1,271 @@
+"""A run streamed to its folder: rows appended in chunks, files made whole and atomic at the end.
+
+Memory does not grow with the duration: the closed loop hands over every ``CHUNK_ROWS`` ticks
+and the writer appends them to temporary files in the run folder, combining each chunk's
+``metrics.summary_metrics`` into the run's (``combine_metrics``). ``finish`` renames the
+temporaries into timeseries.csv and states.npy (byte for byte what ``np.savetxt`` and
+``np.save`` write for the whole run) and writes summary.json last, with the status, the reason
+and the health checks; a run that stops early (failure, Ctrl-C) keeps the rows logged so far.
+A process killed half-way leaves temporaries (``.*.tmp``) and no summary: the folder is then
+not a finished run, and the next run into it removes them (``store.remove_stale_temps``).
+
+A run of at most ``CHUNK_ROWS`` rows is one chunk: its summary is exactly the whole-run one.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
+
+import numpy as np
+
+from controllers.errors import ConfigError
+from tensegrity_sim.health import count_chunk, health_of_counts, status_with_health
+
+if TYPE_CHECKING:
+    from tensegrity_sim.scenario import Scenario
+
+__all__ = [
+    "CHUNK_ROWS",
+    "MAX_CSV_CELL",
+    "RunWriter",
+    "check_disk",
+    "combine_metrics",
+    "estimate_bytes",
+    "rows_for",
+]
+
+CHUNK_ROWS = 2**17
+"""Rows the loop keeps in memory before handing them to the writer (~9 min at 250 Hz)."""
+MAX_CSV_CELL = 20
+"""Most characters of one timeseries.csv cell, comma included (``%.12g``: -1.23456789012e-05)."""
+
+
+def estimate_bytes(rows: int, n_columns: int, n_state: int) -> int:
+    """Upper bound of the disk a run folder needs while it is written [bytes].
+
+    timeseries.csv (at most ``MAX_CSV_CELL`` characters a cell), states.npy and its temporary
+    (8 bytes a number, both on disk while the .npy is assembled).
+
+    Args:
+        rows: Ticks of the run.
+        n_columns: Columns of timeseries.csv.
+        n_state: Numbers of one states.npy row (1 + nq).
+    """
+    return rows * (MAX_CSV_CELL * n_columns + 2 * 8 * n_state) + 64 * 1024
+
+
+def check_disk(folder: str | Path, need: int, what: str) -> None:
+    """Raise ConfigError, before anything runs, if ``folder``'s disk has less than ``need`` free.
+
+    Args:
+        folder: An existing folder on the disk to check.
+        need: Bytes needed (``estimate_bytes``).
+        what: The run, for the message (e.g. "paper_fig3: 30001 rows").
+    """
+    free = shutil.disk_usage(folder).free
+    if need > free:
+        raise ConfigError(
+            f"{what} needs up to {_size(need)} in {folder}, which has {_size(free)} free: "
+            "shorten sim.duration (or the path), lower sim.control_rate, or write elsewhere (--out)"
+        )
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} PB"
+
+
+# --- combining chunk metrics -----------------------------------------------------------------
+def combine_metrics(parts: Sequence[tuple[int, Mapping[str, Any]]],
+                    seams: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:  # fmt: skip
+    """The summary metrics of a whole run from those of its consecutive chunks.
+
+    Means and fractions are weighted by rows, maxima and minima taken over the chunks, time
+    ranges joined, time integrals summed with the trapezoids across the seams (``seams[i]``: the
+    metrics of the two rows either side of the seam after chunk i).
+
+    Args:
+        parts: (rows, ``summary_metrics`` of the chunk) per chunk, in time order.
+        seams: The metrics of each pair of rows across a seam (len(parts) - 1 of them).
+
+    Raises:
+        ValueError: for a metric without a rule here (a new metric needs one).
+    """
+    if len(parts) == 1:
+        return dict(parts[0][1])
+    weights = np.array([n for n, _ in parts], dtype=float)
+    out: dict[str, Any] = {}
+    for key in parts[0][1]:
+        values = [m[key] for _, m in parts]
+        if key == "t_min_joint_margin_s":
+            i = int(np.argmin([m["min_joint_margin_mm"] for _, m in parts]))
+            out[key] = values[i]
+        elif key.endswith("_t_range_s"):
+            spans = [v for v in values if v is not None]
+            out[key] = [min(s[0] for s in spans), max(s[1] for s in spans)] if spans else None
+        elif "_integral" in key:
+            out[key] = float(sum(values) + sum(s[key] for s in seams))
+        else:
+            out[key] = _combine(key, values, weights)
+    return out
+
+
+def _combine(key: str, values: list[Any], weights: np.ndarray) -> Any:
+    first = values[0]
+    if isinstance(first, Mapping):
+        return {k: _combine(key, [v[k] for v in values], weights) for k in first}
+    if isinstance(first, list):
+        return [_combine(key, list(col), weights) for col in zip(*values, strict=True)]
+    if key.startswith("max_"):
+        return float(max(values))
+    if key.startswith("min_"):
+        return float(min(values))
+    if key.startswith("mean_") or key.endswith("_fraction") or "violations" in key:
+        return float(np.dot(weights, values) / weights.sum())
+    raise ValueError(f"metric {key!r}: no rule to combine it over chunks (runwriter)")
+
+
+# --- the writer --------------------------------------------------------------------------
+class RunWriter:
+    """The run folder of one run, written while the run goes (a plain stateful class).
+
+    Args:
+        out_dir: The run folder (created; stale temporaries of a killed run removed).
+        scenario: The scenario run (scenario.toml, metrics).
+        columns: The names of timeseries.csv's columns.
+        metrics: ``metrics(scenario, data)`` -> the summary metrics of rows ``data``.
+
+    Attributes:
+        rows: Rows written so far.
+    """
+
+    def __init__(self, out_dir: str | Path, scenario: Scenario, columns: Sequence[str],
+                 metrics: Any) -> None:  # fmt: skip
+        from tensegrity_sim.store import remove_stale_temps
+
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(self.out)
+        self.scenario, self.columns, self._metrics = scenario, tuple(columns), metrics
+        self.rows, self._n_state = 0, None
+        index = {c: i for i, c in enumerate(self.columns)}
+        self._tension = [index["tension_c1"], index["tension_c2"]]
+        self._springs = [i for c, i in index.items() if c.startswith("spring_")]
+        self._radius = index["radius_error"]
+        self._counts = np.zeros(4)  # health.count_chunk, summed
+        self._parts: list[tuple[int, dict[str, Any]]] = []
+        self._seams: list[dict[str, Any]] = []
+        self._last: np.ndarray | None = None
+        self._csv, self._csv_path = self._temp("timeseries.csv", "w")
+        self._raw, self._raw_path = self._temp("states.npy", "wb")
+        self._csv.write(",".join(self.columns) + "\n")
+
+    def _temp(self, name: str, mode: str) -> tuple[IO, Path]:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.out)
+        return os.fdopen(fd, mode), Path(tmp)
+
+    def append(self, data: np.ndarray, states: np.ndarray) -> None:
+        """Append rows: ``data`` shape (k, len(columns)), ``states`` shape (k, 1 + nq)."""
+        if not len(data):
+            return
+        np.savetxt(self._csv, data, fmt="%.12g", delimiter=",")
+        self._raw.write(np.ascontiguousarray(states, dtype=float).tobytes())
+        self._n_state = states.shape[1]
+        if self._last is not None:
+            self._seams.append(self._metrics(self.scenario, np.vstack([self._last, data[:1]])))
+        self._parts.append((len(data), self._metrics(self.scenario, data)))
+        self._counts += count_chunk(self.scenario, data[:, self._tension], data[:, self._springs],
+                                    data[:, self._radius])  # fmt: skip
+        self._last = data[-1:].copy()
+        self.rows += len(data)
+
+    def finish(self, summary: dict[str, Any], n_state: int) -> dict[str, Any]:
+        """Make the files whole and atomic; write summary.json last (with the run's metrics).
+
+        Args:
+            summary: The run's own entries (status, error, times, reports); the metrics of the
+                rows written are added to it.
+            n_state: Numbers of one states.npy row (for a run without rows).
+
+        Returns:
+            The summary as written.
+        """
+        from tensegrity_sim.store import atomic_write_json, atomic_write_text
+
+        self._csv.flush()
+        os.fsync(self._csv.fileno())
+        self._csv.close()
+        self._raw.close()
+        width = self._n_state or n_state
+        npy, npy_path = self._temp("states.npy", "wb")
+        with npy, self._raw_path.open("rb") as raw:
+            header = {"descr": np.lib.format.dtype_to_descr(np.dtype(float)),
+                      "fortran_order": False, "shape": (self.rows, width)}  # fmt: skip
+            np.lib.format.write_array_header_1_0(npy, header)
+            shutil.copyfileobj(raw, npy, 2**20)
+            npy.flush()
+            os.fsync(npy.fileno())
+        self._raw_path.unlink()
+        atomic_write_text(self.out / "scenario.toml", self.scenario.to_toml())
+        for tmp, name in ((self._csv_path, "timeseries.csv"), (npy_path, "states.npy")):
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, self.out / name)
+        summary = dict(summary, rows=self.rows)
+        if self._parts:
+            summary |= combine_metrics(self._parts, self._seams)
+        ticks, slack, out, radius = self._counts
+        health = health_of_counts(self.scenario, int(ticks), int(slack), int(out), radius)
+        summary["health"] = health.to_dict()
+        summary["warnings"] = list(health.warnings)
+        summary, bad = _finite(summary)
+        if bad and summary["status"] == "ok":  # e.g. robot.K = 1e308: the metrics overflow
+            summary["status"] = "failed"
+            summary["error"] = (f"non-finite metrics ({', '.join(bad[:4])}"
+                                f"{', ...' if len(bad) > 4 else ''}): the run diverged "
+                                "numerically")  # fmt: skip
+        summary["status"] = status_with_health(summary["status"], health)
+        atomic_write_json(self.out / "summary.json", summary)
+        return summary
+
+    def abort(self) -> None:
+        """Remove the temporaries (nothing of this run is kept)."""
+        for f in (self._csv, self._raw):
+            f.close()
+        for p in (self._csv_path, self._raw_path):
+            p.unlink(missing_ok=True)
+
+
+def _finite(obj: Any, key: str = "") -> tuple[Any, list[str]]:
+    """obj with every NaN or infinity replaced by None, and the dotted keys where they were."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None, [key]
+    if isinstance(obj, Mapping):
+        out, bad = {}, []
+        for k, v in obj.items():
+            out[k], b = _finite(v, f"{key}.{k}" if key else str(k))
+            bad += b
+        return out, bad
+    if isinstance(obj, list | tuple):
+        items = [_finite(v, f"{key}[{i}]") for i, v in enumerate(obj)]
+        return [v for v, _ in items], [b for _, bs in items for b in bs]
+    return obj, []
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def rows_for(duration: float, control_period: float) -> int:
+    """Ticks of a run of ``duration`` [s] at one tick per ``control_period`` [s]."""
+    return math.floor(duration / control_period + 1e-9) + 1
