@@ -119,8 +119,7 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
     Returns:
         The summary written to ``out_dir/summary.json``.
     """
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.runwriter import run_to_folder
 
     if _WORKER.stop:  # this worker was told to stop: start nothing new
         raise KeyboardInterrupt
@@ -130,14 +129,12 @@ def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, A
     scenario = scenario_from_dict(data, source)
     _WORKER.phase = "simulating"
     try:
-        log = simulate(scenario, progress=False)
-        _WORKER.phase = "writing"  # a stop now waits for the folder to be complete
-        summary = write_run(out_dir, scenario, log)
+        summary = run_to_folder(scenario, out_dir, progress=False, on_simulated=_now_writing)
     finally:
         _WORKER.phase = "idle"
         if _WORKER.stop:  # stopped (SIGTERM, or the parent died) during the point: what could be
             os._exit(0)  # written is; the parent reads the folder back; nothing left to do
-    if log.status == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
+    if summary["status"] == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
         raise KeyboardInterrupt
     return summary
 
@@ -152,6 +149,10 @@ class _WorkerState:
 
 
 _WORKER = _WorkerState()
+
+
+def _now_writing() -> None:
+    _WORKER.phase = "writing"  # a stop now waits for the folder to be complete
 
 
 def _on_stop(signum: int, _frame: object) -> None:

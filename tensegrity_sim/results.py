@@ -2,24 +2,24 @@
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from controllers.errors import TensegrityError
-from tensegrity_sim.store import atomic_write_bytes, atomic_write_json, atomic_write_text, csv_text
 
 if TYPE_CHECKING:
     from tensegrity_sim.loop import RunLog
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
+    "chunk_metrics",
     "read_states",
     "read_summary",
     "read_timeseries",
+    "run_entries",
     "write_run",
 ]
 
@@ -101,27 +101,34 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     """Write a run folder: timeseries.csv, states.npy, summary.json, scenario.toml.
 
     Every file is written atomically; summary.json is written last, so a folder with a
-    summary whose ``status`` is ``ok`` is complete. A failed or interrupted run keeps what was
-    logged, with the status and error in summary.json.
+    summary whose ``status`` is ``ok`` or ``warnings`` is complete. A failed or interrupted
+    run keeps what was logged, with the status and error in summary.json; the health checks
+    (``tensegrity_sim.health``) add their warnings. ``runwriter.run_to_folder`` streams a run
+    instead (memory bounded whatever the duration); this writes a log already in memory.
 
     Returns:
         The summary (as written).
     """
-    from tensegrity_sim import __version__
     from tensegrity_sim.loop import COLUMNS
-    from tensegrity_sim.metrics import log_metrics
+    from tensegrity_sim.runwriter import CHUNK_ROWS, RunWriter
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "scenario.toml", scenario.to_toml())
-    atomic_write_text(out / "timeseries.csv", csv_text(COLUMNS, log.data))
-    buf = io.BytesIO()
-    np.save(buf, log.states, allow_pickle=False)
-    atomic_write_bytes(out / "states.npy", buf.getvalue())
+    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
+    try:
+        for i in range(0, len(log.data), CHUNK_ROWS):
+            w.append(log.data[i : i + CHUNK_ROWS], log.states[i : i + CHUNK_ROWS])
+        return w.finish(run_entries(scenario, log), log.states.shape[1])
+    except BaseException:
+        w.abort()
+        raise
+
+
+def run_entries(scenario: Scenario, log: RunLog) -> dict[str, Any]:
+    """The summary's entries that are not metrics of the rows (status, times, reports)."""
+    from tensegrity_sim import __version__
 
     D = log.data
     sim_time = float(D[-1, 0]) if len(D) else 0.0
-    summary: dict[str, Any] = {
+    return {
         "status": log.status,
         "error": log.error,
         "scenario_name": scenario.name,
@@ -137,10 +144,17 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
         "plan": log.plan,
         "scenario": scenario.to_dict(),
     }
-    if len(D):
-        summary |= log_metrics(scenario, log)
-    atomic_write_json(out / "summary.json", summary)
-    return summary
+
+
+class _Rows(NamedTuple):
+    data: np.ndarray
+
+
+def chunk_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
+    """``metrics.log_metrics`` of some consecutive rows of a run's time series."""
+    from tensegrity_sim.metrics import log_metrics
+
+    return log_metrics(scenario, _Rows(data))  # type: ignore[arg-type]
 
 
 def read_summary(run_dir: str | Path) -> dict[str, Any]:

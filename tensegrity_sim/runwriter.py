@@ -14,11 +14,12 @@ A run of at most ``CHUNK_ROWS`` rows is one chunk: its summary is exactly the wh
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
@@ -34,10 +35,14 @@ __all__ = [
     "CHUNK_ROWS",
     "MAX_CSV_CELL",
     "RunWriter",
+    "check_budget",
     "check_disk",
     "combine_metrics",
     "estimate_bytes",
     "rows_for",
+    "run_budget",
+    "run_to_folder",
+    "size_text",
 ]
 
 CHUNK_ROWS = 2**17
@@ -269,3 +274,91 @@ def _umask() -> int:
 def rows_for(duration: float, control_period: float) -> int:
     """Ticks of a run of ``duration`` [s] at one tick per ``control_period`` [s]."""
     return math.floor(duration / control_period + 1e-9) + 1
+
+
+def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | None = None,
+                  on_simulated: Callable[[], None] | None = None) -> dict[str, Any]:  # fmt: skip
+    """Run a scenario's closed loop into its run folder; the summary as written.
+
+    Whatever stops the run, its folder is written with the rows logged so far and a status:
+    ``ok`` or ``warnings`` (to the end), ``failed`` (diverged; or an exception, re-raised after
+    the folder is written: a bug), ``interrupted`` (Ctrl-C, SIGTERM).
+
+    Args:
+        scenario: The scenario.
+        out_dir: The run folder.
+        progress: Show a progress bar (default: when stderr is a terminal).
+        on_simulated: Called when the simulation is over and the last writes begin.
+    """
+    from tensegrity_sim.loop import simulate
+    from tensegrity_sim.results import write_run
+
+    try:
+        log = simulate(scenario, progress=progress)
+    except Exception as e:
+        _write_crashed(out_dir, scenario, f"{type(e).__name__}: {e}")
+        raise
+    if on_simulated is not None:
+        on_simulated()
+    return write_run(out_dir, scenario, log)
+
+
+def _write_crashed(out_dir: str | Path, scenario: Scenario, error: str) -> None:
+    """The folder of a run that raised before it returned a log: no rows, status failed."""
+    from tensegrity_sim import __version__
+
+    w = RunWriter(out_dir, scenario, _columns(), _no_metrics)
+    entries = {"status": "failed", "error": error, "scenario_name": scenario.name,
+               "scenario_hash": scenario.hash(), "version": __version__,
+               "scenario": scenario.to_dict()}  # fmt: skip
+    w.finish(entries, 1)
+
+
+def _columns() -> tuple[str, ...]:
+    from tensegrity_sim.loop import COLUMNS
+
+    return COLUMNS
+
+
+def _no_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
+    return {}
+
+
+def run_budget(scenario: Scenario) -> tuple[int, int]:
+    """(rows, upper bound of the bytes its run folder needs) of a scenario's run."""
+    sim = scenario.sim
+    rows = rows_for(scenario.duration, sim.substeps * sim.timestep)
+    return rows, estimate_bytes(rows, len(_columns()), 1 + _nq())
+
+
+def check_budget(scenarios: Sequence[Scenario], out_dir: str | Path) -> tuple[int, int]:
+    """Check, before anything runs, that the runs' folders fit on ``out_dir``'s disk.
+
+    Returns:
+        (rows, bytes) summed over the runs (for the message announcing them).
+
+    Raises:
+        ConfigError: when they need more than the disk has free.
+    """
+    rows = need = 0
+    for s in scenarios:
+        r, b = run_budget(s)
+        rows, need = rows + r, need + b
+    what = f"{len(scenarios)} runs ({rows} rows)" if len(scenarios) > 1 else f"{rows} rows"
+    check_disk(out_dir, need, f"{scenarios[0].name}: {what}" if scenarios else what)
+    return rows, need
+
+
+def size_text(n: float) -> str:
+    """Bytes for people: "33.1 MB"."""
+    return _size(n)
+
+
+@functools.cache
+def _nq() -> int:
+    """Generalised coordinates of the robot (the same for every parameter set)."""
+    import mujoco
+
+    from tensegrity_sim.mjcf import robot_xml
+
+    return mujoco.MjModel.from_xml_string(robot_xml()).nq

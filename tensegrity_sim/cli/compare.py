@@ -41,13 +41,16 @@ def run(args: argparse.Namespace) -> int:
         write_batch_index,
     )
     from tensegrity_sim.plots import compare_figures
+    from tensegrity_sim.runwriter import check_budget, size_text
     from tensegrity_sim.store import atomic_write_text
 
     base = load_scenario_arg(args)
     points = variant_points(base)  # every variant validated before anything runs
     out = out_dir(args.out, Path("results") / base.name)
+    rows, need = check_budget([p.scenario for p in points], out)
+    workers = args.jobs or "one per core"
     print(f"compare {base.name}: variants {', '.join(p.name for p in points)} -> {out} "
-          f"({args.jobs or 'one per core'} workers)")  # fmt: skip
+          f"({workers} workers; {rows} rows, up to {size_text(need)})")  # fmt: skip
     result = run_points(points, out, jobs=args.jobs, on_event=batch_events(args.quiet))
     index = write_batch_index(out, "compare", base, points, result)
     atomic_write_text(out / "summary.md", summary_markdown(index))

@@ -30,14 +30,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the run folder, print its summary; exit code 0 ok, 1 failed, 130."""
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.runwriter import check_budget, run_to_folder, size_text
 
     scenario = load_scenario_arg(args)
     out = out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
-    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
-    log = simulate(scenario, progress=not args.quiet)
-    summary = write_run(out, scenario, log)
+    rows, need = check_budget([scenario], out)
+    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated, {rows} rows, up to "
+          f"{size_text(need)}) -> {out}")  # fmt: skip
+    summary = run_to_folder(scenario, out, progress=not args.quiet)
     print_summary(summary)
     print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
     return {"ok": 0, "warnings": 0, "failed": 1}.get(summary["status"], 130)

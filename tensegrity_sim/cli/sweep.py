@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         write_batch_index,
     )
     from tensegrity_sim.plots import sweep_figure
+    from tensegrity_sim.runwriter import check_budget, size_text
     from tensegrity_sim.store import atomic_write_text
 
     base = load_scenario_arg(args)
@@ -85,10 +86,11 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scheduler {args.scheduler}: applies to --backend dask only")
     points = grid_points(base, grid)
     out = out_dir(args.out, Path("results") / f"{base.name}_sweep")
+    rows, need = check_budget([p.scenario for p in points], out)
     if args.scheduler:
         check_scheduler(args.scheduler)
     print(f"sweep {base.name}: {len(points)} points over {', '.join(grid)} -> {out} "
-          f"(backend {args.backend})")  # fmt: skip
+          f"(backend {args.backend}; {rows} rows, up to {size_text(need)})")  # fmt: skip
     result = run_points(points, out, jobs=args.jobs, backend=args.backend,
                         scheduler=args.scheduler, on_event=batch_events(args.quiet))  # fmt: skip
     index = write_batch_index(out, "sweep", base, points, result)

@@ -106,8 +106,7 @@ def render_scenario(
     Returns:
         The path of the video. A run that failed is still rendered up to where it stopped.
     """
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.runwriter import check_budget, run_to_folder
     from tensegrity_sim.scenario import load_scenario
 
     scenario = load_scenario(scenario_path, overrides)
@@ -120,7 +119,8 @@ def render_scenario(
     check_size(size, gif)
     check_output_file(path)
     check_output_dir(run_dir, "run folder")
-    write_run(run_dir, scenario, simulate(scenario, progress=progress))
+    check_budget([scenario], run_dir)
+    run_to_folder(scenario, run_dir, progress=progress)
     return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows)
 
 
