@@ -185,11 +185,15 @@ class RunWriter:
         np.savetxt(self._csv, data, fmt="%.12g", delimiter=",")
         self._raw.write(np.ascontiguousarray(states, dtype=float).tobytes())
         self._n_state = states.shape[1]
-        if self._last is not None:
-            self._seams.append(self._metrics(self.scenario, np.vstack([self._last, data[:1]])))
-        self._parts.append((len(data), self._metrics(self.scenario, data)))
-        self._counts += count_chunk(self.scenario, data[:, self._tension], data[:, self._springs],
-                                    data[:, self._radius])  # fmt: skip
+        # a diverged run's numbers may overflow: they become null in the summary (``_finite``),
+        # numpy's warnings about them would only be noise on the user's terminal
+        with np.errstate(all="ignore"):
+            if self._last is not None:
+                seam = np.vstack([self._last, data[:1]])
+                self._seams.append(self._metrics(self.scenario, seam))
+            self._parts.append((len(data), self._metrics(self.scenario, data)))
+            self._counts += count_chunk(self.scenario, data[:, self._tension],
+                                        data[:, self._springs], data[:, self._radius])  # fmt: skip
         self._last = data[-1:].copy()
         self.rows += len(data)
 
@@ -232,6 +236,8 @@ class RunWriter:
         summary["health"] = health.to_dict()
         summary["warnings"] = list(health.warnings)
         summary, bad = _finite(summary)
+        if bad:
+            summary["non_finite_metrics"] = bad  # written as null
         if bad and summary["status"] == "ok":  # e.g. robot.K = 1e308: the metrics overflow
             summary["status"] = "failed"
             summary["error"] = (f"non-finite metrics ({', '.join(bad[:4])}"
