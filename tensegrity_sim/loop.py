@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import mujoco
@@ -19,6 +20,7 @@ from controllers import costs, ik, kinematics, registry
 from controllers.base import Controller
 from controllers.errors import SimulationError
 from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
+from tensegrity_sim import runwriter
 from tensegrity_sim.laws import Preparation, prepare
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import pose_from_rcm
@@ -125,12 +127,24 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
     return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
 
 
-def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
+def simulate(
+    scenario: Scenario,
+    *,
+    progress: bool | None = None,
+    sink: Callable[[np.ndarray, np.ndarray], None] | None = None,
+) -> RunLog:
     """Run the scenario's closed loop.
 
     Per control tick: measure q and the pose, feed back x (joint: forward(q_m); pose: the
     simulation's pose + seeded noise), qdot = controller(q_m, x, x*, xdot*), cmd += qdot dt
     clipped to the joint limits (a clipped tick is saturation), command, step the physics.
+
+    Args:
+        scenario: The scenario.
+        progress: Show a progress bar (default: when stderr is a terminal).
+        sink: Streaming (memory bounded whatever the duration): ``sink(rows, states)`` gets
+            the log every ``runwriter.CHUNK_ROWS`` ticks and at the end (also the rows logged
+            before an exception, which is then re-raised), and the log returned holds no rows.
 
     Returns:
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
@@ -152,10 +166,15 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     nsub = sim.substeps
     dtc = nsub * plant.timestep
     n = math.floor(scenario.duration / dtc + 1e-9) + 1
-    raw = np.zeros((n, _N_RAW))
-    ten = np.zeros((n, plant.model.ntendon))
-    frc = np.zeros((n, plant.model.nu))
-    states = np.zeros((n, 1 + plant.model.nq))
+    cap = n if sink is None else min(n, runwriter.CHUNK_ROWS)  # rows held in memory
+    raw = np.zeros((cap, _N_RAW))
+    ten = np.zeros((cap, plant.model.ntendon))
+    frc = np.zeros((cap, plant.model.nu))
+    states = np.zeros((cap, 1 + plant.model.nq))
+    base = 0  # ticks handed to the sink so far; row i of the run is row i - base here
+
+    def flush(k: int) -> None:
+        sink(_derive(scenario, plant, raw[:k], ten[:k], frc[:k]), states[:k].copy())
 
     m, d = plant.model, plant.data
     ids = plant.ids
@@ -173,6 +192,10 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
         try:
             for i in range(n):
+                if i - base == cap:  # (only when streaming: otherwise cap = n)
+                    flush(cap)
+                    base = i
+                k = i - base
                 # mj_step1 computes positions and velocities of the current state, so every
                 # reading below belongs to time t (after mj_step they lag qpos by one step)
                 mujoco.mj_step1(m, d)
@@ -203,15 +226,15 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
                     elif c > hi[j]:
                         c, sat[j] = hi[j], 1.0
                     cmd[j] = c
-                raw[i] = (t, *pose, *ref.x, ref.R0, *fb, *q, *cmd, *qd, *sat)
-                ten[i] = d.ten_length
-                states[i, 0] = t
-                states[i, 1:] = qpos
+                raw[k] = (t, *pose, *ref.x, ref.R0, *fb, *q, *cmd, *qd, *sat)
+                ten[k] = d.ten_length
+                states[k, 0] = t
+                states[k, 1:] = qpos
                 if not all(map(math.isfinite, cmd)):
                     raise SimulationError(f"non-finite command at t = {t:.4f} s: {cmd}")
                 d.ctrl[:] = cmd
                 mujoco.mj_step2(m, d)  # actuator forces of the state at t under the new command
-                frc[i] = d.actuator_force
+                frc[k] = d.actuator_force
                 if nsub > 1:
                     mujoco.mj_step(m, d, nsub - 1)
                 plant.check()
@@ -223,14 +246,22 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
             status, error, i = "failed", str(e), i + 1
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        except Exception:
+            if sink is not None:  # the rows logged before it (its tick's is not one)
+                flush(i - base)
+            raise
         wall = time.perf_counter() - t_wall
         bar.update(d.time, f"t = {d.time:7.2f} s  real-time x{d.time / max(wall, 1e-9):6.1f}",
                    force=True)  # fmt: skip
     wall = time.perf_counter() - t_wall
-    data = _derive(scenario, plant, raw[:i], ten[:i], frc[:i])
+    k = i - base
+    data = _derive(scenario, plant, raw[:k], ten[:k], frc[:k])
+    if sink is not None:
+        sink(data, states[:k].copy())
+        data, k = data[:0], 0
     report = controller.report()
     plan_summary = plan.summary() if plan is not None else None
-    return RunLog(data, states[:i], status, error, wall, q0, report, plan_summary)
+    return RunLog(data, states[:k], status, error, wall, q0, report, plan_summary)
 
 
 def _derive(scenario: Scenario, plant: Plant, raw, ten, frc) -> np.ndarray:

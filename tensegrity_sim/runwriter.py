@@ -167,8 +167,7 @@ class RunWriter:
         self._springs = [i for c, i in index.items() if c.startswith("spring_")]
         self._radius = index["radius_error"]
         self._counts = np.zeros(4)  # health.count_chunk, summed
-        self._parts: list[tuple[int, dict[str, Any]]] = []
-        self._seams: list[dict[str, Any]] = []
+        self._metrics_so_far: tuple[int, dict[str, Any]] | None = None  # folded chunk by chunk
         self._last: np.ndarray | None = None
         self._csv, self._csv_path = self._temp("timeseries.csv", "w")
         self._raw, self._raw_path = self._temp("states.npy", "wb")
@@ -188,10 +187,13 @@ class RunWriter:
         # a diverged run's numbers may overflow: they become null in the summary (``_finite``),
         # numpy's warnings about them would only be noise on the user's terminal
         with np.errstate(all="ignore"):
-            if self._last is not None:
-                seam = np.vstack([self._last, data[:1]])
-                self._seams.append(self._metrics(self.scenario, seam))
-            self._parts.append((len(data), self._metrics(self.scenario, data)))
+            part = (len(data), self._metrics(self.scenario, data))
+            if self._metrics_so_far is None:
+                self._metrics_so_far = part
+            else:  # fold: what is kept does not grow with the number of chunks
+                seam = self._metrics(self.scenario, np.vstack([self._last, data[:1]]))
+                n0, m0 = self._metrics_so_far
+                self._metrics_so_far = (n0 + part[0], combine_metrics([(n0, m0), part], [seam]))
             self._counts += count_chunk(self.scenario, data[:, self._tension],
                                         data[:, self._springs], data[:, self._radius])  # fmt: skip
         self._last = data[-1:].copy()
@@ -229,8 +231,13 @@ class RunWriter:
             os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, self.out / name)
         summary = dict(summary, rows=self.rows)
-        if self._parts:
-            summary |= combine_metrics(self._parts, self._seams)
+        if self._last is not None:  # the log was streamed: its time is the last row's
+            t = float(self._last[0, self.columns.index("t")])
+            wall = summary.get("wall_time_s")
+            summary["sim_time_s"] = t
+            summary["real_time_factor"] = t / wall if wall else None
+        if self._metrics_so_far is not None:
+            summary |= self._metrics_so_far[1]
         ticks, slack, out, radius = self._counts
         health = health_of_counts(self.scenario, int(ticks), int(slack), int(out), radius)
         summary["health"] = health.to_dict()
@@ -284,11 +291,12 @@ def rows_for(duration: float, control_period: float) -> int:
 
 def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | None = None,
                   on_simulated: Callable[[], None] | None = None) -> dict[str, Any]:  # fmt: skip
-    """Run a scenario's closed loop into its run folder; the summary as written.
+    """Run a scenario's closed loop into its run folder, streaming; the summary as written.
 
-    Whatever stops the run, its folder is written with the rows logged so far and a status:
-    ``ok`` or ``warnings`` (to the end), ``failed`` (diverged; or an exception, re-raised after
-    the folder is written: a bug), ``interrupted`` (Ctrl-C, SIGTERM).
+    Memory stays bounded whatever the duration (``CHUNK_ROWS`` rows at a time). Whatever stops
+    the run, its folder is written with the rows logged so far and a status: ``ok`` or
+    ``warnings`` (to the end), ``failed`` (diverged; or an exception, re-raised after the
+    folder is written: a bug), ``interrupted`` (Ctrl-C, SIGTERM).
 
     Args:
         scenario: The scenario.
@@ -297,37 +305,36 @@ def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | N
         on_simulated: Called when the simulation is over and the last writes begin.
     """
     from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.results import chunk_metrics, run_entries
 
+    w = RunWriter(out_dir, scenario, _columns(), chunk_metrics)
     try:
-        log = simulate(scenario, progress=progress)
+        log = simulate(scenario, progress=progress, sink=w.append)
     except Exception as e:
-        _write_crashed(out_dir, scenario, f"{type(e).__name__}: {e}")
+        w.finish(_entries(scenario, "failed", f"{type(e).__name__}: {e}"), 1)
+        raise
+    except BaseException:  # Ctrl-C before the loop began (set-up, plan): nothing to keep
+        w.abort()
         raise
     if on_simulated is not None:
         on_simulated()
-    return write_run(out_dir, scenario, log)
+    return w.finish(run_entries(scenario, log), log.states.shape[1])
 
 
-def _write_crashed(out_dir: str | Path, scenario: Scenario, error: str) -> None:
-    """The folder of a run that raised before it returned a log: no rows, status failed."""
+def _entries(scenario: Scenario, status: str, error: str) -> dict[str, Any]:
+    """The summary's own entries of a run that returned no log."""
     from tensegrity_sim import __version__
 
-    w = RunWriter(out_dir, scenario, _columns(), _no_metrics)
-    entries = {"status": "failed", "error": error, "scenario_name": scenario.name,
-               "scenario_hash": scenario.hash(), "version": __version__,
-               "scenario": scenario.to_dict()}  # fmt: skip
-    w.finish(entries, 1)
+    return {"status": status, "error": error, "scenario_name": scenario.name,
+            "scenario_hash": scenario.hash(), "version": __version__, "rows": 0,
+            "sim_time_s": 0.0, "wall_time_s": None, "real_time_factor": None,
+            "scenario": scenario.to_dict()}  # fmt: skip
 
 
 def _columns() -> tuple[str, ...]:
     from tensegrity_sim.loop import COLUMNS
 
     return COLUMNS
-
-
-def _no_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
-    return {}
 
 
 def run_budget(scenario: Scenario) -> tuple[int, int]:

@@ -195,3 +195,85 @@ def test_the_announced_estimate_bounds_the_folder(short, tmp_path):
     assert used < need
     data = json.loads((tmp_path / "summary.json").read_text())
     assert data["rows"] == rows
+
+
+# --- streaming: run_to_folder -----------------------------------------------------------------
+def test_a_streamed_run_equals_the_in_memory_one(short, tmp_path, monkeypatch):
+    """run_to_folder in chunks of 50 ticks writes the same files as simulate + write_run."""
+    s, log = short
+    write_run(tmp_path / "memory", s, log)
+    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 50)
+    summary = runwriter.run_to_folder(s, tmp_path / "streamed", progress=False)
+    for f in ("timeseries.csv", "states.npy", "scenario.toml"):
+        assert (tmp_path / "memory" / f).read_bytes() == (tmp_path / "streamed" / f).read_bytes()
+    memory = read_summary(tmp_path / "memory")
+    assert summary["rows"] == memory["rows"] == len(log.data)
+    assert summary["sim_time_s"] == memory["sim_time_s"] and summary["status"] == "ok"
+    for k in ("mean_radius_error_mm", "max_radius_error_mm", "h_a_integral_s"):
+        assert summary[k] == pytest.approx(memory[k], rel=1e-12)
+
+
+def _peak_bytes(fn) -> int:
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_memory_does_not_grow_with_the_duration(tmp_path, monkeypatch):
+    """Streaming in chunks of 100 ticks: a run 6x longer peaks at about the same memory
+    (the in-memory simulate grows with it)."""
+    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 100)
+    short_s = load_scenario(PAPER, {"sim.duration": 1.0})
+    long_s = load_scenario(PAPER, {"sim.duration": 6.0})
+    a = _peak_bytes(lambda: runwriter.run_to_folder(short_s, tmp_path / "a", progress=False))
+    b = _peak_bytes(lambda: runwriter.run_to_folder(long_s, tmp_path / "b", progress=False))
+    assert read_summary(tmp_path / "b")["rows"] == 6 * 250 + 1
+    assert b < 1.2 * a, (a, b)
+    mem_a = _peak_bytes(lambda: simulate(short_s, progress=False))
+    mem_b = _peak_bytes(lambda: simulate(long_s, progress=False))
+    assert b - a < 0.1 * (mem_b - mem_a), (a, b, mem_a, mem_b)  # what streaming saves
+
+
+def test_a_run_that_raises_mid_way_keeps_the_rows_logged_so_far(tmp_path, monkeypatch):
+    """An exception at the 31st tick (chunks of 8): the folder holds the 30 ticks before it,
+    status failed and the reason; the exception reaches the caller."""
+    from tensegrity_sim.plant import Plant
+
+    calls = {"n": 0}
+    check = Plant.check
+
+    def failing_check(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 31:
+            raise RuntimeError("a bug at tick 31")
+        return check(self, *a, **k)
+
+    monkeypatch.setattr(Plant, "check", failing_check)
+    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 8)
+    s = load_scenario(PAPER, {"sim.duration": 1.0})
+    with pytest.raises(RuntimeError, match="tick 31"):
+        runwriter.run_to_folder(s, tmp_path, progress=False)
+    summary = read_summary(tmp_path)
+    assert summary["status"] == "failed" and summary["error"] == "RuntimeError: a bug at tick 31"
+    assert summary["rows"] == 30
+    assert len((tmp_path / "timeseries.csv").read_text().splitlines()) == 31  # header + rows
+    assert np.load(tmp_path / "states.npy").shape[0] == 30
+
+
+def test_a_diverging_streamed_run_keeps_its_rows_and_says_failed(tmp_path, monkeypatch):
+    """Gains far too high flip the mechanism: status failed with the reason, the rows up to
+    the failing tick kept, every file consistent."""
+    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 64)
+    s = load_scenario(PAPER, {"sim.duration": 2.0, "controller.units": "si", "controller.k": 1.0,
+                              "controller.P": [1000.0, 1000.0, 1000.0]})  # fmt: skip
+    summary = runwriter.run_to_folder(s, tmp_path, progress=False)
+    assert summary["status"] == "failed" and "branch flip" in summary["error"]
+    n = summary["rows"]
+    assert 0 < n < 501
+    assert len((tmp_path / "timeseries.csv").read_text().splitlines()) == n + 1
+    assert np.load(tmp_path / "states.npy").shape[0] == n
