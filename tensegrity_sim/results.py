@@ -4,22 +4,20 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from controllers.errors import TensegrityError
 
 if TYPE_CHECKING:
-    from tensegrity_sim.loop import RunLog
+    from tensegrity_sim.runlog import RunLog
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
-    "chunk_metrics",
     "read_states",
     "read_summary",
     "read_timeseries",
-    "run_entries",
     "write_run",
 ]
 
@@ -104,57 +102,15 @@ def write_run(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     summary whose ``status`` is ``ok`` or ``warnings`` is complete. A failed or interrupted
     run keeps what was logged, with the status and error in summary.json; the health checks
     (``tensegrity_sim.health``) add their warnings. ``runwriter.run_to_folder`` streams a run
-    instead (memory bounded whatever the duration); this writes a log already in memory.
+    instead (memory bounded whatever the duration); this writes a log already in memory
+    (``runwriter.write_log``).
 
     Returns:
         The summary (as written).
     """
-    from tensegrity_sim.loop import COLUMNS
-    from tensegrity_sim.runwriter import CHUNK_ROWS, RunWriter
+    from tensegrity_sim.runwriter import write_log
 
-    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
-    try:
-        for i in range(0, len(log.data), CHUNK_ROWS):
-            w.append(log.data[i : i + CHUNK_ROWS], log.states[i : i + CHUNK_ROWS])
-        return w.finish(run_entries(scenario, log), log.states.shape[1])
-    except BaseException:
-        w.abort()
-        raise
-
-
-def run_entries(scenario: Scenario, log: RunLog) -> dict[str, Any]:
-    """The summary's entries that are not metrics of the rows (status, times, reports)."""
-    from tensegrity_sim import __version__
-
-    D = log.data
-    sim_time = float(D[-1, 0]) if len(D) else 0.0
-    return {
-        "status": log.status,
-        "error": log.error,
-        "scenario_name": scenario.name,
-        "scenario_hash": scenario.hash(),
-        "version": __version__,
-        "rows": len(D),
-        "sim_time_s": sim_time,
-        "wall_time_s": log.wall_time,
-        "real_time_factor": sim_time / log.wall_time if log.wall_time > 0 else None,
-        "q0": log.q0.tolist(),
-        "controller_label": scenario.controller.label(),
-        "controller_report": log.controller_report,
-        "plan": log.plan,
-        "scenario": scenario.to_dict(),
-    }
-
-
-class _Rows(NamedTuple):
-    data: np.ndarray
-
-
-def chunk_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
-    """``metrics.log_metrics`` of some consecutive rows of a run's time series."""
-    from tensegrity_sim.metrics import log_metrics
-
-    return log_metrics(scenario, _Rows(data))  # type: ignore[arg-type]
+    return write_log(out_dir, scenario, log)
 
 
 def read_summary(run_dir: str | Path) -> dict[str, Any]:

@@ -1,6 +1,6 @@
 """A run streamed to its folder: rows appended in chunks, files made whole and atomic at the end.
 
-Memory does not grow with the duration: the closed loop hands over every ``CHUNK_ROWS`` ticks
+Memory does not grow with the duration: the closed loop hands over every ``loop.CHUNK_ROWS`` ticks
 and the writer appends them to temporary files in the run folder, combining each chunk's
 ``metrics.summary_metrics`` into the run's (``combine_metrics``). ``finish`` renames the
 temporaries into timeseries.csv and states.npy (byte for byte what ``np.savetxt`` and
@@ -9,7 +9,8 @@ and the health checks; a run that stops early (failure, Ctrl-C) keeps the rows l
 A process killed half-way leaves temporaries (``.*.tmp``) and no summary: the folder is then
 not a finished run, and the next run into it removes them (``store.remove_stale_temps``).
 
-A run of at most ``CHUNK_ROWS`` rows is one chunk: its summary is exactly the whole-run one.
+A run of at most ``loop.CHUNK_ROWS`` rows is one chunk: its summary is exactly the whole-run
+one.
 """
 
 from __future__ import annotations
@@ -21,32 +22,33 @@ import shutil
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from controllers.errors import ConfigError
 from tensegrity_sim.health import count_chunk, health_of_counts, status_with_health
+from tensegrity_sim.runlog import COLUMNS, RunLog, column, group
 
 if TYPE_CHECKING:
     from tensegrity_sim.scenario import Scenario
 
 __all__ = [
-    "CHUNK_ROWS",
     "MAX_CSV_CELL",
     "RunWriter",
     "check_budget",
     "check_disk",
+    "chunk_metrics",
     "combine_metrics",
     "estimate_bytes",
     "rows_for",
     "run_budget",
+    "run_entries",
     "run_to_folder",
     "size_text",
+    "write_log",
 ]
 
-CHUNK_ROWS = 2**17
-"""Rows the loop keeps in memory before handing them to the writer (~9 min at 250 Hz)."""
 MAX_CSV_CELL = 20
 """Most characters of one timeseries.csv cell, comma included (``%.12g``: -1.23456789012e-05)."""
 
@@ -293,7 +295,7 @@ def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | N
                   on_simulated: Callable[[], None] | None = None) -> dict[str, Any]:  # fmt: skip
     """Run a scenario's closed loop into its run folder, streaming; the summary as written.
 
-    Memory stays bounded whatever the duration (``CHUNK_ROWS`` rows at a time). Whatever stops
+    Memory stays bounded whatever the duration (``loop.CHUNK_ROWS`` rows at a time). Whatever stops
     the run, its folder is written with the rows logged so far and a status: ``ok`` or
     ``warnings`` (to the end), ``failed`` (diverged; or an exception, re-raised after the
     folder is written: a bug), ``interrupted`` (Ctrl-C, SIGTERM).
@@ -305,9 +307,8 @@ def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | N
         on_simulated: Called when the simulation is over and the last writes begin.
     """
     from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import chunk_metrics, run_entries
 
-    w = RunWriter(out_dir, scenario, _columns(), chunk_metrics)
+    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
     try:
         log = simulate(scenario, progress=progress, sink=w.append)
     except Exception as e:
@@ -331,17 +332,66 @@ def _entries(scenario: Scenario, status: str, error: str) -> dict[str, Any]:
             "scenario": scenario.to_dict()}  # fmt: skip
 
 
-def _columns() -> tuple[str, ...]:
-    from tensegrity_sim.loop import COLUMNS
+def write_log(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str, Any]:
+    """Write a run folder from a log in memory (``results.write_run``); the summary."""
+    from tensegrity_sim.loop import CHUNK_ROWS
 
-    return COLUMNS
+    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
+    try:
+        for i in range(0, len(log.data), CHUNK_ROWS):
+            w.append(log.data[i : i + CHUNK_ROWS], log.states[i : i + CHUNK_ROWS])
+        return w.finish(run_entries(scenario, log), log.states.shape[1])
+    except BaseException:
+        w.abort()
+        raise
+
+
+def run_entries(scenario: Scenario, log: RunLog) -> dict[str, Any]:
+    """The summary's entries that are not metrics of the rows (status, times, reports)."""
+    from tensegrity_sim import __version__
+
+    return {
+        "status": log.status,
+        "error": log.error,
+        "scenario_name": scenario.name,
+        "scenario_hash": scenario.hash(),
+        "version": __version__,
+        "rows": len(log.data),
+        "sim_time_s": 0.0,  # the writer sets it (and real_time_factor) from the rows written
+        "wall_time_s": log.wall_time,
+        "real_time_factor": 0.0 if log.wall_time > 0 else None,
+        "q0": log.q0.tolist(),
+        "controller_label": scenario.controller.label(),
+        "controller_report": log.controller_report,
+        "plan": log.plan,
+        "scenario": scenario.to_dict(),
+    }
+
+
+class _Rows(NamedTuple):
+    """Rows of a run's time series, read by name as ``RunLog`` reads its own."""
+
+    data: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        return column(self.data, name)
+
+    def group(self, name: str) -> np.ndarray:
+        return group(self.data, name)
+
+
+def chunk_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
+    """``metrics.log_metrics`` of some consecutive rows of a run's time series."""
+    from tensegrity_sim.metrics import log_metrics
+
+    return log_metrics(scenario, _Rows(data))  # type: ignore[arg-type]
 
 
 def run_budget(scenario: Scenario) -> tuple[int, int]:
     """(rows, upper bound of the bytes its run folder needs) of a scenario's run."""
     sim = scenario.sim
     rows = rows_for(scenario.duration, sim.substeps * sim.timestep)
-    return rows, estimate_bytes(rows, len(_columns()), 1 + _nq())
+    return rows, estimate_bytes(rows, len(COLUMNS), 1 + _nq())
 
 
 def check_budget(scenarios: Sequence[Scenario], out_dir: str | Path) -> tuple[int, int]:

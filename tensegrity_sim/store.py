@@ -8,14 +8,11 @@ temporary files an atomic write leaves behind when its process is killed.
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import tempfile
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from controllers.errors import ConfigError
 
@@ -25,7 +22,6 @@ __all__ = [
     "atomic_write_text",
     "check_output_dir",
     "check_output_file",
-    "csv_text",
     "remove_stale_temps",
 ]
 
@@ -61,13 +57,6 @@ def atomic_write_text(path: str | Path, text: str) -> None:
 def atomic_write_json(path: str | Path, obj: Any) -> None:
     """Atomic write of JSON (sorted keys, indented, NaN written as null is not allowed)."""
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
-
-
-def csv_text(columns: tuple[str, ...], data: np.ndarray) -> str:
-    """CSV with a header row; 12 significant digits (1e-12 relative: far below any error)."""
-    buf = io.StringIO()
-    np.savetxt(buf, data, fmt="%.12g", delimiter=",", header=",".join(columns), comments="")
-    return buf.getvalue()
 
 
 def check_output_dir(path: str | Path, option: str = "--out") -> Path:

@@ -148,7 +148,7 @@ def test_a_run_written_in_chunks_equals_one_written_whole(short, tmp_path, monke
     one-chunk writer; the combined metrics equal the whole-run ones (to rounding)."""
     s, log = short
     whole = write_run(tmp_path / "whole", s, log)
-    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 97)
+    monkeypatch.setattr("tensegrity_sim.loop.CHUNK_ROWS", 97)
     chunked = write_run(tmp_path / "chunked", s, log)
     for f in ("timeseries.csv", "states.npy", "scenario.toml"):
         assert (tmp_path / "whole" / f).read_bytes() == (tmp_path / "chunked" / f).read_bytes()
@@ -202,7 +202,7 @@ def test_a_streamed_run_equals_the_in_memory_one(short, tmp_path, monkeypatch):
     """run_to_folder in chunks of 50 ticks writes the same files as simulate + write_run."""
     s, log = short
     write_run(tmp_path / "memory", s, log)
-    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 50)
+    monkeypatch.setattr("tensegrity_sim.loop.CHUNK_ROWS", 50)
     summary = runwriter.run_to_folder(s, tmp_path / "streamed", progress=False)
     for f in ("timeseries.csv", "states.npy", "scenario.toml"):
         assert (tmp_path / "memory" / f).read_bytes() == (tmp_path / "streamed" / f).read_bytes()
@@ -227,7 +227,7 @@ def _peak_bytes(fn) -> int:
 def test_memory_does_not_grow_with_the_duration(tmp_path, monkeypatch):
     """Streaming in chunks of 100 ticks: a run 6x longer peaks at about the same memory
     (the in-memory simulate grows with it)."""
-    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 100)
+    monkeypatch.setattr("tensegrity_sim.loop.CHUNK_ROWS", 100)
     short_s = load_scenario(PAPER, {"sim.duration": 1.0})
     long_s = load_scenario(PAPER, {"sim.duration": 6.0})
     a = _peak_bytes(lambda: runwriter.run_to_folder(short_s, tmp_path / "a", progress=False))
@@ -245,16 +245,16 @@ def test_a_run_that_raises_mid_way_keeps_the_rows_logged_so_far(tmp_path, monkey
     from tensegrity_sim.plant import Plant
 
     calls = {"n": 0}
-    check = Plant.check
+    failure = Plant.failure
 
-    def failing_check(self, *a, **k):
+    def failing(self, *a, **k):  # asked once per tick, after the physics steps
         calls["n"] += 1
         if calls["n"] == 31:
             raise RuntimeError("a bug at tick 31")
-        return check(self, *a, **k)
+        return failure(self, *a, **k)
 
-    monkeypatch.setattr(Plant, "check", failing_check)
-    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 8)
+    monkeypatch.setattr(Plant, "failure", failing)
+    monkeypatch.setattr("tensegrity_sim.loop.CHUNK_ROWS", 8)
     s = load_scenario(PAPER, {"sim.duration": 1.0})
     with pytest.raises(RuntimeError, match="tick 31"):
         runwriter.run_to_folder(s, tmp_path, progress=False)
@@ -268,7 +268,7 @@ def test_a_run_that_raises_mid_way_keeps_the_rows_logged_so_far(tmp_path, monkey
 def test_a_diverging_streamed_run_keeps_its_rows_and_says_failed(tmp_path, monkeypatch):
     """Gains far too high flip the mechanism: status failed with the reason, the rows up to
     the failing tick kept, every file consistent."""
-    monkeypatch.setattr(runwriter, "CHUNK_ROWS", 64)
+    monkeypatch.setattr("tensegrity_sim.loop.CHUNK_ROWS", 64)
     s = load_scenario(PAPER, {"sim.duration": 2.0, "controller.units": "si", "controller.k": 1.0,
                               "controller.P": [1000.0, 1000.0, 1000.0]})  # fmt: skip
     summary = runwriter.run_to_folder(s, tmp_path, progress=False)
