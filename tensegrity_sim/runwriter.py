@@ -224,7 +224,7 @@ class RunWriter:
             header = {"descr": np.lib.format.dtype_to_descr(np.dtype(float)),
                       "fortran_order": False, "shape": (self.rows, width)}  # fmt: skip
             np.lib.format.write_array_header_1_0(npy, header)
-            shutil.copyfileobj(raw, npy, 2**20)
+            shutil.copyfileobj(raw, npy, 2**16)  # (the buffer is all it holds in memory)
             npy.flush()
             os.fsync(npy.fileno())
         self._raw_path.unlink()
