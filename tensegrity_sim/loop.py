@@ -96,9 +96,9 @@ def simulate(
     """Run the scenario's closed loop.
 
     Per control tick (``tick.ClosedLoop``): measure q and the pose, feed back x (joint:
-    forward(q_m); pose: the simulation's pose + seeded noise), qdot = controller(q_m, x, x*,
-    xdot*), cmd += qdot dt clipped to the joint limits (a clipped tick is saturation),
-    command, step the physics.
+    forward(q_m); pose: the simulation's pose + seeded noise, feedback.latency old), qdot =
+    controller(q_m, x, x*, xdot*), cmd += qdot dt clipped to the joint limits (a clipped tick
+    is saturation), command, step the physics.
 
     Args:
         scenario: The scenario.

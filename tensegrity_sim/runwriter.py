@@ -132,10 +132,10 @@ def _combine(key: str, values: list[Any], weights: np.ndarray) -> Any:
         return {k: _combine(key, [v[k] for v in values], weights) for k in first}
     if isinstance(first, list):
         return [_combine(key, list(col), weights) for col in zip(*values, strict=True)]
-    if key.startswith("max_"):
-        return float(max(values))
-    if key.startswith("min_"):
-        return float(min(values))
+    if key.startswith(("max_", "min_")):
+        known = [v for v in values if v is not None]  # None: the chunk had no such sample
+        pick = max if key.startswith("max_") else min
+        return float(pick(known)) if known else None
     if key.startswith("mean_") or key.endswith("_fraction") or "violations" in key:
         return float(np.dot(weights, values) / weights.sum())
     raise ValueError(f"metric {key!r}: no rule to combine it over chunks (runwriter)")
@@ -149,7 +149,8 @@ class RunWriter:
         out_dir: The run folder (created; stale temporaries of a killed run removed).
         scenario: The scenario run (scenario.toml, metrics).
         columns: The names of timeseries.csv's columns.
-        metrics: ``metrics(scenario, data)`` -> the summary metrics of rows ``data``.
+        metrics: ``metrics(scenario, data, t_start)`` -> the summary metrics of rows ``data``
+            of a run that began at ``t_start`` [s] (``chunk_metrics``).
 
     Attributes:
         rows: Rows written so far.
@@ -170,6 +171,7 @@ class RunWriter:
         self._radius = index["radius_error"]
         self._counts = np.zeros(4)  # health.count_chunk, summed
         self._metrics_so_far: tuple[int, dict[str, Any]] | None = None  # folded chunk by chunk
+        self._t_start: float | None = None  # the run's first time (metrics relative to it)
         self._last: np.ndarray | None = None
         self._csv, self._csv_path = self._temp("timeseries.csv", "w")
         self._raw, self._raw_path = self._temp("states.npy", "wb")
@@ -189,11 +191,14 @@ class RunWriter:
         # a diverged run's numbers may overflow: they become null in the summary (``_finite``),
         # numpy's warnings about them would only be noise on the user's terminal
         with np.errstate(all="ignore"):
-            part = (len(data), self._metrics(self.scenario, data))
+            if self._t_start is None:
+                self._t_start = float(data[0, self.columns.index("t")])
+            part = (len(data), self._metrics(self.scenario, data, self._t_start))
             if self._metrics_so_far is None:
                 self._metrics_so_far = part
             else:  # fold: what is kept does not grow with the number of chunks
-                seam = self._metrics(self.scenario, np.vstack([self._last, data[:1]]))
+                seam = self._metrics(self.scenario, np.vstack([self._last, data[:1]]),
+                                     self._t_start)  # fmt: skip
                 n0, m0 = self._metrics_so_far
                 self._metrics_so_far = (n0 + part[0], combine_metrics([(n0, m0), part], [seam]))
             self._counts += count_chunk(self.scenario, data[:, self._tension],
@@ -380,11 +385,11 @@ class _Rows(NamedTuple):
         return group(self.data, name)
 
 
-def chunk_metrics(scenario: Scenario, data: np.ndarray) -> dict[str, Any]:
-    """``metrics.log_metrics`` of some consecutive rows of a run's time series."""
+def chunk_metrics(scenario: Scenario, data: np.ndarray, t_start: float) -> dict[str, Any]:
+    """``metrics.log_metrics`` of some consecutive rows of a run that began at ``t_start``."""
     from tensegrity_sim.metrics import log_metrics
 
-    return log_metrics(scenario, _Rows(data))  # type: ignore[arg-type]
+    return log_metrics(scenario, _Rows(data), t_start)  # type: ignore[arg-type]
 
 
 def run_budget(scenario: Scenario) -> tuple[int, int]:
