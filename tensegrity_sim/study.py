@@ -189,7 +189,7 @@ def _mean_energy(r: dict[str, Any]) -> float:
 def case_line(name: str, r: dict[str, Any]) -> str:
     """One line of a case's figures (what the study prints per case)."""
     if "mean_radius_error_mm" not in r:
-        return f"{name:28s} {r.get('status')!s:6s} {r.get('error') or ''}"
+        return f"{name:28s} {r.get('status')!s:8s} {r.get('error') or ''}"
     sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
     rep = r.get("controller_report") or {}
     inf = (
@@ -198,7 +198,7 @@ def case_line(name: str, r: dict[str, Any]) -> str:
         else ""
     )
     return (
-        f"{name:28s} {r['status']:6s} radius {r['mean_radius_error_mm']:.3f}/"
+        f"{name:28s} {r['status']:8s} radius {r['mean_radius_error_mm']:.3f}/"
         f"{r['max_radius_error_mm']:.3f} mm  angle {r['mean_angle_error_deg']:.4f}/"
         f"{r['max_angle_error_deg']:.3f} deg  axis {r['mean_axis_error_deg']:.3f}/"
         f"{r['max_axis_error_deg']:.3f} deg  sat [{sat}] %  margin "
@@ -346,7 +346,7 @@ def study(out: str | Path, only: Sequence[str] | None = None, jobs: int | None =
         jobs: Worker processes (default: one per core).
 
     Returns:
-        The exit status: 0 when every case finished ``ok``, 1 otherwise.
+        The exit status: 0 when every case finished (``ok`` or ``warnings``), 1 otherwise.
     """
 
     def on_event(event: str, name: str, s: dict[str, Any] | None) -> None:
