@@ -39,6 +39,7 @@ from controllers.params import Params
 
 __all__ = [
     "COORDINATES",
+    "FIXED_TO",
     "TENDONS",
     "LinearModel",
     "ServoGains",
@@ -174,6 +175,8 @@ _BODY_FRAMES = {
     "platform": ("Om", "up"),
     "node_a4": ("A4", "up"),
 }
+# Bodies fixed to another body's frame: the payload (MassModel.payload > 0) to the platform's.
+FIXED_TO = {"payload": "platform"}
 
 
 def body_frames(z: np.ndarray, params: Params) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -282,13 +285,13 @@ def mass_matrix(z: np.ndarray, params: Params, mass: MassModel | None = None) ->
     """
     z = np.asarray(z, dtype=float)
     bodies = mass_distribution(params, mass)
-    names = list(_BODY_FRAMES)
+    names = list(bodies)
 
     def frames(Z):
         fr = body_frames(Z, params)
         cols = []
         for n in names:
-            p, u = fr[n]
+            p, u = fr[FIXED_TO.get(n, n)]
             c = bodies[n].com
             cols += [p + c[0] * u + c[1] * _normal(u), u]
         return np.concatenate(cols, axis=-1)

@@ -44,6 +44,7 @@ BODY_ANCHORS = {
     "bar_c1": "A3 (hinge), axes along A3->B4",
     "bar_c2": "B3 (hinge), axes along B3->A4",
     "platform": "O_m (rail centre), axes along A4->B4",
+    "payload": "O_m, axes along A4->B4 (fixed to the platform; only when MassModel.payload > 0)",
 }
 
 
@@ -84,6 +85,9 @@ class MassModel:
             [m] (the rails have the same half width).
         platform_margin: Half width of the platform box beyond L/2 [m].
         platform_half_thickness: Half thickness of the platform box above its rail [m].
+        payload: Mass of a tool or payload carried at O_m [kg] (0: none; the paper has none),
+            a small sphere of radius ``payload_radius`` centred on O_m.
+        payload_radius: Radius of the payload's sphere [m].
     """
 
     node_mass: float = 0.01
@@ -97,11 +101,13 @@ class MassModel:
     rail_margin: float = 0.03
     platform_margin: float = 0.02
     platform_half_thickness: float = 0.006
+    payload: float = 0.0
+    payload_radius: float = 0.02
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            margin = f.name.endswith("_margin")
+            margin = f.name.endswith("_margin") or f.name == "payload"
             ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if margin else v > 0)
             if f.name == "sleeve_share":
                 ok = ok and v < 1
@@ -151,7 +157,8 @@ def mass_distribution(params: Params, model: MassModel | None = None) -> dict[st
         model: Figures beyond Table 1; ``MassModel()`` by default.
 
     Returns:
-        Body name -> BodyMass; the total mass is 4 m_b + 2 m_p + 6 node_mass.
+        Body name -> BodyMass; the total mass is 4 m_b + 2 m_p + 6 node_mass (+ payload: a
+        ``payload`` body fixed to the platform, anchored at O_m, only when payload > 0).
     """
     m = model or MassModel()
     out: dict[str, BodyMass] = {}
@@ -189,4 +196,7 @@ def mass_distribution(params: Params, model: MassModel | None = None) -> dict[st
         (0.0, t),
         _box(params.mp, m.platform_half_width(params), m.box_half_depth, t),
     )
+    if m.payload > 0:
+        moment = 0.4 * m.payload * m.payload_radius**2
+        out["payload"] = BodyMass("payload", m.payload, (0.0, 0.0), (moment,) * 3)
     return out

@@ -30,6 +30,7 @@ from lxml import etree
 from controllers import kinematics
 from controllers.dynamics import ServoGains
 from controllers.inertia import BodyMass, MassModel, mass_distribution
+from controllers.loads import GRAVITY, Load
 from controllers.params import Params
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
 ]
 
 ROBOT_FILE = "tensegrity.xml"
+TISSUE_SLIDER_MASS = 0.01  # [kg]: light against the platform, slow enough for the 0.5 ms step
 SCENE_FILE = "scene.xml"
 
 
@@ -123,6 +125,7 @@ def build_robot(
     options: ModelOptions | None = None,
     q_ref: np.ndarray | None = None,
     mass: MassModel | None = None,
+    load: Load | None = None,
 ) -> mjcf.RootElement:
     """Build the robot's MJCF model.
 
@@ -131,7 +134,12 @@ def build_robot(
         options: Numerical settings.
         q_ref: Assembly configuration [m], shape (4,); the joint-box centre by default.
         mass: Mass figures beyond Table 1 (``MassModel()`` by default); every body's
-            <inertial> comes from ``controllers.inertia.mass_distribution``.
+            <inertial> comes from ``controllers.inertia.mass_distribution`` (a payload too).
+        load: Gravity and tool loads (``controllers.loads``); None: none, and gravity as
+            ``options.gravity`` says (-9.81 m/s^2 along the paper's -y). A load's gravity
+            replaces options.gravity; its constant force and torque act on the ``payload``
+            body at O_m (``Plant`` writes them to xfrc_applied); its tissue is a zero-length
+            spring tendon from a slider on the tool axis to the anchor.
 
     Returns:
         The dm_control.mjcf root element of the robot.
@@ -152,7 +160,10 @@ def build_robot(
     root.compiler.autolimits = True
     root.option.timestep = o.timestep
     root.option.integrator = "implicitfast"
-    root.option.gravity = [0, 0, -9.81] if o.gravity else [0, 0, 0]
+    if load is not None:
+        root.option.gravity = [load.gravity[0], 0, load.gravity[1]]
+    else:
+        root.option.gravity = [0, 0, -GRAVITY] if o.gravity else [0, 0, 0]
     root.option.flag.contact = "disable"
     root.visual.__getattr__("global").offwidth = 1920
     root.visual.__getattr__("global").offheight = 1080
@@ -317,6 +328,29 @@ def build_robot(
         rgba=(0.9, 0.1, 0.1, 0.5),
     )
     slide_node(plat, "a4", -a / 2)
+    ld = load or Load()
+    if "payload" in bodies or ld.has_tool_load:
+        # fixed to the platform, centre of mass at O_m: xfrc_applied on it acts at O_m
+        pay = plat.add("body", name="payload")
+        pm = bodies.get("payload", BodyMass("payload", 0.0, (0.0, 0.0), (0.0, 0.0, 0.0)))
+        _inertial(pay, pm)
+        if pm.mass > 0:
+            pay.add(
+                "geom", name="payload", type="sphere", size=[mm.payload_radius],
+                rgba=(0.6, 0.3, 0.1, 0.6),
+            )  # fmt: skip
+    if ld.has_tissue:
+        # a light slider on the tool axis (the platform normal), weightless (gravcomp): the
+        # zero-length tissue tendon pulls it to the axis point nearest the anchor, so the
+        # platform feels k d perpendicular to the axis, nothing along it
+        slider = plat.add("body", name="tissue_slider", gravcomp=1)
+        slider.add("joint", name="tissue_slide", type="slide", axis=[0, 0, 1], damping=0.1)
+        slider.add("inertial", pos=[0, 0, 0], mass=TISSUE_SLIDER_MASS,
+                   diaginertia=[1e-8, 1e-8, 1e-8])  # fmt: skip
+        sites["tool_contact"] = slider.add("site", name="tool_contact")
+        sites["tissue_anchor"] = wb.add(
+            "site", name="tissue_anchor", pos=[ld.anchor[0], 0, ld.anchor[1]], rgba=GREY
+        )
 
     # --- springs and cables -------------------------------------------------------------
     K, c = p.K, p.damping
@@ -344,6 +378,9 @@ def build_robot(
         tendon(f"spring_{cross}_right", (centre, right), 2 * K, l0 / 2, 2 * c, "spring")
     tendon("spring_b_left", ("a1", "a2"), K, p.l0b, c, "spring")
     tendon("spring_b_right", ("b1", "b2"), K, p.l0b, c, "spring")
+    if ld.has_tissue:
+        tendon("tissue", ("tool_contact", "tissue_anchor"), ld.tissue_stiffness, 0.0,
+               ld.tissue_damping, "cable")  # fmt: skip
     root.tendon.add("spatial", name="cable_c1", dclass="cable").add("site", site=sites["a3"])
     root.tendon.spatial["cable_c1"].add("site", site=sites["a4"])
     root.tendon.add("spatial", name="cable_c2", dclass="cable").add("site", site=sites["b3"])
@@ -465,12 +502,13 @@ def robot_xml(
     params: Params | None = None,
     options: ModelOptions | None = None,
     mass: MassModel | None = None,
+    load: Load | None = None,
 ) -> str:
     """The robot's MJCF as annotated XML text (what models/tensegrity.xml holds)."""
     p = params or Params()
     o = options or ModelOptions()
     mm = mass or MassModel()
-    xml = build_robot(p, o, mass=mm).to_xml_string(precision=12, zero_threshold=1e-15)
+    xml = build_robot(p, o, mass=mm, load=load).to_xml_string(precision=12, zero_threshold=1e-15)
     return _annotate(xml, _comments(p, o, mm))
 
 

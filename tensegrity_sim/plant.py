@@ -15,6 +15,8 @@ import numpy as np
 
 from controllers import kinematics, statics
 from controllers.errors import InadmissibleError, SimulationError
+from controllers.inertia import MassModel
+from controllers.loads import Load
 from controllers.params import Params
 from tensegrity_sim.mjcf import ModelOptions, reference_q, robot_xml
 
@@ -123,6 +125,9 @@ class Plant:
         gravity: Shortcut for ``options.gravity`` (off by default, as in the paper).
         check_every_step: Check warnings and the equilibrium branch after every ``step`` call
             (cheap); when False, call ``check()`` yourself.
+        mass: Mass table figures (``controllers.inertia.MassModel``; the payload at O_m).
+        load: Gravity and tool loads (``controllers.loads.Load``); None: none (gravity as
+            ``options.gravity``). The constant force and torque are set in ``reset``.
     """
 
     def __init__(
@@ -132,13 +137,17 @@ class Plant:
         *,
         gravity: bool | None = None,
         check_every_step: bool = True,
+        mass: MassModel | None = None,
+        load: Load | None = None,
     ) -> None:
         self.params = params or Params()
         o = options or ModelOptions()
         if gravity is not None and gravity != o.gravity:
             o = dataclasses.replace(o, gravity=gravity)
         self.options = o
-        self.xml = robot_xml(self.params, o)
+        self.mass = mass
+        self.load = load
+        self.xml = robot_xml(self.params, o, mass, load)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
@@ -170,8 +179,27 @@ class Plant:
         for name, value in self._assembly(q).items():
             self.data.qpos[self.ids.qpos[name]] = value
         self.data.ctrl[:] = self.preloaded_command(q)
+        self._apply_load()
         mujoco.mj_forward(self.model, self.data)
         self._warn_base = self._warning_counts()
+
+    def _apply_load(self) -> None:
+        """The load's constant force and torque on the payload body (at O_m), world axes, and
+        the tissue slider at the tool-axis point nearest the anchor (mj_resetData zeroed both).
+        """
+        ld = self.load
+        if ld is None:
+            return
+        if ld.has_tool_load:
+            # MuJoCo's x-z plane is the paper's; counter-clockwise is about -y
+            f = [ld.force[0], 0.0, ld.force[1], 0.0, -ld.torque, 0.0]
+            self.data.xfrc_applied[self.model.body("payload").id] = f
+        if ld.has_tissue:
+            mujoco.mj_kinematics(self.model, self.data)
+            p = self.data.site_xpos[self.ids.om]
+            t = self.data.xmat[self.ids.platform].reshape(3, 3)[:, 2]  # the platform normal
+            a = np.array([ld.anchor[0], 0.0, ld.anchor[1]])
+            self.data.qpos[self.ids.qpos["tissue_slide"]] = float((a - p) @ t)
 
     def preloaded_command(self, q: np.ndarray) -> np.ndarray:
         """Set-points whose servo forces carry the static loads at q [m], shape (4,).

@@ -1,12 +1,14 @@
 """``tensegrity-sim validate``: the plant against the analytic models.
 
 Static (default): settled MuJoCo poses against the analytic forward model. ``--dynamics``:
-MuJoCo's linearisation and step responses against ``controllers.dynamics``.
+MuJoCo's linearisation and step responses against ``controllers.dynamics``. ``--gravity``:
+settled poses under gravity, a payload and tool loads against ``controllers.equilibrium``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -25,8 +27,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="instead: MuJoCo's linearisation and step responses vs controllers.dynamics",
     )
     p.add_argument(
-        "--samples", type=int, help="random configurations (default 100; 30 with --dynamics)"
+        "--gravity",
+        action="store_true",
+        help="instead: settled poses under gravity and loads vs controllers.equilibrium",
     )
+    p.add_argument(
+        "--samples",
+        type=int,
+        help="random configurations (default 100; 30 with --dynamics, 50 with --gravity)",
+    )
+    p.add_argument("--payload", type=float, default=0.0, help="--gravity: mass at O_m [kg]")
+    p.add_argument(
+        "--gravity-direction",
+        type=float,
+        default=-math.pi / 2,
+        help="--gravity: direction of gravity in the plane [rad from +x] (default -pi/2)",
+    )
+    p.add_argument(
+        "--force", type=float, nargs=2, default=(0.0, 0.0), metavar=("FX", "FY"),
+        help="--gravity: constant force at O_m [N]",
+    )  # fmt: skip
+    p.add_argument("--torque", type=float, default=0.0, help="--gravity: torque [N m]")
     p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     add_params(p)
@@ -39,8 +60,12 @@ def run(args: argparse.Namespace) -> int:
     """Validate and print the errors against their bounds; exit code 0 (PASS) or 1 (FAIL)."""
     from tensegrity_sim.validate import BOUNDS, validate
 
+    if args.dynamics and args.gravity:
+        raise ConfigError("validate: --dynamics and --gravity exclude each other")
     if args.dynamics:
         return _run_dynamics(args)
+    if args.gravity:
+        return _run_gravity(args)
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")
     p = load_params_arg(args.params)
@@ -87,4 +112,27 @@ def _run_dynamics(args: argparse.Namespace) -> int:
     if args.out:
         atomic_write_json(args.out, r.to_json())
         print(f"wrote {args.out}")
+    return 0 if r.passed() else 1
+
+
+def _run_gravity(args: argparse.Namespace) -> int:
+    """The validation under gravity and loads; exit 0 (PASS) or 1 (a bound missed)."""
+    from controllers.loads import Load, gravity_vector
+    from tensegrity_sim.validate_gravity import format_report, validate_gravity
+
+    if args.out:
+        raise ConfigError("validate --out: only with --dynamics")
+    if not (math.isfinite(args.payload) and 0.0 <= args.payload <= 10.0):
+        raise ConfigError(f"validate --payload {args.payload}: allowed 0 to 10 kg")
+    load = Load(
+        gravity=gravity_vector(args.gravity_direction),
+        force=tuple(args.force),
+        torque=args.torque,
+    )
+    samples = 50 if args.samples is None else args.samples
+    r = validate_gravity(
+        load_params_arg(args.params), samples, args.seed, args.payload, load,
+        progress=not args.quiet,
+    )  # fmt: skip
+    print(format_report(r, args.params or "Table 1", args.payload, load))
     return 0 if r.passed() else 1
