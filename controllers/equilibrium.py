@@ -199,9 +199,10 @@ def equilibrium_loaded(
         z[:4] = q
     model = _Model(params, load, mass)
     up_ref = _platform_axis(z, params)
-    it = 0
+    iterations = 0
     H = model.hessian(z, up_ref)
-    for it in range(1, max_iter + 1):
+    for _ in range(max_iter):
+        iterations += 1
         g = model.gradient(z, up_ref)[PASSIVE]
         if np.abs(g).max() < _GRAD_TOL:
             break
@@ -235,7 +236,7 @@ def equilibrium_loaded(
     H = model.hessian(z, up_ref)
     eig = np.linalg.eigvalsh(H[PASSIVE, PASSIVE])
     tensions = -model.gradient(z, up_ref)[:4]
-    return _result(z, H, eig, tensions, it, params)
+    return _result(z, H, eig, tensions, iterations, params)
 
 
 def _result(z, H, eig, tensions, it, params: Params) -> LoadedEquilibrium:
