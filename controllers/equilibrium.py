@@ -42,6 +42,7 @@ __all__ = [
     "jacobian_from",
     "jacobian_loaded",
     "loaded_potential",
+    "project_to_pose_loaded",
 ]
 
 N_Z = dynamics.N_Z
@@ -168,6 +169,7 @@ def equilibrium_loaded(
     mass: MassModel | None = None,
     z_guess: np.ndarray | None = None,
     max_iter: int = 50,
+    hessian: np.ndarray | None = None,
 ) -> LoadedEquilibrium:
     """The equilibrium of the passive coordinates at actuated lengths q under the load.
 
@@ -181,6 +183,9 @@ def equilibrium_loaded(
         mass: Mass table figures (the payload included).
         z_guess: Starting coordinates [m], shape (12,) (its first four are replaced by q).
         max_iter: Newton iterations before giving up.
+        hessian: A Hessian near the solution, shape (12, 12) (e.g. the previous tick's): up
+            to 10 chord steps with it first, and the result carries it (``stable`` and
+            ``min_eigenvalue`` are then that matrix's); Newton's method if they fail.
 
     Raises:
         InadmissibleError: q violates a joint limit or the unloaded spring ranges.
@@ -199,22 +204,50 @@ def equilibrium_loaded(
         z[:4] = q
     model = _Model(params, load, mass)
     up_ref = _platform_axis(z, params)
-    iterations = 0
+    if hessian is not None:  # the chord method: cheap near a known equilibrium
+        Hp = np.asarray(hessian)[PASSIVE, PASSIVE]
+        zc = z.copy()
+        for n in range(1, 11):
+            G = model.gradient(zc, up_ref)
+            if np.abs(G[PASSIVE]).max() < _GRAD_TOL:
+                eig = np.linalg.eigvalsh(Hp)
+                return _result(zc, np.asarray(hessian), eig, -G[:4], n, params)
+            zc[PASSIVE] -= np.linalg.solve(Hp, G[PASSIVE])
+    z, iterations = _newton(model, z, up_ref, max_iter, q)
     H = model.hessian(z, up_ref)
-    for _ in range(max_iter):
-        iterations += 1
+    eig = np.linalg.eigvalsh(H[PASSIVE, PASSIVE])
+    tensions = -model.gradient(z, up_ref)[:4]
+    return _result(z, H, eig, tensions, iterations, params)
+
+
+def _newton(
+    model: _Model, z: np.ndarray, up_ref: np.ndarray, max_iter: int, q: np.ndarray
+) -> tuple[np.ndarray, int]:
+    """Newton's method on the passive coordinates: (z, iterations).
+
+    Far from the minimum a backtracking line search on V keeps the steps descending; close to
+    it (|grad| < 1e-3 N with H_zz positive definite) full steps converge quadratically, where
+    V's decrease would be below its round-off.
+    """
+    for n in range(1, max_iter + 1):
         g = model.gradient(z, up_ref)[PASSIVE]
         if np.abs(g).max() < _GRAD_TOL:
-            break
-        Hp = H[PASSIVE, PASSIVE]
+            return z, n
+        Hp = model.hessian(z, up_ref)[PASSIVE, PASSIVE]
         try:
-            L = np.linalg.cholesky(Hp)
-            step = -np.linalg.solve(L.T, np.linalg.solve(L, g))
-        except np.linalg.LinAlgError:  # not convex here: a gradient step, scaled
+            C = np.linalg.cholesky(Hp)
+            step = -np.linalg.solve(C.T, np.linalg.solve(C, g))
+            convex = True
+        except np.linalg.LinAlgError:  # not convex here: a scaled gradient step
             step = -g / max(np.abs(np.diag(Hp)).max(), 1.0)
+            convex = False
+        if convex and np.abs(g).max() < 1e-3:
+            z = z.copy()
+            z[PASSIVE] += step
+            continue
         V0 = float(np.real(model.energy(z, up_ref)))
         a = 1.0
-        while a > 1e-6:
+        while a > 1e-8:
             zn = z.copy()
             zn[PASSIVE] += a * step
             if np.isfinite(zn).all():
@@ -223,20 +256,11 @@ def equilibrium_loaded(
                     break
             a *= 0.5
         else:
-            # no descent left within round-off: accept only if the gradient is tiny
-            if np.abs(g).max() < 1e3 * _GRAD_TOL:
-                break
             raise NoEquilibriumError(f"equilibrium_loaded(q={q.tolist()}): line search failed")
         z = zn
-        H = model.hessian(z, up_ref)
-    else:
-        raise NoEquilibriumError(
-            f"equilibrium_loaded(q={q.tolist()}): no convergence in {max_iter} iterations"
-        )
-    H = model.hessian(z, up_ref)
-    eig = np.linalg.eigvalsh(H[PASSIVE, PASSIVE])
-    tensions = -model.gradient(z, up_ref)[:4]
-    return _result(z, H, eig, tensions, iterations, params)
+    raise NoEquilibriumError(
+        f"equilibrium_loaded(q={q.tolist()}): no convergence in {max_iter} iterations"
+    )
 
 
 def _result(z, H, eig, tensions, it, params: Params) -> LoadedEquilibrium:
@@ -321,3 +345,41 @@ def jacobian_loaded(
         z_guess: Starting coordinates [m], shape (12,).
     """
     return jacobian_from(equilibrium_loaded(q, params, load, mass, z_guess), params)
+
+
+def project_to_pose_loaded(
+    q0: np.ndarray,
+    x_target: np.ndarray,
+    params: Params,
+    load: Load,
+    mass: MassModel | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+) -> np.ndarray:
+    """Actuator lengths near q0 whose loaded pose is x_target: q <- q - J_loaded^+ (x - x*).
+
+    Minimum-norm Gauss-Newton steps from q0 (e.g. the gravity-free optimum of a pose), so the
+    result stays close to q0's place on the self-motion manifold.
+
+    Args:
+        q0: Starting lengths [m], shape (4,).
+        x_target: Pose [x, y, phi] ([m], [m], [rad]), shape (3,).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+        tol: Largest |pose - x_target| at the end ([m] and [rad]).
+        max_iter: Iterations before giving up.
+
+    Raises:
+        NoEquilibriumError: no convergence.
+    """
+    q = np.array(q0, dtype=float)
+    z = None
+    for _ in range(max_iter):
+        eq = equilibrium_loaded(q, params, load, mass, z)
+        z = eq.z
+        r = eq.pose - np.asarray(x_target, dtype=float)
+        if np.abs(r).max() < tol:
+            return q
+        q = q - np.linalg.pinv(jacobian_from(eq, params)) @ r
+    raise NoEquilibriumError(f"project_to_pose_loaded: no convergence towards {x_target}")

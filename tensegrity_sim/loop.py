@@ -20,6 +20,7 @@ from controllers.base import Controller
 from controllers.errors import SimulationError
 from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
 from tensegrity_sim.laws import Preparation, prepare
+from tensegrity_sim.loaded import loaded_initial_q  # (and registers gravity_aware's)
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plant import Plant
@@ -122,7 +123,9 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
         return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
+    q0 = ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
+    # under a load the plant must rest at x0: the loaded equilibrium's lengths near q0
+    return loaded_initial_q(scenario, q0) if scenario.has_load() else q0
 
 
 def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
@@ -139,7 +142,8 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     p = scenario.params
     sim = scenario.sim
     plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                  check_every_step=False)  # fmt: skip
+                  check_every_step=False, mass=scenario.mass_model(),
+                  load=scenario.load() if scenario.has_load() else None)  # fmt: skip
     plan = prepare(scenario)  # the law's offline work (global_plan: its plan), or None
     q0 = initial_configuration(scenario, plan)
     plant.reset(q0)

@@ -13,6 +13,9 @@ may be given in the paper's units, converted once by ``controllers.units``)::
     [controller]       law = a registered law; the rest are that law's keys (its settings
                        class, ``controllers.registry``), e.g. units, P, k, cost, p1, p2
     [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad]
+    [load]             payload [kg] at O_m, gravity_direction [rad] (with sim.gravity),
+                       force [N, N] and torque [N m] at O_m, tissue_stiffness [N/m],
+                       tissue_damping [N s/m] (a spring at the RCM point; controllers.loads)
     [[compare.variant]] name, set = { "dotted.key" = value, ... }
     [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
 
@@ -54,6 +57,8 @@ from typing import Any
 # importing the package registers the built-in laws and costs (controllers/__init__)
 from controllers import checks, registry, tomlio
 from controllers.errors import ConfigError
+from controllers.inertia import MassModel
+from controllers.loads import Load, gravity_vector
 from controllers.params import Params, params_from_mapping
 from controllers.settings import CostSettings, LawSettings, Setting
 from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
@@ -61,6 +66,7 @@ from tensegrity_sim.path import CONVENTIONS, RcmPath, Waypoint
 __all__ = [
     "FeedbackSettings",
     "InitialSettings",
+    "LoadSettings",
     "Scenario",
     "SimSettings",
     "Variant",
@@ -134,6 +140,28 @@ class FeedbackSettings:
 
 
 @dataclass(frozen=True)
+class LoadSettings:
+    """Payload and tool loads (``controllers.loads``); the defaults are the paper's: none.
+
+    Attributes:
+        payload: Mass of the tool or payload at O_m [kg].
+        gravity_direction: Direction of gravity in the paper's plane [rad from +x], used when
+            ``sim.gravity`` is on (-pi/2: the paper's -y, the robot upright).
+        force: Constant force at O_m [N], world axes.
+        torque: Constant torque on the platform [N m], counter-clockwise.
+        tissue_stiffness: Tissue spring holding the tool's axis at the RCM point [N/m].
+        tissue_damping: Its damping [N s/m].
+    """
+
+    payload: float = 0.0
+    gravity_direction: float = -math.pi / 2
+    force: tuple[float, float] = (0.0, 0.0)
+    torque: float = 0.0
+    tissue_stiffness: float = 0.0
+    tissue_damping: float = 0.0
+
+
+@dataclass(frozen=True)
 class Variant:
     """A named set of overrides for ``compare`` (dotted keys -> values)."""
 
@@ -166,6 +194,22 @@ class Scenario:
     source: str = "<dict>"
     controller_extra: Mapping[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()
+    load_settings: LoadSettings = LoadSettings()
+
+    def mass_model(self) -> MassModel:
+        """The mass table's figures: the defaults and the payload."""
+        return MassModel(payload=self.load_settings.payload)
+
+    def load(self) -> Load:
+        """Gravity (when ``sim.gravity``) and the tool loads; the tissue anchored at the RCM."""
+        ls = self.load_settings
+        g = gravity_vector(ls.gravity_direction) if self.sim.gravity else (0.0, 0.0)
+        return Load(g, ls.force, ls.torque, ls.tissue_stiffness, ls.tissue_damping,
+                    tuple(self.path.rcm))  # fmt: skip
+
+    def has_load(self) -> bool:
+        """Gravity, a payload or a tool load acts (the paper's model leaves them out)."""
+        return not self.load().is_none() or self.load_settings.payload > 0
 
     @property
     def duration(self) -> float:
@@ -218,7 +262,8 @@ class Scenario:
             "feedback": _asdict(self.feedback),
             "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
             "published": {k: dict(v) for k, v in self.published.items()},
-        }
+        } | ({"load": _asdict(self.load_settings)} if self.load_settings != LoadSettings()
+             else {})  # fmt: skip
 
     def to_toml(self) -> str:
         """The resolved scenario as TOML; loading it gives back an equal scenario."""
@@ -255,7 +300,7 @@ def _asdict(obj: Any) -> dict[str, Any]:
 
 # --- parsing ---------------------------------------------------------------------------
 _TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "sim", "initial",
-        "controller", "feedback", "compare", "published"}  # fmt: skip
+        "controller", "feedback", "compare", "published", "load"}  # fmt: skip
 
 
 class _Reader:
@@ -387,6 +432,19 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         raise fr.fail("kind", "joint", '"pose" when noise is set (joint feedback is exact)')
     fr.done()
 
+    lr = _Reader(data.get("load", {}), "load", where)
+    load_settings = LoadSettings(
+        lr.number("payload", 0.0, 0.0, 10.0, unit="kg"),
+        lr.number("gravity_direction", -math.pi / 2, -math.pi, math.pi, unit="rad"),
+        lr.vector("force", [0.0, 0.0], 2, "N"),
+        lr.number("torque", 0.0, -100.0, 100.0, unit="N m"),
+        lr.number("tissue_stiffness", 0.0, 0.0, 1e5, unit="N/m"),
+        lr.number("tissue_damping", 0.0, 0.0, 1e4, unit="N s/m"),
+    )
+    if any(abs(f) > 1000.0 for f in load_settings.force):
+        raise lr.fail("force", list(load_settings.force), "two numbers within +-1000 N")
+    lr.done()
+
     variants = _variants(data.get("compare", {}), controller, where)
     published = data.get("published", {})
     if not isinstance(published, Mapping) or not all(
@@ -403,7 +461,7 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     published = {k: dict(v) for k, v in published.items()}
     scenario = Scenario(
         name, description, seed, params, path, sim, initial, controller, feedback, variants,
-        published, where, controller_extra, plugins,
+        published, where, controller_extra, plugins, load_settings,
     )  # fmt: skip
     check_scenario(scenario)
     return scenario

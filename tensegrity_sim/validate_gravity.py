@@ -1,17 +1,20 @@
 """Validation under gravity and tool loads: the settled MuJoCo plant against ``forward_loaded``.
 
 At each seeded admissible configuration q the plant is reset to the gravity-free equilibrium of
-q (servos preloaded), gravity and the tool load are faded in over ``RAMP_TIME`` (a smoothstep of
-``opt.gravity`` and ``xfrc_applied``: no drop transient), and the plant settles; the settled
+q (servos preloaded), gravity and the tool load are faded in over ``RAMP_TIME`` (a smoothstep
+of ``opt.gravity`` and ``xfrc_applied``: no drop transient), and the plant settles; the settled
 pose is compared with ``controllers.equilibrium.forward_loaded(measured q)``: the servos yield
-by force/kp, so the analytic model is evaluated at the lengths the plant has, not at the
-set-points. Configurations whose loaded equilibrium is not admissible (a slack cable, a spring
-below its free length, H_zz not positive definite, no equilibrium) or whose servo forces
-exceed their ranges are counted and skipped: under gravity the admissible set shrinks.
+by force/kp, so the analytic model is evaluated at the lengths the plant has, not at the set-
+points. With a tissue load, each sample's anchor is a point ``TISSUE_OFFSET`` beside the
+gravity-free tool axis, ``TISSUE_DEPTH`` along it from O_m (the tissue then pulls).
+Configurations whose loaded equilibrium is not admissible (a slack cable, a spring below its
+free length, H_zz not positive definite, no equilibrium) or whose servo forces exceed their
+ranges are counted and skipped: under gravity the admissible set shrinks.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -28,7 +31,14 @@ from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.validate import BOUNDS
 
-__all__ = ["RAMP_TIME", "GravityReport", "format_report", "settle_loaded", "validate_gravity"]
+__all__ = [
+    "RAMP_TIME",
+    "GravityReport",
+    "format_report",
+    "settle_loaded",
+    "tissue_anchor",
+    "validate_gravity",
+]
 
 RAMP_TIME = 1.0  # [s] fade-in of gravity and the tool load
 # Settling: the slowest mode of controllers.dynamics is the rocking pair, |Re s| = 3.4 1/s
@@ -37,6 +47,8 @@ RAMP_TIME = 1.0  # [s] fade-in of gravity and the tool load
 MIN_SETTLE = 5.0  # [s]
 MAX_SETTLE = 20.0  # [s]
 SETTLE_TOL = 1e-10  # [m, rad]
+TISSUE_DEPTH = 0.2  # [m] from O_m along the tool axis
+TISSUE_OFFSET = 0.005  # [m] beside it
 
 
 class GravityReport(NamedTuple):
@@ -98,6 +110,15 @@ def settle_loaded(plant: Plant, load: Load, ramp_time: float = RAMP_TIME) -> Non
         last = now
 
 
+def tissue_anchor(q: np.ndarray, params: Params) -> tuple[float, float]:
+    """The validation's tissue anchor for q: beside the gravity-free tool axis [m]."""
+    x, y, phi = kinematics.forward(q, params)
+    n = np.array([-math.sin(phi), math.cos(phi)])  # the tool: the platform normal
+    t = np.array([math.cos(phi), math.sin(phi)])
+    a = np.array([x, y]) + TISSUE_DEPTH * n + TISSUE_OFFSET * t
+    return (float(a[0]), float(a[1]))
+
+
 def validate_gravity(
     params: Params | None = None,
     samples: int = 50,
@@ -137,6 +158,11 @@ def validate_gravity(
             if len(out["q"]) + len(failures) >= samples:
                 break
             tag = f"sample {i} q={np.round(q * 1e3, 2).tolist()} mm"
+            if ld.has_tissue:
+                ld = dataclasses.replace(ld, anchor=tissue_anchor(q, p))
+                plant.load = ld
+                a = plant.model.site("tissue_anchor").id
+                plant.model.site_pos[a] = [ld.anchor[0], 0.0, ld.anchor[1]]
             try:
                 eq = equilibrium_loaded(q, p, ld, mass)
             except NoEquilibriumError as e:

@@ -48,6 +48,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="--gravity: constant force at O_m [N]",
     )  # fmt: skip
     p.add_argument("--torque", type=float, default=0.0, help="--gravity: torque [N m]")
+    p.add_argument(
+        "--tissue", type=float, nargs=2, default=(0.0, 0.0), metavar=("K", "C"),
+        help="--gravity: tissue spring [N/m] and damper [N s/m] beside each sample's tool axis",
+    )  # fmt: skip
     p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     add_params(p)
@@ -128,6 +132,8 @@ def _run_gravity(args: argparse.Namespace) -> int:
         gravity=gravity_vector(args.gravity_direction),
         force=tuple(args.force),
         torque=args.torque,
+        tissue_stiffness=args.tissue[0],
+        tissue_damping=args.tissue[1],
     )
     samples = 50 if args.samples is None else args.samples
     r = validate_gravity(

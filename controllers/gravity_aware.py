@@ -1,0 +1,123 @@
+"""A gravity-aware Eq. 14: the feedback pose and Jacobian from the loaded equilibrium.
+
+Law ``gravity_aware``: the gradient projection law of ``controllers.redundancy`` (same keys,
+same gains, same null-space term) whose model is ``controllers.equilibrium`` instead of Eqs.
+5-12: with joint feedback the pose fed back is ``forward_loaded(measured q)`` and the Jacobian
+``jacobian_loaded`` (implicit-function theorem); with pose feedback the measured pose is kept
+and only the Jacobian changes. The load and the masses are the scenario's: the plant side
+hands them over (``tensegrity_sim.loaded``, a law preparation). Each tick warm-starts
+Newton's method from the previous tick's passive coordinates, with chord steps on a Hessian
+renewed every ``HESSIAN_EVERY`` ticks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.costs import Cost
+from controllers.equilibrium import equilibrium_loaded, jacobian_from
+from controllers.inertia import MassModel
+from controllers.loads import Load
+from controllers.params import Params
+from controllers.redundancy import GradientProjectionController, GradientProjectionSettings
+from controllers.registry import register_law
+from controllers.units import PAPER_GAINS_SI
+
+__all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings"]
+
+# Ticks between fresh Hessians: in between, chord steps with the last one (the pose is exact
+# to the gradient tolerance either way; the Jacobian lags by at most this many ticks).
+HESSIAN_EVERY = 25
+
+
+class GravityAwareController(GradientProjectionController):
+    """Eq. 14 on the loaded model (see the module docstring).
+
+    Args:
+        params: Robot parameters.
+        gains, k, cost, feedforward, damping, speed_limit: As ``GradientProjectionController``.
+        load: Gravity and tool loads (``Load()``: the law is Eq. 14 up to round-off).
+        mass: Mass table figures, the payload included.
+        model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.
+    """
+
+    __slots__ = ("_eq_load", "_eq_mass", "_h", "_j", "_model_pose", "_ticks", "_z")
+
+    def __init__(
+        self,
+        params: Params,
+        gains: Sequence[float] = PAPER_GAINS_SI,
+        k: float = 1.0,
+        cost: Cost | None = None,
+        feedforward: bool = False,
+        damping: float = 0.0,
+        speed_limit: float | Sequence[float] | None = None,
+        load: Load | None = None,
+        mass: MassModel | None = None,
+        model_pose: bool = True,
+    ) -> None:
+        super().__init__(params, gains, k, cost, feedforward, damping, speed_limit)
+        self._eq_load = load or Load()
+        self._eq_mass = mass
+        self._model_pose = bool(model_pose)
+        self._z = None
+        self._h = None
+        self._ticks = 0
+        self._j: tuple[float, ...] = ()
+
+    def velocity_list(
+        self,
+        q: Sequence[float],
+        x: Sequence[float],
+        x_ref: Sequence[float],
+        xdot_ref: Sequence[float] | None = None,
+    ) -> list[float]:
+        """Eq. 14 with x = forward_loaded(q) (when model_pose) and J = jacobian_loaded(q).
+
+        Args:
+            q: Measured actuator lengths [m], 4 floats.
+            x: Measured pose ([m], [m], [rad]) (used unless model_pose).
+            x_ref: Reference pose, 3 floats.
+            xdot_ref: Reference velocity (with feedforward).
+
+        Returns:
+            qdot [m/s], 4 floats.
+        """
+        eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
+                                self._eq_mass, self._z, hessian=self._h)  # fmt: skip
+        self._ticks += 1
+        if self._ticks % HESSIAN_EVERY == 0 or eq.iterations > 3:
+            self._h = None  # the next tick computes a fresh one
+        else:
+            self._h = eq.hessian
+        self._z = eq.z
+        self._j = tuple(jacobian_from(eq, self._params).ravel().tolist())
+        fb = eq.pose.tolist() if self._model_pose else x
+        return super().velocity_list(q, fb, x_ref, xdot_ref)
+
+    def jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
+        """The loaded Jacobian of this tick's q, row-major as 12 floats."""
+        return self._j
+
+
+@dataclass(frozen=True)
+class GravityAwareSettings(GradientProjectionSettings):
+    """The keys of ``gradient_projection`` (a variant switches ``law`` alone)."""
+
+    def label(self) -> str:
+        """E.g. "Eq. 14 on the loaded model, h_a, k = 1e+06"."""
+        return f"Eq. 14 on the loaded model, {self.cost_settings.label()}, k = {self.k:g}"
+
+    def caption(self) -> str:
+        """The law in words and k in the scenario's units."""
+        return f"gradient projection (Eq. 14), gravity-aware model,  {self.k_text()}"
+
+    def paper_curve(self) -> str | None:
+        """Not one of the paper's curves."""
+        return None
+
+
+register_law("gravity_aware", GravityAwareController, GravityAwareSettings)
