@@ -250,10 +250,10 @@ def _newton(
         while a > 1e-8:
             zn = z.copy()
             zn[PASSIVE] += a * step
-            if np.isfinite(zn).all():
+            with np.errstate(invalid="ignore"):  # a trial step may leave the geometry's domain
                 Vn = float(np.real(model.energy(zn, up_ref)))
-                if np.isfinite(Vn) and Vn <= V0 + 1e-4 * a * float(g @ step):
-                    break
+            if np.isfinite(Vn) and Vn <= V0 + 1e-4 * a * float(g @ step):
+                break
             a *= 0.5
         else:
             raise NoEquilibriumError(f"equilibrium_loaded(q={q.tolist()}): line search failed")

@@ -2,10 +2,13 @@
 
 * ``gravity_aware`` gets the scenario's load and masses through a preparation
   (``tensegrity_sim.laws``), and with joint feedback feeds back the loaded model's pose.
-* ``loaded_initial_q``: with a load, the plant must *rest* at the first waypoint: the
-  gravity-free optimum q0 is moved (minimum-norm Gauss-Newton on ``forward_loaded``) to the
-  lengths whose loaded equilibrium is the waypoint's pose. Every law starts there, so the
-  gravity-free model's cost shows as what its feedback then does.
+* ``loaded_initial_q``: with a load, the plant must *rest* at the first waypoint, at the
+  optimum of the initial cost on the *loaded* self-motion manifold {q : forward_loaded(q) =
+  x*(A)}: from the gravity-free optimum, alternate a projection onto that manifold
+  (minimum-norm Gauss-Newton) and a secant step along its tangent (the null vector of
+  ``jacobian_loaded``) until the cost's derivative along it vanishes. Every law starts there
+  (a gravity-aware Eq. 14 started elsewhere would first rush along the manifold at the rate
+  its k sets), so the gravity-free model's cost shows as what its feedback then does.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controllers.equilibrium import project_to_pose_loaded
+from controllers.costs import Cost
+from controllers.equilibrium import jacobian_loaded, project_to_pose_loaded
 from tensegrity_sim.laws import register_preparation
 from tensegrity_sim.path import pose_from_rcm
 
@@ -53,11 +57,35 @@ def prepare_gravity_aware(scenario: Scenario) -> LoadPreparation:
     return LoadPreparation(scenario)
 
 
-def loaded_initial_q(scenario: Scenario, q0: np.ndarray) -> np.ndarray:
-    """Lengths near q0 at which the loaded plant rests at the first waypoint [m], shape (4,)."""
+def loaded_initial_q(
+    scenario: Scenario, q0: np.ndarray, cost: Cost, max_iter: int = 40
+) -> np.ndarray:
+    """The cost's optimum on the loaded self-motion manifold of the first waypoint [m], (4,).
+
+    Args:
+        scenario: A loaded scenario.
+        q0: The gravity-free optimum (the start) [m], shape (4,).
+        cost: The initial cost h (its ``gradient``).
+        max_iter: Projection-and-secant rounds.
+
+    Raises:
+        NoEquilibriumError: a projection does not converge.
+    """
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    return project_to_pose_loaded(q0, x0, scenario.params, scenario.load(), scenario.mass_model())
+    p, ld, m = scenario.params, scenario.load(), scenario.mass_model()
+    q = project_to_pose_loaded(q0, x0, p, ld, m)
+    for _ in range(max_iter):
+        n = np.linalg.svd(jacobian_loaded(q, p, ld, m))[2][-1]  # the manifold's tangent
+        g = cost.gradient(q)
+        s = float(n @ g)
+        if abs(s) <= 1e-10 * max(float(np.linalg.norm(g)), 1.0):
+            break
+        h = 1e-5
+        curv = (float(n @ cost.gradient(q + h * n)) - s) / h
+        t = -s / curv if curv > 0 else -np.sign(s) * 1e-3
+        q = project_to_pose_loaded(q + float(np.clip(t, -0.01, 0.01)) * n, x0, p, ld, m)
+    return q
 
 
 register_preparation("gravity_aware", prepare_gravity_aware)

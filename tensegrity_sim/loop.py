@@ -123,9 +123,10 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
         return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    q0 = ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
-    # under a load the plant must rest at x0: the loaded equilibrium's lengths near q0
-    return loaded_initial_q(scenario, q0) if scenario.has_load() else q0
+    cost = build_cost(scenario, scenario.initial.cost)
+    q0 = ik.self_motion_optimum(x0, scenario.params, cost)
+    # under a load the plant must rest at x0: the optimum on the loaded self-motion manifold
+    return loaded_initial_q(scenario, q0, cost) if scenario.has_load() else q0
 
 
 def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:

@@ -13,7 +13,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from controllers import kinematics, statics
+from controllers import dynamics, kinematics, statics
+from controllers.equilibrium import equilibrium_loaded
 from controllers.errors import InadmissibleError, SimulationError
 from controllers.inertia import MassModel
 from controllers.loads import Load
@@ -156,15 +157,18 @@ class Plant:
         self.reset(reference_q(self.params))
 
     # --- set-up -----------------------------------------------------------------------
-    def reset(self, q: np.ndarray | None = None) -> None:
+    def reset(self, q: np.ndarray | None = None, loaded: bool = True) -> None:
         """Assemble the mechanism at rest in the analytic equilibrium of q.
 
         The commands are preloaded (``preloaded_command``) so that the servos already carry
         the static loads: the state is an equilibrium of the simulation up to the closures'
-        micrometre compliance.
+        micrometre compliance. With a load or a payload the equilibrium is the loaded one
+        (``controllers.equilibrium``) unless ``loaded`` is False.
 
         Args:
             q: Actuator lengths [m], shape (4,); the model's assembly configuration if None.
+            loaded: Start in the loaded equilibrium (when there is a load); False: in the
+                gravity-free one (e.g. to fade the load in and let the plant find its own).
 
         Raises:
             InadmissibleError: if q violates a joint limit, spring range or taut-cable condition.
@@ -176,12 +180,52 @@ class Plant:
         problems = kinematics.admissibility(q, self.params)
         if problems:
             raise InadmissibleError("reset(q): " + "; ".join(problems))
-        for name, value in self._assembly(q).items():
+        if loaded and self._is_loaded():
+            eq = equilibrium_loaded(q, self.params, self.load or Load(), self.mass)
+            joints = self._assembly_from_z(eq.z)
+            kp = self.model.actuator_gainprm[self.ids.actuator, 0]
+            ctrl = q - eq.actuator_tensions / kp  # the servos carry the loaded forces
+        else:
+            joints = self._assembly(q)
+            ctrl = self.preloaded_command(q)
+        for name, value in joints.items():
             self.data.qpos[self.ids.qpos[name]] = value
-        self.data.ctrl[:] = self.preloaded_command(q)
+        self.data.ctrl[:] = ctrl
         self._apply_load()
         mujoco.mj_forward(self.model, self.data)
         self._warn_base = self._warning_counts()
+
+    def _is_loaded(self) -> bool:
+        ld, m = self.load, self.mass
+        return (ld is not None and not ld.is_none()) or (m is not None and m.payload > 0)
+
+    def _assembly_from_z(self, z: np.ndarray) -> dict[str, float]:
+        """Joint values placing every body as the coordinates z (``controllers.dynamics``)."""
+        fr = dynamics.body_frames(z, self.params)
+        pts = {k: fr[b][0] for k, b in (("A1", "node_a1"), ("B1", "node_b1"),
+               ("A2", "node_a2"), ("B2", "bar_b1_rod"), ("A3", "node_a3"), ("B3", "node_b3"),
+               ("A4", "node_a4"), ("B4", "platform"), ("Ob", "intermediate"),
+               ("Om", "platform"))}  # fmt: skip
+        um, up = fr["intermediate"][1], fr["platform"][1]
+        B4 = fr["bar_c1"][0] + self.params.L * fr["bar_c1"][1]
+        Oc = fr["intermediate"][0] + 2 * self.params.lp * np.array([-um[1], um[0]])
+
+        def ang(v):
+            return math.atan2(float(v[1]), float(v[0]))
+
+        th1, th2 = ang(pts["B2"] - pts["A1"]), ang(pts["A2"] - pts["B1"])
+        mid = ang(um)
+        g1, g2 = ang(B4 - pts["A3"]), ang(pts["A4"] - pts["B3"])
+        return {
+            "rail_a1": float(pts["A1"][0]), "rail_b1": float(pts["B1"][0]),
+            "hinge_b1": th1, "hinge_b2": th2, "bar_b1": float(z[0]), "bar_b2": float(z[1]),
+            "hinge_mid": mid - th1, "rail_b2": float((pts["B2"] - pts["Ob"]) @ um),
+            "rail_a2": float((pts["A2"] - pts["Ob"]) @ um),
+            "rail_a3": float((pts["A3"] - Oc) @ um), "rail_b3": float((pts["B3"] - Oc) @ um),
+            "hinge_bar_c1": g1 - mid, "hinge_bar_c2": g2 - mid,
+            "hinge_platform": ang(up) - g1, "rail_b4": float((B4 - pts["Om"]) @ up),
+            "rail_a4": float((pts["A4"] - pts["Om"]) @ up),
+        }  # fmt: skip
 
     def _apply_load(self) -> None:
         """The load's constant force and torque on the payload body (at O_m), world axes, and

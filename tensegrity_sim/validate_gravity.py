@@ -9,7 +9,8 @@ points. With a tissue load, each sample's anchor is a point ``TISSUE_OFFSET`` be
 gravity-free tool axis, ``TISSUE_DEPTH`` along it from O_m (the tissue then pulls).
 Configurations whose loaded equilibrium is not admissible (a slack cable, a spring below its
 free length, H_zz not positive definite, no equilibrium) or whose servo forces exceed their
-ranges are counted and skipped: under gravity the admissible set shrinks.
+ranges or whose cables pull less than ``CABLE_MARGIN`` are counted and skipped: under gravity
+the admissible set shrinks.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from tensegrity_sim.progress import Progress
 from tensegrity_sim.validate import BOUNDS
 
 __all__ = [
+    "CABLE_MARGIN",
     "RAMP_TIME",
     "GravityReport",
     "format_report",
@@ -40,7 +42,11 @@ __all__ = [
     "validate_gravity",
 ]
 
-RAMP_TIME = 1.0  # [s] fade-in of gravity and the tool load
+RAMP_TIME = 3.0  # [s] fade-in of gravity and the tool load (1 s flipped a near-slack cable)
+# Smallest cable pull of a compared sample [N]: nearer to slack, the plant's pull-only cable
+# lets go under the smallest transient (m_p = 1 kg: 0.1 N and 0.02 N flipped the cable cross
+# during the fade-in); the analytic model holds every length fixed and cannot see that.
+CABLE_MARGIN = 1.0
 # Settling: the slowest mode of controllers.dynamics is the rocking pair, |Re s| = 3.4 1/s
 # (Table 1) down to 1.4 1/s (m_p = 1 kg): 5 s brings a 30 mm sag to e^-7 of it or less; then
 # until the pose moves less than SETTLE_TOL over 0.5 s (at most MAX_SETTLE).
@@ -171,12 +177,16 @@ def validate_gravity(
             if eq.problems:
                 skipped.append(f"{tag}: " + "; ".join(eq.problems))
                 continue
+            if eq.actuator_tensions[2:].min() < CABLE_MARGIN:
+                skipped.append(f"{tag}: a cable pulls less than {CABLE_MARGIN:g} N "
+                               f"{np.round(eq.actuator_tensions[2:], 3).tolist()} N")  # fmt: skip
+                continue
             if (np.abs(eq.actuator_tensions) > 0.9 * fmax).any():
                 skipped.append(f"{tag}: servo force beyond 90 % of its range "
                                f"{np.round(eq.actuator_tensions, 1).tolist()} N")  # fmt: skip
                 continue
             plant.model.opt.gravity[:] = g_model
-            plant.reset(q)
+            plant.reset(q, loaded=False)  # the model's answer is not the plant's start
             try:
                 settle_loaded(plant, ld)
             except SimulationError as e:
