@@ -28,7 +28,9 @@ from controllers.params import Params
 
 __all__ = ["BODY_ANCHORS", "BodyMass", "MassModel", "mass_distribution"]
 
-# The point each body's centre of mass is measured from (see BodyMass.com).
+# The point each body's centre of mass is measured from (see BodyMass.com). With
+# MassModel.payload > 0 a ``payload`` body joins them, fixed to the platform, anchored at O_m
+# with the platform's axes (``controllers.dynamics.FIXED_TO``).
 BODY_ANCHORS = {
     "node_a1": "A1",
     "node_b1": "B1",
@@ -44,7 +46,6 @@ BODY_ANCHORS = {
     "bar_c1": "A3 (hinge), axes along A3->B4",
     "bar_c2": "B3 (hinge), axes along B3->A4",
     "platform": "O_m (rail centre), axes along A4->B4",
-    "payload": "O_m, axes along A4->B4 (fixed to the platform; only when MassModel.payload > 0)",
 }
 
 
