@@ -14,6 +14,8 @@ plus the half springs' rail terms), U_gravity = -sum_b m_b g . c_b(z) over the b
 and Hessian (central differences of it) starts from Eqs. 1-2. The equilibrium is stable when
 H_zz = d2V/dz_passive2 is positive definite; the actuator forces are -dV/dq there.
 
+``compliance`` gives the Cartesian stiffness at O_m (3x3) from the same Hessian.
+
 The pose follows as ``forward_loaded``; its Jacobian by the implicit-function theorem: the
 passive coordinates move with q as dz/dq = -H_zz^-1 H_zq, so
 
@@ -35,8 +37,10 @@ from controllers.loads import Load
 from controllers.params import Params
 
 __all__ = [
+    "Compliance",
     "LoadedEquilibrium",
     "NoEquilibriumError",
+    "compliance",
     "equilibrium_loaded",
     "forward_loaded",
     "jacobian_from",
@@ -383,3 +387,51 @@ def project_to_pose_loaded(
             return q
         q = q - np.linalg.pinv(jacobian_from(eq, params)) @ r
     raise NoEquilibriumError(f"project_to_pose_loaded: no convergence towards {x_target}")
+
+
+class Compliance(NamedTuple):
+    """Small-displacement compliance of the pose of O_m under a wrench at O_m.
+
+    Attributes:
+        compliance: C = D (H + K_servo)^-1 D^T [m/N, m/(N m), rad/(N m)], shape (3, 3): the
+            pose change (dx, dy, dphi) per wrench (F_x, F_y, tau) applied at O_m.
+        stiffness: Its inverse, the Cartesian stiffness at O_m [N/m, N, N m/rad], (3, 3).
+    """
+
+    compliance: np.ndarray
+    stiffness: np.ndarray
+
+
+def compliance(eq: LoadedEquilibrium, params: Params, kp: np.ndarray | None = None) -> Compliance:
+    """The Cartesian compliance and stiffness at O_m of a loaded equilibrium.
+
+    A wrench w = (F_x, F_y, tau) at O_m does the generalised force D^T w on the coordinates
+    (D = d pose/dz, shape (3, 12)); the structure answers with dz = (H + K_servo)^-1 D^T w,
+    H the loaded potential's Hessian (springs, gravity, loads: its pre-stress included) and
+    K_servo = diag(kp) on the actuated lengths (the position servos' stiffness: the lengths
+    yield by force/kp, as the plant's do). The pose moves by D dz.
+
+    Args:
+        eq: The equilibrium (``equilibrium_loaded``).
+        params: Robot parameters.
+        kp: Servo stiffnesses [N/m], shape (4,) (``dynamics.ServoGains().kp`` by default;
+            ``np.full(4, np.inf)`` holds the lengths rigidly).
+    """
+    kp = dynamics.ServoGains().kp if kp is None else np.asarray(kp, dtype=float)
+    z = eq.z
+
+    def pose(Z):
+        om, up = dynamics.body_frames(Z, params)["platform"]
+        return np.concatenate([om, up], axis=-1)
+
+    Z = z.astype(complex) + 1j * _H_CS * np.eye(N_Z)
+    P0 = pose(z)
+    dP = np.imag(pose(Z)).T / _H_CS
+    D = np.vstack([dP[:2], (P0[2] * dP[3] - P0[3] * dP[2]) / (P0[2:] @ P0[2:])])
+    if np.isinf(kp).all():
+        Dp, H = D[:, PASSIVE], eq.hessian[PASSIVE, PASSIVE]
+    else:
+        Dp, H = D, eq.hessian + np.diag(np.concatenate([kp, np.zeros(N_Z - 4)]))
+    C = Dp @ np.linalg.solve(H, Dp.T)
+    C = 0.5 * (C + C.T)
+    return Compliance(C, np.linalg.inv(C))

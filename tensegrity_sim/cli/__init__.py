@@ -15,6 +15,7 @@ from controllers.errors import TensegrityError
 from tensegrity_sim.cli import (
     bench,
     compare,
+    compliance,
     model,
     render,
     run,
@@ -26,7 +27,7 @@ from tensegrity_sim.cli import (
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
-COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, study)
+COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, compliance, study)
 """The sub-command modules, in the order ``--help`` lists them."""
 
 
