@@ -262,3 +262,41 @@ def test_validate_gravity_50_samples(robot, payload):
     path = None if robot is None else str(ROOT / "scenarios" / "robots" / f"{robot}.toml")
     r = validate_gravity(load_params_arg(path), samples=50, payload=payload, progress=False)
     assert len(r.q) == 50 and r.passed(), (r.failures, r.position_error.max())
+
+
+def test_compliance_is_the_loaded_models_response():
+    """Rigid servos: C = d pose / d wrench of equilibrium_loaded (central differences)."""
+    from controllers.equilibrium import compliance
+
+    p, m = Params(), MassModel(payload=0.2)
+    ((q, eq),) = _admissible_loaded(p, G, m, 1)
+    C = compliance(eq, p, kp=np.full(4, np.inf)).compliance
+    h = (1e-3, 1e-3, 1e-4)
+    for k in range(3):
+        w = np.zeros(3)
+        w[k] = h[k]
+        up = Load(gravity=G.gravity, force=(w[0], w[1]), torque=w[2])
+        dn = Load(gravity=G.gravity, force=(-w[0], -w[1]), torque=-w[2])
+        d = (forward_loaded(q, p, up, m, eq.z) - forward_loaded(q, p, dn, m, eq.z)) / (2 * h[k])
+        assert np.allclose(d, C[:, k], rtol=1e-4, atol=1e-9 * np.abs(C).max())
+    c_servo = compliance(eq, p)
+    assert np.allclose(c_servo.stiffness @ c_servo.compliance, np.eye(3), atol=1e-8)
+    assert (np.linalg.eigvalsh(c_servo.compliance) > 0).all()
+
+
+def test_compliance_matches_the_plant():
+    """1 N at O_m in the plant (settled at the unpushed set-points) moves O_m as C says (3 %)."""
+    from controllers.equilibrium import compliance
+
+    p, m = Params(), MassModel(payload=0.2)
+    ((q, eq),) = _admissible_loaded(p, G, m, 1)
+    C = compliance(eq, p).compliance
+    base = Plant(p, mass=m, load=G)
+    base.reset(q)
+    ctrl, pose0 = base.data.ctrl.copy(), base.pose()
+    plant = Plant(p, mass=m, load=Load(gravity=G.gravity, force=(1.0, 0.0)))
+    plant.reset(q)  # near the pushed equilibrium; then the unpushed set-points
+    plant.data.ctrl[:] = ctrl
+    plant.step(16000)  # 8 s: the slowest mode decays by e^-27
+    d = plant.pose() - pose0
+    assert np.allclose(d, C[:, 0], rtol=0.03, atol=0.03 * np.abs(C[:, 0]).max())
