@@ -7,7 +7,9 @@ same gains, same null-space term) whose model is ``controllers.equilibrium`` ins
 and only the Jacobian changes. The load and the masses are the scenario's: the plant side
 hands them over (``tensegrity_sim.loaded``, a law preparation). Each tick warm-starts
 Newton's method from the previous tick's passive coordinates, with chord steps on a Hessian
-renewed every ``HESSIAN_EVERY`` ticks.
+renewed every ``HESSIAN_EVERY`` ticks. Where the loaded model has no equilibrium at the
+measured lengths (a slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in
+``report()``.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 
 from controllers.costs import Cost
 from controllers.equilibrium import equilibrium_loaded, jacobian_from
+from controllers.errors import TensegrityError
 from controllers.inertia import MassModel
 from controllers.loads import Load
 from controllers.params import Params
@@ -44,7 +47,7 @@ class GravityAwareController(GradientProjectionController):
         model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.
     """
 
-    __slots__ = ("_eq_load", "_eq_mass", "_h", "_j", "_model_pose", "_ticks", "_z")
+    __slots__ = ("_eq_load", "_eq_mass", "_fallback", "_h", "_j", "_model_pose", "_ticks", "_z")
 
     def __init__(
         self,
@@ -66,6 +69,7 @@ class GravityAwareController(GradientProjectionController):
         self._z = None
         self._h = None
         self._ticks = 0
+        self._fallback = 0
         self._j: tuple[float, ...] = ()
 
     def velocity_list(
@@ -86,9 +90,17 @@ class GravityAwareController(GradientProjectionController):
         Returns:
             qdot [m/s], 4 floats.
         """
-        eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
-                                self._eq_mass, self._z, hessian=self._h)  # fmt: skip
         self._ticks += 1
+        try:
+            eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
+                                    self._eq_mass, self._z, hessian=self._h)  # fmt: skip
+        except TensegrityError:
+            # no loaded equilibrium at the measured lengths (e.g. a cable went slack, which
+            # the model's fixed lengths cannot describe): this tick uses Eqs. 5-12
+            self._fallback += 1
+            self._z = self._h = None
+            self._j = ()
+            return super().velocity_list(q, x, x_ref, xdot_ref)
         if self._ticks % HESSIAN_EVERY == 0 or eq.iterations > 3:
             self._h = None  # the next tick computes a fresh one
         else:
@@ -99,8 +111,13 @@ class GravityAwareController(GradientProjectionController):
         return super().velocity_list(q, fb, x_ref, xdot_ref)
 
     def jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
-        """The loaded Jacobian of this tick's q, row-major as 12 floats."""
-        return self._j
+        """The loaded Jacobian of this tick's q, row-major as 12 floats (Eqs. 8-12 on a
+        fallback tick)."""
+        return self._j or super().jacobian_flat(q)
+
+    def report(self) -> dict[str, int]:
+        """Ticks run, and ticks on which the loaded model had no equilibrium (Eqs. 5-12 used)."""
+        return {"ticks": self._ticks, "model_fallback_ticks": self._fallback}
 
 
 @dataclass(frozen=True)

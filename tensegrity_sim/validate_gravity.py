@@ -137,7 +137,7 @@ def validate_gravity(
     """Compare the settled plant with ``forward_loaded`` at seeded configurations.
 
     Draws configurations (``kinematics.sample_admissible``, 1 mm margin, ``seed``) until
-    ``samples`` admissible-under-load ones are compared (at most 4 x samples drawn).
+    ``samples`` admissible-under-load ones are compared (at most 10 x samples drawn).
 
     Args:
         params: Robot parameters (Table 1 by default).
@@ -156,7 +156,7 @@ def validate_gravity(
     fmax = np.array([o.bar_force_max, o.bar_force_max, o.cable_force_max, o.cable_force_max])
     g_model = plant.model.opt.gravity.copy()
     rng = np.random.default_rng(seed)
-    qs = kinematics.sample_admissible(p, 4 * samples, rng, margin=1e-3)
+    qs = kinematics.sample_admissible(p, 10 * samples, rng, margin=1e-3)
     out = {k: [] for k in ("q", "pos", "ang", "sag", "sag_ang", "ten", "terr")}
     skipped, failures = [], []
     with Progress(samples, "validate --gravity", enabled=progress) as bar:
