@@ -2,22 +2,10 @@
 
 Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
 plug-ins: each registers itself in ``controllers.registry`` when its module is imported; the
-built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``,
-``gravity_aware``).
+built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``).
 """
 
-from controllers import (
-    costs,
-    gravity_aware,
-    ik,
-    kinematics,
-    limits,
-    planned,
-    redundancy,
-    registry,
-    statics,
-    units,
-)
+from controllers import costs, ik, kinematics, limits, planned, redundancy, registry, statics, units
 from controllers.base import Controller
 from controllers.costs import (
     DistanceToLimitsCost,
@@ -48,7 +36,6 @@ __all__ = [
     "SpringEnergyCost",
     "costs",
     "forward",
-    "gravity_aware",
     "ik",
     "jacobian",
     "kinematics",

@@ -1,15 +1,16 @@
 """A gravity-aware Eq. 14: the feedback pose and Jacobian from the loaded equilibrium.
 
-Law ``gravity_aware``: the gradient projection law of ``controllers.redundancy`` (same keys,
-same gains, same null-space term) whose model is ``controllers.equilibrium`` instead of Eqs.
-5-12: with joint feedback the pose fed back is ``forward_loaded(measured q)`` and the Jacobian
-``jacobian_loaded`` (implicit-function theorem); with pose feedback the measured pose is kept
-and only the Jacobian changes. The load and the masses are the scenario's: the plant side
-hands them over (``tensegrity_sim.loaded``, a law preparation). Each tick warm-starts
-Newton's method from the previous tick's passive coordinates, with chord steps on a Hessian
-renewed every ``HESSIAN_EVERY`` ticks. Where the loaded model has no equilibrium at the
-measured lengths (a slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in
-``report()``.
+A plug-in law (docs/plugins.md): ``plugins = ["controllers.gravity_aware:register"]`` in a
+scenario registers it (``scenarios/gravity_study.toml`` does). Law ``gravity_aware``: the
+gradient projection law of ``controllers.redundancy`` (same keys, same gains, same null-space
+term) whose model is ``controllers.equilibrium`` instead of Eqs. 5-12: with joint feedback the
+pose fed back is ``forward_loaded(measured q)`` and the Jacobian ``jacobian_loaded`` (implicit-
+function theorem); with pose feedback the measured pose is kept and only the Jacobian changes.
+The load and the masses are the scenario's: the plant side hands them over
+(``tensegrity_sim.loaded``, a law preparation). Each tick warm-starts Newton's method from the
+previous tick's passive coordinates, with chord steps on a Hessian renewed every
+``HESSIAN_EVERY`` ticks. Where the loaded model has no equilibrium at the measured lengths (a
+slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in ``report()``.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from controllers.redundancy import GradientProjectionController, GradientProject
 from controllers.registry import register_law
 from controllers.units import PAPER_GAINS_SI
 
-__all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings"]
+__all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings", "register"]
 
 # Ticks between fresh Hessians: in between, chord steps with the last one (the pose is exact
 # to the gradient tolerance either way; the Jacobian lags by at most this many ticks).
@@ -137,4 +138,7 @@ class GravityAwareSettings(GradientProjectionSettings):
         return None
 
 
-register_law("gravity_aware", GravityAwareController, GravityAwareSettings)
+def register() -> None:
+    """Register law ``gravity_aware`` (idempotent): a scenario's
+    ``plugins = ["controllers.gravity_aware:register"]`` calls it, in every worker too."""
+    register_law("gravity_aware", GravityAwareController, GravityAwareSettings)

@@ -237,7 +237,18 @@ def test_load_section_defaults_keep_the_papers_hash():
         scenario_from_dict(d, "x.toml")
 
 
-def test_study_scenarios_load():
+@pytest.fixture
+def gravity_law():
+    """The plug-in law registered for the test only (other tests see the built-in laws)."""
+    from controllers.gravity_aware import register
+    from controllers.registry import unregister_law
+
+    register()
+    yield
+    unregister_law("gravity_aware")
+
+
+def test_study_scenarios_load(gravity_law):
     for f in ("gravity_study", "gravity_payload_025", "gravity_payload_05", "gravity_tissue"):
         s = load_scenario(ROOT / "scenarios" / f"{f}.toml")
         assert s.has_load() and s.load().gravity == (0.0, -GRAVITY)
