@@ -130,3 +130,17 @@ def build_nodes() -> Callable[[np.ndarray, Params], dict[str, np.ndarray]]:
 def build_pose() -> Callable[[np.ndarray, Params], np.ndarray]:
     """``build_pose(q, params)`` -> [x, y, phi] by independent construction."""
     return independent_pose
+
+
+@pytest.fixture(autouse=True)
+def _registry_restored():
+    """Laws and costs a test registers (e.g. a bundled scenario's ``plugins``) are removed
+    afterwards, so every test sees the built-in set."""
+    from controllers import registry
+
+    laws, costs = set(registry.law_names()), set(registry.cost_names())
+    yield
+    for name in set(registry.law_names()) - laws:
+        registry.unregister_law(name)
+    for name in set(registry.cost_names()) - costs:
+        registry.unregister_cost(name)
