@@ -177,6 +177,8 @@ class Plant:
         self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
         self._m_force, self._m_ctrl = _flat(d.actuator_force), _flat(d.ctrl)
         self._b_qpos, self._b_ten = memoryview(d.qpos).cast("B"), memoryview(d.ten_length).cast("B")
+        self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
+        self._rec_end = self._rec_split + len(self._b_ten)
         self._warnings = d.warning.number  # a strided view: read with tolist()
         (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
         plat, mid = 9 * ids.platform, ids.mid
@@ -277,10 +279,9 @@ class Plant:
             offset: Byte offset there of [qpos..., ten_length...] ([m, rad], [m]),
                 nq + ntendon doubles.
         """
-        q, t = self._b_qpos, self._b_ten
-        nq = len(q)
-        out[offset : offset + nq] = q
-        out[offset + nq : offset + nq + len(t)] = t
+        mid, end = offset + self._rec_split, offset + self._rec_end
+        out[offset:mid] = self._b_qpos
+        out[mid:end] = self._b_ten
 
     def command(self, q: Sequence[float]) -> None:
         """Set the four actuator set-points [rho_b1, rho_b2, rho_c1, rho_c2] [m]."""
