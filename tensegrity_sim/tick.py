@@ -170,8 +170,7 @@ class ClosedLoop:
                 e = self._rng.normal(size=3) if (sp or sa) else (0.0, 0.0, 0.0)
                 fb = (x[0] + sp * e[0], x[1] + sp * e[1], x[2] + sa * e[2])
             else:
-                q = r.q
-                fb = _forward_terms(q[0], q[1], q[2], q[3], self._L, self._lp, math)
+                fb = _forward_terms(*r.q, self._L, self._lp, math)
             obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
         return obs
 
@@ -189,7 +188,7 @@ class ClosedLoop:
         Raises:
             TensegrityError: when logging, on more than ``ticks`` ticks since the reset.
         """
-        obs = self._obs if self._obs is not None else self.observe()
+        obs = self._obs or self.observe()  # an Observation is a non-empty tuple
         self._obs = None
         dt = self.dt
         p0, p1, p2, p3 = self._cmd
