@@ -86,9 +86,9 @@ def simulate(scenario: Scenario, *, progress: bool | None = None) -> RunLog:
     """Run the scenario's closed loop.
 
     Per control tick (``tick.ClosedLoop``): measure q and the pose, feed back x (joint:
-    forward(q_m); pose: the simulation's pose + seeded noise), qdot = controller(q_m, x, x*,
-    xdot*), cmd += qdot dt clipped to the joint limits (a clipped tick is saturation),
-    command, step the physics.
+    forward(q_m); pose: the simulation's pose + seeded noise, feedback.latency old), qdot =
+    controller(q_m, x, x*, xdot*), cmd += qdot dt clipped to the joint limits (a clipped tick
+    is saturation), command, step the physics.
 
     Returns:
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so

@@ -23,6 +23,7 @@ from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import Reference
 from tensegrity_sim.plant import Plant, Reading
 from tensegrity_sim.runlog import COLUMNS, N_LOGGED
+from tensegrity_sim.tracker import Tracker
 
 if TYPE_CHECKING:
     import mujoco
@@ -56,7 +57,8 @@ class Observation(NamedTuple):
     Attributes:
         reading: The plant's reading at t (time, measured q, true pose).
         feedback: The pose fed back, x ([m], [m], [rad]): ``joint`` feedback is
-            forward(measured q), ``pose`` feedback the true pose plus the seeded noise.
+            forward(measured q), ``pose`` feedback the true pose plus the seeded noise,
+            ``feedback.latency`` old (``tensegrity_sim.tracker.Tracker``).
         ref: The path's reference at t (x*, xdot*, R0*, phi*).
     """
 
@@ -110,8 +112,9 @@ class ClosedLoop:
         log: The ticks since the last reset, or None when not logging.
     """
 
-    __slots__ = ("_L", "_box", "_cmd", "_fb_pose", "_hi", "_lo", "_lp", "_obs", "_reference",
-                 "_rng", "_sig_a", "_sig_p", "dt", "log", "plant", "substeps", "ticks")  # fmt: skip
+    __slots__ = ("_L", "_box", "_cmd", "_delay", "_fb_pose", "_hi", "_lo", "_lp", "_obs",
+                 "_reference", "_rng", "_sig_a", "_sig_p", "_tracker", "dt", "log", "plant",
+                 "substeps", "ticks")  # fmt: skip
 
     def __init__(self, scenario: Scenario, *, log: bool = False) -> None:
         sim = scenario.sim
@@ -129,6 +132,8 @@ class ClosedLoop:
         self._fb_pose = f.kind == "pose"
         self._sig_p, self._sig_a = f.noise_position, f.noise_angle
         self._rng = np.random.default_rng(scenario.seed)
+        self._delay = f.latency_ticks(sim.control_rate)
+        self._tracker = Tracker(self._delay, self._sig_p, self._sig_a, self._rng)
         self._cmd = self.plant.commanded()
         self._obs: Observation | None = None
         self.log = TickBuffer(self.ticks, self.plant.model) if log else None
@@ -146,6 +151,8 @@ class ClosedLoop:
         """
         if seed is not None:
             self._rng = np.random.default_rng(seed)
+        # an empty delay line for the new episode
+        self._tracker = Tracker(self._delay, self._sig_p, self._sig_a, self._rng)
         self.plant.reset(np.asarray(q0, dtype=float))
         self._cmd = self.plant.commanded()
         self._obs = None
@@ -164,11 +171,8 @@ class ClosedLoop:
         obs = self._obs
         if obs is None:
             r = self.plant.read()
-            if self._fb_pose:
-                x = r.pose
-                sp, sa = self._sig_p, self._sig_a
-                e = self._rng.normal(size=3) if (sp or sa) else (0.0, 0.0, 0.0)
-                fb = (x[0] + sp * e[0], x[1] + sp * e[1], x[2] + sa * e[2])
+            if self._fb_pose:  # the tracker: seeded noise, delayed by the latency
+                fb = self._tracker.measure(r.pose)
             else:
                 fb = _forward_terms(*r.q, self._L, self._lp, math)
             obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
