@@ -18,6 +18,7 @@ from controllers import costs, ik, registry
 from controllers.base import Controller
 from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
 from tensegrity_sim.laws import Preparation, prepare
+from tensegrity_sim.loaded import loaded_initial_q  # (and registers gravity_aware's)
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
@@ -84,7 +85,10 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
         return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
+    cost = build_cost(scenario, scenario.initial.cost)
+    q0 = ik.self_motion_optimum(x0, scenario.params, cost)
+    # under a load the plant must rest at x0: the optimum on the loaded self-motion manifold
+    return loaded_initial_q(scenario, q0, cost) if scenario.has_load() else q0
 
 
 def simulate(

@@ -123,7 +123,8 @@ class ClosedLoop:
         sim = scenario.sim
         p = scenario.params
         self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                           check_every_step=False)  # fmt: skip
+                           check_every_step=False, mass=scenario.mass_model(),
+                           load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
@@ -178,8 +179,7 @@ class ClosedLoop:
             if self._fb_pose:  # the tracker: seeded noise, delayed by the latency
                 fb = self._tracker.measure(r.pose)
             else:
-                q = r.q
-                fb = _forward_terms(q[0], q[1], q[2], q[3], self._L, self._lp, math)
+                fb = _forward_terms(*r.q, self._L, self._lp, math)
             obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
         return obs
 
@@ -197,7 +197,7 @@ class ClosedLoop:
         Raises:
             TensegrityError: when logging, on more than ``ticks`` ticks since the reset.
         """
-        obs = self._obs if self._obs is not None else self.observe()
+        obs = self._obs or self.observe()  # an Observation is a non-empty tuple
         self._obs = None
         dt = self.dt
         p0, p1, p2, p3 = self._cmd

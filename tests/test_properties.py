@@ -198,6 +198,8 @@ WORK = (
     "tensegrity_sim.batch.run_points",
     "tensegrity_sim.validate.validate",
     "tensegrity_sim.validate_dynamics.validate_dynamics",
+    "tensegrity_sim.validate_gravity.validate_gravity",
+    "tensegrity_sim.compliance.compliance_map",
     "tensegrity_sim.bench.bench_closed_loop",
     "tensegrity_sim.bench.bench_throughput",
     "tensegrity_sim.workspace.workspace_map",
@@ -257,6 +259,21 @@ OPTIONS = {
         "--quiet": None,
         "--dynamics": None,
         "--out": PATHS,
+        "--gravity": None,
+        "--payload": NUMBERS,
+        "--gravity-direction": NUMBERS,
+        "--force": "pair",
+        "--torque": NUMBERS,
+        "--tissue": "pair",
+    },
+    "compliance": {
+        "--set": None,
+        "--out": PATHS,
+        "--n-R0": NUMBERS,
+        "--n-phi": NUMBERS,
+        "--R0-range": "pair",
+        "--phi-range": "pair",
+        "--quiet": None,
     },
     "run": {"--set": None, "--out": PATHS, "--quiet": None},
     "compare": {"--set": None, "--out": PATHS, "--jobs": NUMBERS, "--quiet": None},
@@ -301,7 +318,7 @@ OPTIONS = {
     "study": {"--out": PATHS, "--only": ["paper/eq13", "nope"], "--jobs": NUMBERS},
 }
 # fmt: on
-POSITIONAL = {"run", "compare", "sweep", "bench", "workspace", "render"}
+POSITIONAL = {"run", "compare", "sweep", "bench", "workspace", "render", "compliance"}
 
 
 @st.composite

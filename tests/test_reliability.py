@@ -109,6 +109,11 @@ CASES = [
      ["--jobs", "'-3'"]),
     ("jobs-text", ["compare", PAPER, "--jobs", "many"], ["--jobs", "'many'"]),
     ("samples-0", ["validate", "--samples", "0"], ["--samples", "'0'", "[1, 100000]"]),
+    ("payload-nan", ["validate", "--gravity", "--payload", "nan"], ["--payload", "'nan'"]),
+    ("compliance-range", ["compliance", PAPER, "--phi-range", "10", "-10"],
+     ["--phi-range 10 -10", "MIN < MAX"]),
+    ("compliance-out-is-a-file", ["compliance", PAPER, "--out", "{afile}"],
+     ["--out", "existing file"]),
     ("dynamics-out-is-a-folder", ["validate", "--dynamics", "--out", "{folder}"],
      ["--out", "existing folder"]),
     ("seed-negative", ["validate", "--seed", "-1"], ["--seed", "'-1'"]),
@@ -170,6 +175,8 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr("tensegrity_sim.batch.run_points", reached)
     monkeypatch.setattr("tensegrity_sim.validate.validate", reached)
     monkeypatch.setattr("tensegrity_sim.validate_dynamics.validate_dynamics", reached)
+    monkeypatch.setattr("tensegrity_sim.validate_gravity.validate_gravity", reached)
+    monkeypatch.setattr("tensegrity_sim.compliance.compliance_map", reached)
 
 
 @pytest.mark.parametrize(("argv", "words"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])

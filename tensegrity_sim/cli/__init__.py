@@ -30,6 +30,7 @@ from controllers.errors import TensegrityError
 from tensegrity_sim.cli import (
     bench,
     compare,
+    compliance,
     model,
     render,
     run,
@@ -48,7 +49,7 @@ EXIT_OS = 74
 """Exit code when the system refuses a read or write (disk full, I/O error): EX_IOERR."""
 _TRACE_ENV = "TENSEGRITY_SIM_TRACEBACK"
 
-COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, study)
+COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, compliance, study)
 """The sub-command modules, in the order ``--help`` lists them."""
 
 
