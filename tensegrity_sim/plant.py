@@ -217,9 +217,10 @@ class Plant:
         Raises:
             InadmissibleError: if q violates a joint limit, spring range or taut-cable condition.
         """
-        mujoco.mj_resetData(self.model, self.data)
-        if q is None:
+        if q is None:  # read before mj_resetData, which zeroes the tendon lengths
+            mujoco.mj_forward(self.model, self.data)
             q = self.measured_q()
+        mujoco.mj_resetData(self.model, self.data)
         q = np.asarray(q, dtype=float)
         problems = kinematics.admissibility(q, self.params)
         if problems:

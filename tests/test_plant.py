@@ -209,3 +209,15 @@ def test_gravity_plant_sags():
         ramp_and_settle(plant, q, ramp_time=0.1, min_settle=3.0)
         y.append(plant.pose()[1])
     assert y[1] < y[0] - 1e-3
+
+
+def test_reset_without_q_reassembles_at_the_measured_lengths():
+    """reset() with no q re-assembles the mechanism at rest at the lengths it measures now."""
+    plant = Plant()
+    plant.reset(np.array([0.31, 0.27, 0.11, 0.08]))
+    plant.command(np.array([0.32, 0.27, 0.11, 0.08]))
+    plant.step(400)
+    q = plant.measured_q()
+    plant.reset()
+    np.testing.assert_allclose(plant.measured_q(), q, atol=1e-9)
+    assert plant.time == 0.0 and plant.kinetic_energy() == 0.0

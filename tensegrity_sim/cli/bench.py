@@ -77,6 +77,6 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"  closed loop + setup {r.closed_loop_total:8.3f} s  (IK for q0, model, derived columns)"
     )
-    print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.5)")
+    print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
     return 0
