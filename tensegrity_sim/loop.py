@@ -18,6 +18,7 @@ from controllers import costs, ik, registry
 from controllers.base import Controller
 from tensegrity_sim import plan as _plan  # noqa: F401  (registers global_plan's preparation)
 from tensegrity_sim.laws import Preparation, prepare
+from tensegrity_sim.loaded import loaded_initial_q  # (and registers gravity_aware's)
 from tensegrity_sim.path import pose_from_rcm
 from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
@@ -26,6 +27,7 @@ from tensegrity_sim.scenario import Scenario
 from tensegrity_sim.tick import ClosedLoop, TickBuffer, TickRecord
 
 __all__ = [
+    "CHUNK_ROWS",
     "COLUMNS",  # re-exported from runlog, where the columns are defined
     "RunLog",
     "TickObserver",
@@ -35,6 +37,9 @@ __all__ = [
     "initial_configuration",
     "simulate",
 ]
+
+CHUNK_ROWS = 2**17
+"""Ticks a streaming run keeps in memory before its sink writes them (~9 min at 250 Hz)."""
 
 
 def build_cost(scenario: Scenario, name: str | None = None) -> costs.Cost:
@@ -82,7 +87,10 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
         return np.asarray(q0, dtype=float)
     w = scenario.path.waypoints[0]
     x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    return ik.self_motion_optimum(x0, scenario.params, build_cost(scenario, scenario.initial.cost))
+    cost = build_cost(scenario, scenario.initial.cost)
+    q0 = ik.self_motion_optimum(x0, scenario.params, cost)
+    # under a load the plant must rest at x0: the optimum on the loaded self-motion manifold
+    return loaded_initial_q(scenario, q0, cost) if scenario.has_load() else q0
 
 
 TickObserver = Callable[[ClosedLoop, TickRecord], None]
@@ -91,7 +99,11 @@ may read them (and take its time: the live viewer paces the run), never change t
 
 
 def simulate(
-    scenario: Scenario, *, progress: bool | None = None, on_tick: TickObserver | None = None
+    scenario: Scenario,
+    *,
+    progress: bool | None = None,
+    sink: Callable[[np.ndarray, np.ndarray], None] | None = None,
+    on_tick: TickObserver | None = None,
 ) -> RunLog:
     """Run the scenario's closed loop.
 
@@ -103,6 +115,9 @@ def simulate(
     Args:
         scenario: The scenario.
         progress: Show a progress bar (default: when stderr is a terminal).
+        sink: Streaming (memory bounded whatever the duration): ``sink(rows, states)`` gets
+            the log every ``CHUNK_ROWS`` ticks and at the end (also the rows logged before an
+            exception, which is then re-raised); the log returned then holds no rows.
         on_tick: Called after each tick that did not diverge (e.g. ``render.live.LiveViewer``);
             the numbers are the same with or without it.
 
@@ -110,7 +125,13 @@ def simulate(
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
         far, marked ``failed`` or ``interrupted``.
     """
-    loop = ClosedLoop(scenario, log=True)
+    loop = ClosedLoop(scenario, log=True, log_rows=None if sink is None else CHUNK_ROWS)
+    log = loop.log
+
+    def flush() -> None:  # hand the rows over and empty the log (streaming only)
+        sink(derive_log(scenario, loop.plant, log), log.states)
+        log.rows = 0
+
     plan = prepare(scenario)  # the law's offline work (global_plan: its plan), or None
     q0 = initial_configuration(scenario, plan)
     loop.reset(q0)
@@ -124,6 +145,8 @@ def simulate(
         show = bar.enabled
         try:
             for _ in range(loop.ticks):
+                if log.rows == log.capacity:  # (only when streaming)
+                    flush()
                 obs = observe()
                 r, ref = obs.reading, obs.ref
                 t = r.t
@@ -139,15 +162,21 @@ def simulate(
                     bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        except Exception:
+            if sink is not None:  # the rows logged before it (its own tick is not one)
+                flush()
+            raise
         wall = time.perf_counter() - t_wall
         t = loop.plant.time
         bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}", force=True)
     wall = time.perf_counter() - t_wall
-    log = loop.log
-    data = derive_log(scenario, loop.plant, log)
+    data, states = derive_log(scenario, loop.plant, log), log.states
+    if sink is not None:
+        sink(data, states)
+        data, states = data[:0], states[:0]
     report = controller.report()
     plan_summary = plan.summary() if plan is not None else None
-    return RunLog(data, log.states, status, error, wall, q0, report, plan_summary)
+    return RunLog(data, states, status, error, wall, q0, report, plan_summary)
 
 
 def derive_log(scenario: Scenario, plant: Plant, log: TickBuffer) -> np.ndarray:

@@ -65,6 +65,7 @@ def summary_metrics(
     convention: str,
     q: np.ndarray | None = None,
     t: np.ndarray | None = None,
+    t_start: float | None = None,
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
@@ -86,6 +87,8 @@ def summary_metrics(
             second, when the actuators saturated, when the
             distance to the joint limits was smallest (with ``q``) and the time integrals of
             h_a and of U1 + U2 (trapezoidal rule, with ``q``).
+        t_start: When the run began [s] (the samples may be a later part of it, as when a run
+            is written in chunks); None: ``t[0]``.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
     ranges = kinematics.spring_ranges(params)
@@ -113,7 +116,8 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         any_sat = np.any(saturated, axis=1)
-        late = t >= t[0] + 1.0  # after the first second (the start from rest)
+        start = t[0] if t_start is None else t_start
+        late = t >= start + 1.0  # after the first second (the start from rest)
         out["min_cable_tension_after_1s_N"] = (
             float(np.min(cable_tension[late])) if late.any() else None
         )
@@ -158,15 +162,17 @@ def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
     return w
 
 
-def log_metrics(scenario: Scenario, log: RunLog) -> dict[str, Any]:
+def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -> dict[str, Any]:
     """``summary_metrics`` of a closed-loop log (what a run folder's summary.json holds).
 
     Args:
         scenario: The scenario that was run.
         log: ``runlog.RunLog`` with at least one row.
+        t_start: When the run began [s], if the log holds a later part of it.
     """
     return summary_metrics(
         log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
         log.group("cable_tension"), log.group("spring"), scenario.params,
         scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
+        t_start=t_start,
     )  # fmt: skip

@@ -17,6 +17,9 @@ may be given in the paper's units, converted once by ``controllers.units``)::
                        class, ``controllers.registry``), e.g. units, P, k, cost, p1, p2
     [feedback]         kind = "joint" | "pose", noise_position [m], noise_angle [rad],
                        latency [s] (a multiple of the control period)
+    [load]             payload [kg] at O_m, gravity_direction [rad] (with sim.gravity),
+                       force [N, N] and torque [N m] at O_m, tissue_stiffness [N/m],
+                       tissue_damping [N s/m] (a spring at the RCM point; controllers.loads)
     [[compare.variant]] name, set = { "dotted.key" = value, ... }
     [published.<variant>] figures to compare with (e.g. mean_radius_error_mm)
 
@@ -58,6 +61,8 @@ from typing import Any
 # importing the package registers the built-in laws and costs (controllers/__init__)
 from controllers import checks, registry, tomlio
 from controllers.errors import ConfigError
+from controllers.inertia import MassModel
+from controllers.loads import Load, gravity_vector
 from controllers.params import Params, params_from_mapping
 from controllers.settings import CostSettings, LawSettings, Setting
 from tensegrity_sim.path import CONVENTIONS, EXCITATIONS, Excitation, RcmPath, Waypoint
@@ -65,6 +70,7 @@ from tensegrity_sim.path import CONVENTIONS, EXCITATIONS, Excitation, RcmPath, W
 __all__ = [
     "FeedbackSettings",
     "InitialSettings",
+    "LoadSettings",
     "Scenario",
     "SimSettings",
     "Variant",
@@ -152,6 +158,28 @@ class FeedbackSettings:
 
 
 @dataclass(frozen=True)
+class LoadSettings:
+    """Payload and tool loads (``controllers.loads``); the defaults are the paper's: none.
+
+    Attributes:
+        payload: Mass of the tool or payload at O_m [kg].
+        gravity_direction: Direction of gravity in the paper's plane [rad from +x], used when
+            ``sim.gravity`` is on (-pi/2: the paper's -y, the robot upright).
+        force: Constant force at O_m [N], world axes.
+        torque: Constant torque on the platform [N m], counter-clockwise.
+        tissue_stiffness: Tissue spring holding the tool's axis at the RCM point [N/m].
+        tissue_damping: Its damping [N s/m].
+    """
+
+    payload: float = 0.0
+    gravity_direction: float = -math.pi / 2
+    force: tuple[float, float] = (0.0, 0.0)
+    torque: float = 0.0
+    tissue_stiffness: float = 0.0
+    tissue_damping: float = 0.0
+
+
+@dataclass(frozen=True)
 class Variant:
     """A named set of overrides for ``compare`` (dotted keys -> values)."""
 
@@ -184,6 +212,22 @@ class Scenario:
     source: str = "<dict>"
     controller_extra: Mapping[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()
+    load_settings: LoadSettings = LoadSettings()
+
+    def mass_model(self) -> MassModel:
+        """The mass table's figures: the defaults and the payload."""
+        return MassModel(payload=self.load_settings.payload)
+
+    def load(self) -> Load:
+        """Gravity (when ``sim.gravity``) and the tool loads; the tissue anchored at the RCM."""
+        ls = self.load_settings
+        g = gravity_vector(ls.gravity_direction) if self.sim.gravity else (0.0, 0.0)
+        return Load(g, ls.force, ls.torque, ls.tissue_stiffness, ls.tissue_damping,
+                    tuple(self.path.rcm))  # fmt: skip
+
+    def has_load(self) -> bool:
+        """Gravity, a payload or a tool load acts (the paper's model leaves them out)."""
+        return not self.load().is_none() or self.load_settings.payload > 0
 
     @property
     def duration(self) -> float:
@@ -237,7 +281,8 @@ class Scenario:
             "feedback": self.feedback.to_dict(),
             "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
             "published": {k: dict(v) for k, v in self.published.items()},
-        }
+        } | ({"load": _asdict(self.load_settings)} if self.load_settings != LoadSettings()
+             else {})  # fmt: skip
 
     def _reference_dict(self) -> dict[str, Any]:
         """``{"reference": ...}`` for a step or chirp; nothing for the path (older hashes)."""
@@ -280,7 +325,7 @@ def _asdict(obj: Any) -> dict[str, Any]:
 # --- parsing ---------------------------------------------------------------------------
 _TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "reference", "sim",
         "initial",
-        "controller", "feedback", "compare", "published"}  # fmt: skip
+        "controller", "feedback", "compare", "published", "load"}  # fmt: skip
 
 
 class _Reader:
@@ -343,6 +388,9 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         )
     top = _Reader({k: data[k] for k in ("name", "description", "seed") if k in data}, "", where)
     name = top.string("name", Path(where).stem if where != "<dict>" else "scenario")
+    if not _is_folder_name(name):
+        raise top.fail("name", name, "a folder name: 1 to 100 characters, no / \\ or control "
+                       "characters, not . or .. (results/<name>/ is written)")  # fmt: skip
     description = top.string("description", "")
     seed = checks.integer(top.get("seed", 0), "seed", where, lo=0)
     plugins = _load_plugins(data.get("plugins", []), where)
@@ -390,8 +438,11 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         waypoints.append(Waypoint(R0, phi, wname))
     pr.done()
     excitation = _excitation(data.get("reference", {}), where)
-    path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle,
-                   excitation=excitation)  # fmt: skip
+    try:
+        path = RcmPath(tuple(waypoints), speed, rcm, convention, start_time=settle,
+                       excitation=excitation)  # fmt: skip
+    except ConfigError as e:  # the path's own checks name no file
+        raise ConfigError(f"{where}: {e}") from None
 
     ir = _Reader(data.get("initial", {}), "initial", where)
     rule = ir.choice("rule", "optimal", INITIAL_RULES)
@@ -421,13 +472,26 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         raise fr.fail("latency", feedback.latency, period)
     fr.done()
 
+    lr = _Reader(data.get("load", {}), "load", where)
+    load_settings = LoadSettings(
+        lr.number("payload", 0.0, 0.0, 10.0, unit="kg"),
+        lr.number("gravity_direction", -math.pi / 2, -math.pi, math.pi, unit="rad"),
+        lr.vector("force", [0.0, 0.0], 2, "N"),
+        lr.number("torque", 0.0, -100.0, 100.0, unit="N m"),
+        lr.number("tissue_stiffness", 0.0, 0.0, 1e5, unit="N/m"),
+        lr.number("tissue_damping", 0.0, 0.0, 1e4, unit="N s/m"),
+    )
+    if any(abs(f) > 1000.0 for f in load_settings.force):
+        raise lr.fail("force", list(load_settings.force), "two numbers within +-1000 N")
+    lr.done()
+
     variants = _variants(data.get("compare", {}), controller, where)
     published = data.get("published", {})
     if not isinstance(published, Mapping) or not all(
-        isinstance(v, Mapping) and all(isinstance(x, int | float) for x in v.values())
+        isinstance(v, Mapping) and all(_is_finite_number(x) for x in v.values())
         for v in published.values()
     ):
-        raise ConfigError(f"{where}: [published.<variant>] tables must hold numbers")
+        raise ConfigError(f"{where}: [published.<variant>] tables must hold finite numbers")
     names = {v.name for v in variants}
     for k in published:
         if k not in names:
@@ -437,10 +501,23 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     published = {k: dict(v) for k, v in published.items()}
     scenario = Scenario(
         name, description, seed, params, path, sim, initial, controller, feedback, variants,
-        published, where, controller_extra, plugins,
+        published, where, controller_extra, plugins, load_settings,
     )  # fmt: skip
     check_scenario(scenario)
     return scenario
+
+
+def _is_finite_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _is_folder_name(name: str) -> bool:
+    """A name usable as one folder (no path separators, no escape from results/)."""
+    return (
+        0 < len(name) <= 100
+        and name not in (".", "..")
+        and not any(c in "/\\" or not c.isprintable() for c in name)
+    )
 
 
 def _excitation(table: Any, where: str) -> Excitation | None:
@@ -543,8 +620,8 @@ def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, 
     for i, it in enumerate(items):
         vr = _Reader(it, f"compare.variant[{i}]", where)
         name = vr.string("name", "")
-        if not name or not all(c.isalnum() or c in "_-." for c in name):
-            raise vr.fail("name", name, "a non-empty name of letters, digits, _ - .")
+        if not _is_folder_name(name) or not all(c.isalnum() or c in "_-." for c in name):
+            raise vr.fail("name", name, "a non-empty name of letters, digits, _ - . (not . or ..)")
         sets = vr.get("set", {})
         if not isinstance(sets, Mapping):
             raise vr.fail("set", sets, 'a table of "dotted.key" = value')

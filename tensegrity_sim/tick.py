@@ -103,6 +103,8 @@ class ClosedLoop:
         scenario: Supplies the robot, time step, gravity, control rate, path, feedback kind and
             noise, and the noise seed.
         log: Log every tick into ``self.log`` (room for ``ticks`` ticks after each reset).
+        log_rows: Room for this many ticks only (a caller that streams the log empties it,
+            ``log.rows = 0``, when full); None: ``ticks``.
 
     Attributes:
         plant: The plant (built unchecked: ``step`` checks every tick itself).
@@ -116,11 +118,13 @@ class ClosedLoop:
                  "_reference", "_rng", "_sig_a", "_sig_p", "_tracker", "dt", "log", "plant",
                  "substeps", "ticks")  # fmt: skip
 
-    def __init__(self, scenario: Scenario, *, log: bool = False) -> None:
+    def __init__(self, scenario: Scenario, *, log: bool = False,
+                 log_rows: int | None = None) -> None:  # fmt: skip
         sim = scenario.sim
         p = scenario.params
         self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                           check_every_step=False)  # fmt: skip
+                           check_every_step=False, mass=scenario.mass_model(),
+                           load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
@@ -136,7 +140,8 @@ class ClosedLoop:
         self._tracker = Tracker(self._delay, self._sig_p, self._sig_a, self._rng)
         self._cmd = self.plant.commanded()
         self._obs: Observation | None = None
-        self.log = TickBuffer(self.ticks, self.plant.model) if log else None
+        rows = self.ticks if log_rows is None else min(self.ticks, log_rows)
+        self.log = TickBuffer(rows, self.plant.model) if log else None
 
     def reset(self, q0: Sequence[float], seed: int | None = None) -> Observation:
         """Assemble the plant at rest at q0 (servos preloaded), clear the log, observe t = 0.
@@ -174,8 +179,7 @@ class ClosedLoop:
             if self._fb_pose:  # the tracker: seeded noise, delayed by the latency
                 fb = self._tracker.measure(r.pose)
             else:
-                q = r.q
-                fb = _forward_terms(q[0], q[1], q[2], q[3], self._L, self._lp, math)
+                fb = _forward_terms(*r.q, self._L, self._lp, math)
             obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
         return obs
 
@@ -193,7 +197,7 @@ class ClosedLoop:
         Raises:
             TensegrityError: when logging, on more than ``ticks`` ticks since the reset.
         """
-        obs = self._obs if self._obs is not None else self.observe()
+        obs = self._obs or self.observe()  # an Observation is a non-empty tuple
         self._obs = None
         dt = self.dt
         p0, p1, p2, p3 = self._cmd
@@ -208,8 +212,8 @@ class ClosedLoop:
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
-            if log.rows == self.ticks:
-                raise TensegrityError(f"ClosedLoop: the log holds {self.ticks} ticks; reset")
+            if log.rows == log.capacity:
+                raise TensegrityError(f"ClosedLoop: the log holds {log.capacity} ticks; reset")
             plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
             plant.command(cmd)
@@ -257,6 +261,11 @@ class TickBuffer:
         self.geometry_view = memoryview(self.geometry).cast("B")
         self.geometry_stride = self.geometry.shape[1] * self.geometry.itemsize
         self.rows = 0
+
+    @property
+    def capacity(self) -> int:
+        """Room for this many ticks."""
+        return len(self._buf)
 
     def append(self, rec: TickRecord) -> None:
         """Log one tick's record: its fields into the ``LOGGED`` groups, in that order, and

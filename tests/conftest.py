@@ -23,6 +23,17 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """Hypothesis profiles: a few hundred examples per property in CI, 10 000 with --slow."""
+    from hypothesis import HealthCheck, settings
+
+    common = {"deadline": None, "suppress_health_check": [HealthCheck.function_scoped_fixture,
+                                                          HealthCheck.too_slow]}  # fmt: skip
+    settings.register_profile("ci", max_examples=200, **common)
+    settings.register_profile("slow", max_examples=10_000, **common)
+    settings.load_profile("slow" if config.getoption("--slow") else "ci")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.getoption("--slow"):
         return
@@ -130,3 +141,17 @@ def build_nodes() -> Callable[[np.ndarray, Params], dict[str, np.ndarray]]:
 def build_pose() -> Callable[[np.ndarray, Params], np.ndarray]:
     """``build_pose(q, params)`` -> [x, y, phi] by independent construction."""
     return independent_pose
+
+
+@pytest.fixture(autouse=True)
+def _registry_restored():
+    """Laws and costs a test registers (e.g. a bundled scenario's ``plugins``) are removed
+    afterwards, so every test sees the built-in set."""
+    from controllers import registry
+
+    laws, costs = set(registry.law_names()), set(registry.cost_names())
+    yield
+    for name in set(registry.law_names()) - laws:
+        registry.unregister_law(name)
+    for name in set(registry.cost_names()) - costs:
+        registry.unregister_cost(name)

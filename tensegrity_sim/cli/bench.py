@@ -9,6 +9,7 @@ from tensegrity_sim.cli.common import (
     add_scenario,
     add_set,
     default_scenario,
+    int_option,
     load_scenario_arg,
 )
 
@@ -25,13 +26,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         default=default_scenario(),
     )
     add_set(p)
-    p.add_argument("--repeat", type=int, default=3, help="repeats, best kept (default 3)")
+    p.add_argument("--repeat", type=int_option(1, 1000), default=3,
+                   help="repeats, best kept, 1 to 1000 (default 3)")  # fmt: skip
     p.add_argument(
         "--throughput",
         action="store_true",
         help="instead: a sweep of --points points on --jobs workers vs one run",
     )
-    p.add_argument("--points", type=int, help="sweep points M (default 2 x jobs)")
+    p.add_argument("--points", type=int_option(1, 10_000),
+                   help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
     p.add_argument(
         "--env",
         action="store_true",
@@ -40,7 +43,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument(
         "--vector",
-        type=int,
+        type=int_option(2, 256),
         metavar="N",
         help="instead: steps per second of N (and 2) environments stepped together in one "
         "worker process per core, against one environment",
@@ -102,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"  closed loop + setup {r.closed_loop_total:8.3f} s  (IK for q0, model, derived columns)"
     )
-    print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.5)")
+    print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
     return 0
 

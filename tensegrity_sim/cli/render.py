@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_jobs, add_out, add_quiet, add_set, overrides
+from tensegrity_sim.cli.common import add_jobs, add_out, add_quiet, add_set, float_option, overrides
 
 __all__ = ["add_parser", "run"]
 
@@ -34,7 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_out(p, "video file, .mp4 or .gif (default: <run_dir>/video.mp4, <DIR>/compare.mp4)",
             metavar="FILE")  # fmt: skip
-    p.add_argument("--fps", type=float, help="frames per second (default 30; GIF 10)")
+    p.add_argument("--fps", type=float_option(0.0, 240.0),
+                   help="frames per second, at most 240 (default 30; GIF 10)")  # fmt: skip
     p.add_argument("--size", metavar="WxH", help="frame size per run (default 1280x720; "
                    "compare 960x720 per panel; GIF 640x360), at most 1920x1080")  # fmt: skip
     p.add_argument("--speed", type=_speed, default=None, metavar="X|auto",
@@ -44,8 +45,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="camera: front (default), close, or fit (framed to the run)")  # fmt: skip
     p.add_argument("--gif", action="store_true", help="write a looping GIF (for slides)")
     p.add_argument("--compare", metavar="DIR", help="a compare folder: runs side by side")
-    add_jobs(p, "rendering processes (default one per core, at most one per 60 "
-             "frames); the frames are the same")  # fmt: skip
+    add_jobs(p, "rendering processes (the frames are the same; by default at most one per 60 "
+             "frames)")  # fmt: skip
     add_set(p)
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
     add_quiet(p)
@@ -54,13 +55,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def _speed(text: str) -> float | None:
-    """``--speed``: a number, or ``auto`` (None: ``render.auto_speed``)."""
+    """``--speed``: a number in (0, 1e6], or ``auto`` (None: ``render.auto_speed``)."""
     if text.strip().lower() == "auto":
         return None
     try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number or auto") from None
+        return float_option(0.0, 1e6)(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: allowed a number in (0, 1e6], or auto"
+        ) from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_out, add_quiet, add_scenario, add_set, load_scenario_arg
+from tensegrity_sim.cli.common import (
+    add_out,
+    add_quiet,
+    add_scenario,
+    add_set,
+    load_scenario_arg,
+    out_dir,
+)
 
 __all__ = ["add_parser", "print_summary", "run"]
 
@@ -35,35 +42,46 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the run folder, print its summary; exit code 0 ok, 1 failed, 130."""
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.runwriter import check_budget, run_to_folder, size_text
 
     scenario = load_scenario_arg(args)
-    out = Path(args.out) if args.out else Path("results") / scenario.name
-    viewer = _viewer(args, scenario)  # fails at once without a display
-    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated) -> {out}")
+    _check_viewer(args)  # without a display: fails at once
+    out = out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
+    rows, need = check_budget([scenario], out)
+    viewer = _viewer(args, scenario)
+    print(f"run {scenario.name} ({scenario.duration:.2f} s simulated, {rows} rows, up to "
+          f"{size_text(need)}) -> {out}")  # fmt: skip
     try:
-        log = simulate(scenario, progress=not args.quiet, on_tick=viewer)
+        summary = run_to_folder(scenario, out, progress=not args.quiet, on_tick=viewer)
     finally:
         if viewer is not None:
             viewer.close()
-    summary = write_run(out, scenario, log)
     print_summary(summary)
     print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
-    return {"ok": 0, "failed": 1, "interrupted": 130}[log.status]
+    return {"ok": 0, "warnings": 0, "failed": 1}.get(summary["status"], 130)
 
 
-def _viewer(args: argparse.Namespace, scenario):
-    """The live viewer of ``--viewer`` (paced at ``--speed``), or None."""
+def _check_viewer(args: argparse.Namespace) -> None:
+    """``--speed`` only with ``--viewer``; ``--viewer`` only with a display (ViewerError)."""
     speed = getattr(args, "speed", None)
     if not getattr(args, "viewer", False):
         if speed is not None:
             from controllers.errors import ConfigError
 
             raise ConfigError(f"--speed {speed:g} paces the live viewer: add --viewer")
+        return
+    from tensegrity_sim.render.live import check_display
+
+    check_display()
+
+
+def _viewer(args: argparse.Namespace, scenario):
+    """The live viewer of ``--viewer`` (paced at ``--speed``; its window opens), or None."""
+    if not getattr(args, "viewer", False):
         return None
     from tensegrity_sim.render.live import LiveViewer
 
+    speed = getattr(args, "speed", None)
     return LiveViewer(scenario, 1.0 if speed is None else speed)
 
 
@@ -71,6 +89,8 @@ def print_summary(s: dict) -> None:
     """The headline figures of a run's summary.json (mm, degrees, N, s)."""
     sat = ", ".join(f"{100 * v:.2f} %" for v in s.get("saturation_fraction", []))
     print(f"  status            {s['status']}" + (f": {s['error']}" if s.get("error") else ""))
+    for w in s.get("warnings") or ():
+        print(f"  warning           {w}")
     if "mean_radius_error_mm" not in s:
         return
     print(
@@ -83,8 +103,9 @@ def print_summary(s: dict) -> None:
     )
     print(f"  tool-axis error   mean {s['mean_axis_error_deg']:.4f} deg")
     print(f"  saturation        b1, b2, c1, c2: {sat}")
+    pull = round(s["min_cable_tension_N"], 3) + 0.0  # + 0.0: a slack cable is 0, not -0.000
     print(
-        f"  min cable tension {s['min_cable_tension_N']:.3f} N;  spring-range violations "
+        f"  min cable tension {pull:.3f} N;  spring-range violations "
         f"{100 * s['spring_range_violations']['any_fraction']:.2f} % of ticks"
     )
     print(

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from tensegrity_sim.cli.common import add_jobs, add_out
+from tensegrity_sim.cli.common import add_jobs, add_out, out_dir
 
 __all__ = ["add_parser", "run"]
 
@@ -32,4 +33,5 @@ def run(args: argparse.Namespace) -> int:
     """Run what is missing, print one line per case, write study.json and study.md."""
     from tensegrity_sim.study import study
 
-    return study(args.out, args.only, jobs=args.jobs)
+    out = out_dir(args.out, Path("results/redundancy-study"))  # writable, before any run
+    return study(out, args.only, jobs=args.jobs)

@@ -1,17 +1,25 @@
 """``tensegrity-sim validate``: the plant against the analytic models.
 
 Static (default): settled MuJoCo poses against the analytic forward model. ``--dynamics``:
-MuJoCo's linearisation and step responses against ``controllers.dynamics``.
+MuJoCo's linearisation and step responses against ``controllers.dynamics``. ``--gravity``:
+settled poses under gravity, a payload and tool loads against ``controllers.equilibrium``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.cli.common import add_params, add_quiet, load_params_arg
+from tensegrity_sim.cli.common import (
+    add_params,
+    add_quiet,
+    float_option,
+    int_option,
+    load_params_arg,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -25,10 +33,39 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="instead: MuJoCo's linearisation and step responses vs controllers.dynamics",
     )
     p.add_argument(
-        "--samples", type=int, help="random configurations (default 100; 30 with --dynamics)"
+        "--gravity",
+        action="store_true",
+        help="instead: settled poses under gravity and loads vs controllers.equilibrium",
     )
+    p.add_argument(
+        "--samples",
+        type=int_option(1, 100_000),
+        help="random configurations, 1 to 100000 (default 100; 30 with --dynamics, 50 with "
+        "--gravity)",
+    )
+    p.add_argument("--payload", type=float_option(0.0, 10.0, "kg"), default=0.0,
+                   help="--gravity: mass at O_m [kg]")  # fmt: skip
+    p.add_argument(
+        "--gravity-direction",
+        type=float_option(-4 * math.pi, 4 * math.pi, "rad"),
+        default=-math.pi / 2,
+        help="--gravity: direction of gravity in the plane [rad from +x] (default -pi/2)",
+    )
+    p.add_argument(
+        "--force", type=float_option(-1e4, 1e4, "N"), nargs=2, default=(0.0, 0.0),
+        metavar=("FX", "FY"),
+        help="--gravity: constant force at O_m [N]",
+    )  # fmt: skip
+    p.add_argument("--torque", type=float_option(-1e3, 1e3, "N m"), default=0.0,
+                   help="--gravity: torque [N m]")  # fmt: skip
+    p.add_argument(
+        "--tissue", type=float_option(0.0, 1e7), nargs=2, default=(0.0, 0.0),
+        metavar=("K", "C"),
+        help="--gravity: tissue spring [N/m] and damper [N s/m] beside each sample's tool axis",
+    )  # fmt: skip
     p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int_option(0, 2**63 - 1), default=0,
+                   help="random seed >= 0 (default 0)")  # fmt: skip
     add_params(p)
     add_quiet(p)
     p.set_defaults(func=run)
@@ -39,8 +76,12 @@ def run(args: argparse.Namespace) -> int:
     """Validate and print the errors against their bounds; exit code 0 (PASS) or 1 (FAIL)."""
     from tensegrity_sim.validate import BOUNDS, validate
 
+    if args.dynamics and args.gravity:
+        raise ConfigError("validate: --dynamics and --gravity exclude each other")
     if args.dynamics:
         return _run_dynamics(args)
+    if args.gravity:
+        return _run_gravity(args)
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")
     p = load_params_arg(args.params)
@@ -78,13 +119,41 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_dynamics(args: argparse.Namespace) -> int:
     """The dynamic validation; writes the JSON report with --out; exit 0 (PASS) or 1."""
-    from tensegrity_sim.store import atomic_write_json
+    from tensegrity_sim.store import atomic_write_json, check_output_file
     from tensegrity_sim.validate_dynamics import format_report, validate_dynamics
 
     samples = 30 if args.samples is None else args.samples
-    r = validate_dynamics(load_params_arg(args.params), samples, args.seed, progress=not args.quiet)
+    params = load_params_arg(args.params)
+    if args.out:
+        check_output_file(args.out)  # before the work, not after it
+    r = validate_dynamics(params, samples, args.seed, progress=not args.quiet)
     print(format_report(r, args.params or "Table 1"))
     if args.out:
         atomic_write_json(args.out, r.to_json())
         print(f"wrote {args.out}")
+    return 0 if r.passed() else 1
+
+
+def _run_gravity(args: argparse.Namespace) -> int:
+    """The validation under gravity and loads; exit 0 (PASS) or 1 (a bound missed)."""
+    from controllers.loads import Load, gravity_vector
+    from tensegrity_sim.validate_gravity import format_report, validate_gravity
+
+    if args.out:
+        raise ConfigError("validate --out: only with --dynamics")
+    if not (math.isfinite(args.payload) and 0.0 <= args.payload <= 10.0):
+        raise ConfigError(f"validate --payload {args.payload}: allowed 0 to 10 kg")
+    load = Load(
+        gravity=gravity_vector(args.gravity_direction),
+        force=tuple(args.force),
+        torque=args.torque,
+        tissue_stiffness=args.tissue[0],
+        tissue_damping=args.tissue[1],
+    )
+    samples = 50 if args.samples is None else args.samples
+    r = validate_gravity(
+        load_params_arg(args.params), samples, args.seed, args.payload, load,
+        progress=not args.quiet,
+    )  # fmt: skip
+    print(format_report(r, args.params or "Table 1", args.payload, load))
     return 0 if r.passed() else 1

@@ -14,11 +14,13 @@ from tensegrity_sim.render.replay import (
     DEFAULT_SIZE,
     GIF_FPS,
     GIF_SIZE,
+    RenderError,
     check_size,
     check_timing,
     compare_runs,
     output_path,
 )
+from tensegrity_sim.store import check_output_dir, check_output_file
 
 __all__ = ["render_compare", "render_run", "render_scenario"]
 
@@ -71,7 +73,10 @@ def render_run(
         RenderError: on bad input (folder, camera, size, fps) or when no GL backend works.
     """
     run_dir = Path(run_dir)
+    if not run_dir.is_dir():  # before the output check, which would create it
+        raise RenderError(f"{run_dir}: no such run folder")
     path, gif = output_path(out, run_dir / "video", gif)
+    check_output_file(path)
     fps, size = _defaults(fps, size, gif, compare=False)
     progress = sys.stderr.isatty() if progress is None else progress
     runs = [(None, run_dir)]
@@ -106,8 +111,7 @@ def render_scenario(
     Returns:
         The path of the video. A run that failed is still rendered up to where it stopped.
     """
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
+    from tensegrity_sim.runwriter import check_budget, run_to_folder
     from tensegrity_sim.scenario import load_scenario
 
     scenario = load_scenario(scenario_path, overrides)
@@ -118,7 +122,10 @@ def render_scenario(
     # Fail on bad video settings before simulating (the camera is checked with the model).
     check_timing(fps, 1.0 if speed is None else speed, gif)
     check_size(size, gif)
-    write_run(run_dir, scenario, simulate(scenario, progress=progress))
+    check_output_file(path)
+    check_output_dir(run_dir, "run folder")
+    check_budget([scenario], run_dir)
+    run_to_folder(scenario, run_dir, progress=progress)
     return render_run(run_dir, path, fps, size, speed, camera, progress, gif, shadows=shadows,
                       workers=workers)  # fmt: skip
 
@@ -154,6 +161,7 @@ def render_compare(
     compare_dir = Path(compare_dir)
     runs = compare_runs(compare_dir)
     path, gif = output_path(out, compare_dir / "compare", gif)
+    check_output_file(path)
     fps, size = _defaults(fps, size, gif, compare=True)
     progress = sys.stderr.isatty() if progress is None else progress
     return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows, workers))

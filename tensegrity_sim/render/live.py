@@ -49,6 +49,7 @@ __all__ = [
     "LiveViewer",
     "OffscreenView",
     "ViewerError",
+    "check_display",
     "display_problem",
 ]
 
@@ -104,6 +105,13 @@ def display_problem() -> str | None:
         glfw.destroy_window(window)
         glfw.default_window_hints()
     return None
+
+
+def check_display() -> None:
+    """Raise ViewerError, saying what to do, when no viewer window can open here."""
+    problem = display_problem()
+    if problem is not None:
+        raise ViewerError(f"--viewer needs a window: {problem}; {_HOW}")
 
 
 class LiveScene:
@@ -239,9 +247,7 @@ class LiveViewer:
     def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
         if not (isinstance(speed, int | float) and math.isfinite(speed) and speed > 0):
             raise ViewerError(f"--speed {speed!r}: allowed a finite playback speed > 0")
-        problem = display_problem()
-        if problem is not None:
-            raise ViewerError(f"--viewer needs a window: {problem}; {_HOW}")
+        check_display()
         import mujoco
         import mujoco.viewer
 
