@@ -37,6 +37,8 @@ __all__ = [
 CONVENTIONS = ("paper", "normal")
 EXCITATIONS = ("step", "chirp")
 _SIGN = {"paper": -1.0, "normal": 1.0}  # x-offset of O_m from the RCM is sign * R0 sin(phi)
+_bisect_right, _sin, _cos = bisect.bisect_right, math.sin, math.cos
+_new = tuple.__new__  # Reference without the NamedTuple's Python-level __new__ (every tick)
 
 
 @dataclass(frozen=True)
@@ -198,6 +200,17 @@ class RcmPath:
             length = abs(b.R0 - a.R0) if same_phi else a.R0 * abs(b.phi - a.phi)
             times.append(times[-1] + length / self.speed)
         object.__setattr__(self, "_times", tuple(times))
+        # per segment, the quantities polar() recomputes each call (same values, so the
+        # reference is bit for bit polar()'s): start time, duration, start (R0, phi), their
+        # changes and rates
+        segs = []
+        for i, (a, b) in enumerate(zip(self.waypoints, self.waypoints[1:], strict=False)):
+            dt = times[i + 1] - times[i]
+            rate = 1.0 / dt
+            dr, dp = b.R0 - a.R0, b.phi - a.phi
+            segs.append((times[i], dt, a.R0, dr, a.phi, dp, dr * rate, dp * rate))
+        object.__setattr__(self, "_segments", tuple(segs))
+        object.__setattr__(self, "_sgn", _SIGN[self.convention])
 
     @property
     def segment_times(self) -> tuple[float, ...]:
@@ -241,13 +254,25 @@ class RcmPath:
         )
 
     def reference(self, t: float) -> Reference:
-        """x*(t) and xdot*(t) for the convention (pure floats: called every control tick)."""
-        R0, phi, dR, dphi = self.polar(t)
-        sgn = _SIGN[self.convention]
-        s, c = math.sin(phi), math.cos(phi)
-        x = (self.rcm[0] + sgn * R0 * s, self.rcm[1] - R0 * c, phi)
+        """x*(t) and xdot*(t) for the convention (pure floats: called every control tick).
+
+        Between waypoints, ``polar`` written out on the per-segment constants (same values,
+        same formulas); at the ends and with an excitation, ``polar`` itself.
+        """
+        ts = self._times  # type: ignore[attr-defined]
+        if self.excitation is not None or t <= ts[0] or t >= ts[-1]:
+            R0, phi, dR, dphi = self.polar(t)
+        else:
+            t0, dt, r0, dr, p0, dp, dR, dphi = self._segments[_bisect_right(ts, t) - 1]  # type: ignore[attr-defined]
+            f = (t - t0) / dt
+            R0 = r0 + f * dr
+            phi = p0 + f * dp
+        sgn = self._sgn  # type: ignore[attr-defined]
+        s, c = _sin(phi), _cos(phi)
+        rcm = self.rcm
+        x = (rcm[0] + sgn * R0 * s, rcm[1] - R0 * c, phi)
         xdot = (sgn * (dR * s + R0 * c * dphi), -dR * c + R0 * s * dphi, dphi)
-        return Reference(x, xdot, R0, phi)
+        return _new(Reference, (x, xdot, R0, phi))
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Reference (R0, phi) at many times [s] -> arrays ([m], [rad]), shape (n,) each."""
