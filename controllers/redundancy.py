@@ -191,26 +191,30 @@ class PseudoInverseController(TaskController):
             v2 += xdot_ref[2]
         rb1, rb2, rc1, rc2 = q
         try:  # J(q), Eqs. 8-12 (kinematics._jacobian_terms)
-            S = rb1 * rb1 + rb2 * rb2
+            # a product used twice is computed once (the same operation on the same operands)
+            sq1, sq2 = rb1 * rb1, rb2 * rb2
+            S = sq1 + sq2
             k_b = 1.0 / (S * _sqrt(S))
-            j00 = k_b * rb1 * (rb1 * rb1 + 3.0 * rb2 * rb2) / 2.0
-            j01 = -k_b * rb2 * (3.0 * rb1 * rb1 + rb2 * rb2) / 2.0
+            j00 = k_b * rb1 * (sq1 + 3.0 * rb2 * rb2) / 2.0
+            j01 = -k_b * rb2 * (3.0 * rb1 * rb1 + sq2) / 2.0
             j10 = k_b * rb2 * rb2 * rb2
             j11 = k_b * rb1 * rb1 * rb1
             a2 = L2 - rc1 * rc2
             a = _sqrt(a2)
-            k_c = 1.0 / (8.0 * a2 * a)
+            a2x8, a2x2 = 8.0 * a2, 2.0 * a2
+            k_c = 1.0 / (a2x8 * a)
+            nk_c = -k_c
             sig = rc1 + rc2
+            d12 = rc1 - rc2
+            r1x3, r2x3 = 3.0 * rc1, 3.0 * rc2
             W = _sqrt(L2x4 - sig * sig)
-            sb = _sqrt(1.0 - (rc1 - rc2) ** 2 / (4.0 * a2))
-            j02 = k_c * (L2x4 * rc1 - 3.0 * rc2 * rc1 * rc1 - rc2 * rc2 * rc2)
-            j03 = -k_c * (L2x4 * rc2 - 3.0 * rc1 * rc2 * rc2 - rc1 * rc1 * rc1)
-            j12 = k_c * (e2 - 4.0 * rc1 * L2 * (rc1 + 3.0 * rc2)
-                         + rc2 * (3.0 * rc1 - rc2) * sig * sig) / W  # fmt: skip
-            j13 = k_c * (e2 - 4.0 * rc2 * L2 * (rc2 + 3.0 * rc1)
-                         + rc1 * (3.0 * rc2 - rc1) * sig * sig) / W  # fmt: skip
-            j22 = -k_c * (8.0 * a2 * (1.0 + rc2 * (rc1 - rc2) / (2.0 * a2)) / sb)
-            j23 = k_c * (8.0 * a2 * (1.0 + rc1 * (rc2 - rc1) / (2.0 * a2)) / sb)
+            sb = _sqrt(1.0 - d12**2 / (4.0 * a2))
+            j02 = k_c * (L2x4 * rc1 - r2x3 * rc1 * rc1 - rc2 * rc2 * rc2)
+            j03 = nk_c * (L2x4 * rc2 - r1x3 * rc2 * rc2 - rc1 * rc1 * rc1)
+            j12 = k_c * (e2 - 4.0 * rc1 * L2 * (rc1 + r2x3) + rc2 * (r1x3 - rc2) * sig * sig) / W
+            j13 = k_c * (e2 - 4.0 * rc2 * L2 * (rc2 + r1x3) + rc1 * (r2x3 - rc1) * sig * sig) / W
+            j22 = nk_c * (a2x8 * (1.0 + rc2 * d12 / a2x2) / sb)
+            j23 = k_c * (a2x8 * (1.0 + rc1 * (rc2 - rc1) / a2x2) / sb)
         except (ValueError, ZeroDivisionError):
             raise InadmissibleError(
                 f"velocity(q = {[rb1, rb2, rc1, rc2]} m): J is undefined, the cable cross "

@@ -89,3 +89,21 @@ def test_unknown_convention_lists_the_choices():
     """An unknown RCM convention names the valid ones."""
     with pytest.raises(ConfigError, match="paper, normal"):
         RcmPath(ABCDEA, 0.005, convention="tool")
+
+
+@pytest.mark.parametrize("convention", ["paper", "normal"])
+def test_reference_is_polar_mapped_bit_for_bit(convention):
+    """reference(t) (segment constants, per tick) gives exactly the floats of polar(t) mapped
+    by the convention, at the waypoints, inside every segment and past the ends."""
+    p = RcmPath(ABCDEA, 0.005, (0.01, 0.5), convention, start_time=1.5)
+    sgn = -1.0 if convention == "paper" else 1.0
+    ts = [0.0, *p.segment_times, p.end_time + 1.0]
+    ts += [float(t) for t in np.linspace(0.0, p.end_time + 1.0, 2001)]
+    for t in ts:
+        R0, phi, dR, dphi = p.polar(t)
+        s, c = math.sin(phi), math.cos(phi)
+        r = p.reference(t)
+        assert r.x == (0.01 + sgn * R0 * s, 0.5 - R0 * c, phi)
+        assert r.xdot == (sgn * (dR * s + R0 * c * dphi), -dR * c + R0 * s * dphi, dphi)
+        assert (r.R0, r.phi) == (R0, phi)
+        assert type(r).__name__ == "Reference"

@@ -14,6 +14,7 @@ import support
 from controllers.costs import JointLimitCost, SpringEnergyCost
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.kinematics import forward, jacobian
+from controllers.linalg import null_terms, pinv_apply_terms
 from controllers.params import Params
 from controllers.redundancy import (
     CONTROLLERS,
@@ -313,6 +314,40 @@ def test_velocity_list_equals_velocity():
         fast = c.velocity_list(q.tolist(), x.tolist(), x_ref.tolist(), xdot_ref.tolist())
         assert all(type(v) is float for v in fast)
         assert np.array_equal(np.array(fast), c.velocity(q, x, x_ref, xdot_ref))
+
+
+def _pieces(c, q, x, x_ref, xdot_ref):
+    """Eqs. 13-14 by the controller's public pieces (the loop's path before it was fused)."""
+    v0, v1, v2 = c.task_velocity(x, x_ref, xdot_ref)
+    j = c.jacobian_flat(q)
+    qd = pinv_apply_terms(j, v0, v1, v2, c.damping**2)
+    if c.k:
+        gh = c.cost.gradient_list(list(q))
+        n0, n1, n2, n3 = null_terms(j, math.sqrt)
+        s = c.k * (n0 * gh[0] + n1 * gh[1] + n2 * gh[2] + n3 * gh[3])
+        qd = [qd[0] - s * n0, qd[1] - s * n1, qd[2] - s * n2, qd[3] - s * n3]
+    return c.limit_speed(qd)
+
+
+@pytest.mark.parametrize("k", [0.0, 1.0])
+@pytest.mark.parametrize("cost_cls", [JointLimitCost, SpringEnergyCost])
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {},
+        {"feedforward": True},
+        {"damping": 1e-3},
+        {"speed_limit": 1e-3},
+        {"gains": (1.0, 3.0, 0.5)},
+    ],
+)
+def test_fused_velocity_list_is_the_pieces_bit_for_bit(k, cost_cls, settings):
+    """The fused per-tick path gives exactly the floats of the pieces it writes out."""
+    cost = JointLimitCost(P, p1=0.7) if cost_cls is JointLimitCost else SpringEnergyCost(P)
+    c = GradientProjectionController(P, k=k, cost=cost, **settings)
+    for q, x, x_ref, xdot_ref in cases(50):
+        args = (q.tolist(), x.tolist(), x_ref.tolist(), xdot_ref.tolist())
+        assert c.velocity_list(*args) == _pieces(c, *args)
 
 
 def test_closed_loop_converges_exponentially():
