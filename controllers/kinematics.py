@@ -32,6 +32,7 @@ __all__ = [
 ]
 
 SPRING_NAMES = ("b_bottom", "b_top", "b_left", "b_right", "c_bottom", "c_top")
+_acos, _pi = math.acos, math.pi
 
 
 def _as_q(q: np.ndarray) -> np.ndarray:
@@ -43,15 +44,17 @@ def _as_q(q: np.ndarray) -> np.ndarray:
 
 def _forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
     """Shared core of forward(); works on floats (xp=math) and arrays (xp=numpy)."""
-    s = 0.5 * xp.sqrt(rb1 * rb1 + rb2 * rb2)  # Eq. 1
-    xb = (rb1 * rb1 - rb2 * rb2) / (4.0 * s)  # Eq. 6
+    sqrt = xp.sqrt
+    sq1, sq2 = rb1 * rb1, rb2 * rb2  # each used twice (the tick's joint feedback runs this)
+    s = 0.5 * sqrt(sq1 + sq2)  # Eq. 1
+    xb = (sq1 - sq2) / (4.0 * s)  # Eq. 6
     yb = rb1 * rb2 / (2.0 * s)
-    a = xp.sqrt(L * L - rc1 * rc2)  # Eq. 2
+    a = sqrt(L * L - rc1 * rc2)  # Eq. 2
     c = (rc1 - rc2) / (2.0 * a)  # cos(beta), cable direction
-    sb = xp.sqrt(1.0 - c * c)
+    sb = sqrt(1.0 - c * c)
     xc = (rc1 * rc1 - rc2 * rc2) / (4.0 * a)  # Eq. 6
     yc = 0.5 * (rc1 + rc2) * sb
-    phi = 2.0 * xp.acos(c) - math.pi if xp is math else 2.0 * np.arccos(c) - np.pi  # Eq. 7
+    phi = 2.0 * _acos(c) - _pi if xp is math else 2.0 * np.arccos(c) - np.pi  # Eq. 7
     return xb + xc, yb + 2.0 * lp + yc, phi  # Eq. 5
 
 
