@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,7 @@ import numpy as np
 from controllers.errors import ConfigError
 
 __all__ = [
+    "TableReader",
     "boolean",
     "choice",
     "fail",
@@ -211,3 +212,59 @@ def vector(
     if not all(_in_range(x, lo, hi, lo_open, hi_open) for x in out):
         raise fail(key, value, allowed, where)
     return out
+
+
+class TableReader:
+    """Reads one table with typed getters that name file, key and allowed values.
+
+    Args:
+        data: The table.
+        section: Its dotted name ("" for the top level), prefixed to every key in messages.
+        where: The file, for messages.
+
+    Raises:
+        ConfigError: if data is not a table (and from the getters, on a bad value).
+    """
+
+    def __init__(self, data: Mapping[str, Any], section: str, where: str) -> None:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: [{section}] must be a table, got {data!r}")
+        self.data, self.section, self.where = dict(data), section, where
+        self.used: set[str] = set()
+
+    def _key(self, k: str) -> str:
+        return f"{self.section}.{k}" if self.section else k
+
+    def fail(self, k: str, v: Any, allowed: str) -> ConfigError:
+        return fail(self._key(k), v, allowed, self.where)
+
+    def get(self, k: str, default: Any) -> Any:
+        self.used.add(k)
+        return self.data.get(k, default)
+
+    def number(self, k: str, default: float | None, lo: float = -math.inf,
+               hi: float = math.inf, lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
+        """A finite number in [lo, hi] (or (lo, hi]); default None makes the key required."""
+        v = self.get(k, default)
+        if v is None:
+            allowed = range_text(lo, hi, lo_open, unit=unit)
+            raise missing(self._key(k), allowed, self.where)
+        return real(v, self._key(k), self.where, lo=lo, hi=hi, lo_open=lo_open, unit=unit)
+
+    def boolean(self, k: str, default: bool) -> bool:
+        return boolean(self.get(k, default), self._key(k), self.where)
+
+    def choice(self, k: str, default: str, choices: tuple[str, ...]) -> str:
+        return choice(self.get(k, default), self._key(k), choices, self.where)
+
+    def string(self, k: str, default: str) -> str:
+        return string(self.get(k, default), self._key(k), self.where)
+
+    def vector(self, k: str, default: Any, n: int, unit: str = "") -> tuple[float, ...] | None:
+        v = self.get(k, default)
+        return None if v is None else vector(v, self._key(k), n, self.where, unit=unit)
+
+    def done(self) -> None:
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            raise unknown_key(self._key(extra[0]), sorted(self.used), self.where)

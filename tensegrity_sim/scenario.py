@@ -46,13 +46,10 @@ registered for a scenario, in this process and in every worker (docs/plugins.md)
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 import hashlib
 import importlib
 import json
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,6 +63,19 @@ from controllers.loads import Load, gravity_vector
 from controllers.params import Params, params_from_mapping
 from controllers.settings import CostSettings, LawSettings, Setting
 from tensegrity_sim.path import CONVENTIONS, EXCITATIONS, Excitation, RcmPath, Waypoint
+from tensegrity_sim.scenario_files import apply_overrides, parse_override, resolve_extends
+from tensegrity_sim.sections import (
+    DEFAULT_LAW,
+    FEEDBACK,
+    INITIAL_RULES,
+    FeedbackSettings,
+    InitialSettings,
+    LoadSettings,
+    SimSettings,
+    Variant,
+    asdict_plain,
+    plain,
+)
 
 __all__ = [
     "FeedbackSettings",
@@ -80,111 +90,6 @@ __all__ = [
     "parse_override",
     "scenario_from_dict",
 ]
-
-DEFAULT_LAW = "gradient_projection"  # Eq. 14, the paper's
-FEEDBACK = ("joint", "pose")
-INITIAL_RULES = ("optimal", "given")
-
-
-@dataclass(frozen=True)
-class SimSettings:
-    """How the physics and the control loop run.
-
-    Attributes:
-        timestep: Physics time step [s].
-        control_rate: Controller frequency [Hz]; must divide 1/timestep.
-        settle_time: Time the reference is held at the first waypoint before moving [s].
-        hold_time: Time the reference is held at the last waypoint after the path [s].
-        duration: ``"path"`` (settle + path + hold) or a fixed duration [s].
-        gravity: Gravity on (the paper neglects it).
-    """
-
-    timestep: float = 5e-4
-    control_rate: float = 500.0
-    settle_time: float = 0.0
-    hold_time: float = 0.0
-    duration: float | str = "path"
-    gravity: bool = False
-
-    @property
-    def substeps(self) -> int:
-        """Physics steps per control tick."""
-        return round(1.0 / (self.control_rate * self.timestep))
-
-
-@dataclass(frozen=True)
-class InitialSettings:
-    """Initial configuration rule.
-
-    Attributes:
-        rule: ``"optimal"``: the q at the first waypoint minimising ``cost`` subject to
-            forward(q) = x*; ``"given"``: ``q`` as written.
-        cost: Secondary cost minimised by the ``optimal`` rule.
-        q: Initial actuator lengths [m] for the ``given`` rule.
-    """
-
-    rule: str = "optimal"
-    cost: str = "joint_limits"
-    q: tuple[float, float, float, float] | None = None
-
-
-@dataclass(frozen=True)
-class FeedbackSettings:
-    """Pose feedback.
-
-    Attributes:
-        kind: ``"joint"``: forward(measured lengths); ``"pose"``: the simulation's pose.
-        noise_position: Std of Gaussian noise added to x, y of ``pose`` feedback [m].
-        noise_angle: Std of Gaussian noise added to phi of ``pose`` feedback [rad].
-        latency: Delay of ``pose`` feedback [s], a multiple of the control period (0: none;
-            written to the resolved scenario only when set).
-    """
-
-    kind: str = "joint"
-    noise_position: float = 0.0
-    noise_angle: float = 0.0
-    latency: float = 0.0
-
-    def latency_ticks(self, control_rate: float) -> int:
-        """The latency in control ticks at ``control_rate`` [Hz]."""
-        return round(self.latency * control_rate)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The section as plain data; ``latency`` only when set (older scenarios' hashes)."""
-        d = _asdict(self)
-        if not self.latency:
-            d.pop("latency")
-        return d
-
-
-@dataclass(frozen=True)
-class LoadSettings:
-    """Payload and tool loads (``controllers.loads``); the defaults are the paper's: none.
-
-    Attributes:
-        payload: Mass of the tool or payload at O_m [kg].
-        gravity_direction: Direction of gravity in the paper's plane [rad from +x], used when
-            ``sim.gravity`` is on (-pi/2: the paper's -y, the robot upright).
-        force: Constant force at O_m [N], world axes.
-        torque: Constant torque on the platform [N m], counter-clockwise.
-        tissue_stiffness: Tissue spring holding the tool's axis at the RCM point [N/m].
-        tissue_damping: Its damping [N s/m].
-    """
-
-    payload: float = 0.0
-    gravity_direction: float = -math.pi / 2
-    force: tuple[float, float] = (0.0, 0.0)
-    torque: float = 0.0
-    tissue_stiffness: float = 0.0
-    tissue_damping: float = 0.0
-
-
-@dataclass(frozen=True)
-class Variant:
-    """A named set of overrides for ``compare`` (dotted keys -> values)."""
-
-    name: str
-    set: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -212,7 +117,7 @@ class Scenario:
     source: str = "<dict>"
     controller_extra: Mapping[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()
-    load_settings: LoadSettings = LoadSettings()
+    load_settings: LoadSettings = field(default_factory=LoadSettings)
 
     def mass_model(self) -> MassModel:
         """The mass table's figures: the defaults and the payload."""
@@ -239,7 +144,7 @@ class Scenario:
     def controller_section(self) -> dict[str, Any]:
         """The ``[controller]`` table as resolved: law, its keys, then the kept other keys."""
         return {"law": self.controller.law, **self.controller.to_dict(),
-                **_plain(self.controller_extra)}  # fmt: skip
+                **plain(self.controller_extra)}  # fmt: skip
 
     def settings_as(self, law: str) -> LawSettings:
         """The ``[controller]`` section read by another law's settings class (the keys that
@@ -275,19 +180,19 @@ class Scenario:
                 ],
             },
             **self._reference_dict(),
-            "sim": _asdict(self.sim),
-            "initial": {k: v for k, v in _asdict(self.initial).items() if v is not None},
+            "sim": asdict_plain(self.sim),
+            "initial": {k: v for k, v in asdict_plain(self.initial).items() if v is not None},
             "controller": self.controller_section(),
             "feedback": self.feedback.to_dict(),
             "compare": {"variant": [{"name": v.name, "set": dict(v.set)} for v in self.variants]},
             "published": {k: dict(v) for k, v in self.published.items()},
-        } | ({"load": _asdict(self.load_settings)} if self.load_settings != LoadSettings()
+        } | ({"load": asdict_plain(self.load_settings)} if self.load_settings != LoadSettings()
              else {})  # fmt: skip
 
     def _reference_dict(self) -> dict[str, Any]:
         """``{"reference": ...}`` for a step or chirp; nothing for the path (older hashes)."""
         ex = self.path.excitation
-        return {} if ex is None else {"reference": _asdict(ex)}
+        return {} if ex is None else {"reference": asdict_plain(ex)}
 
     def to_toml(self) -> str:
         """The resolved scenario as TOML; loading it gives back an equal scenario."""
@@ -314,65 +219,10 @@ def _only(section: dict[str, Any], keys: Any) -> dict[str, Any]:
     return {k: v for k, v in section.items() if k in wanted}
 
 
-def _plain(d: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-
-def _asdict(obj: Any) -> dict[str, Any]:
-    return _plain(dataclasses.asdict(obj))
-
-
 # --- parsing ---------------------------------------------------------------------------
 _TOP = {"name", "description", "seed", "plugins", "robot", "rcm", "path", "reference", "sim",
         "initial",
         "controller", "feedback", "compare", "published", "load"}  # fmt: skip
-
-
-class _Reader:
-    """Reads one table with typed getters that name file, key and allowed values."""
-
-    def __init__(self, data: Mapping[str, Any], section: str, where: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{where}: [{section}] must be a table, got {data!r}")
-        self.data, self.section, self.where = dict(data), section, where
-        self.used: set[str] = set()
-
-    def _key(self, k: str) -> str:
-        return f"{self.section}.{k}" if self.section else k
-
-    def fail(self, k: str, v: Any, allowed: str) -> ConfigError:
-        return checks.fail(self._key(k), v, allowed, self.where)
-
-    def get(self, k: str, default: Any) -> Any:
-        self.used.add(k)
-        return self.data.get(k, default)
-
-    def number(self, k: str, default: float | None, lo: float = -math.inf,
-               hi: float = math.inf, lo_open: bool = False, unit: str = "") -> float:  # fmt: skip
-        """A finite number in [lo, hi] (or (lo, hi]); default None makes the key required."""
-        v = self.get(k, default)
-        if v is None:
-            allowed = checks.range_text(lo, hi, lo_open, unit=unit)
-            raise checks.missing(self._key(k), allowed, self.where)
-        return checks.real(v, self._key(k), self.where, lo=lo, hi=hi, lo_open=lo_open, unit=unit)
-
-    def boolean(self, k: str, default: bool) -> bool:
-        return checks.boolean(self.get(k, default), self._key(k), self.where)
-
-    def choice(self, k: str, default: str, choices: tuple[str, ...]) -> str:
-        return checks.choice(self.get(k, default), self._key(k), choices, self.where)
-
-    def string(self, k: str, default: str) -> str:
-        return checks.string(self.get(k, default), self._key(k), self.where)
-
-    def vector(self, k: str, default: Any, n: int, unit: str = "") -> tuple[float, ...] | None:
-        v = self.get(k, default)
-        return None if v is None else checks.vector(v, self._key(k), n, self.where, unit=unit)
-
-    def done(self) -> None:
-        extra = sorted(set(self.data) - self.used)
-        if extra:
-            raise checks.unknown_key(self._key(extra[0]), sorted(self.used), self.where)
 
 
 def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenario:
@@ -386,7 +236,9 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         raise ConfigError(
             f"{where}: unknown key {extra[0]}; valid top-level keys: {', '.join(sorted(_TOP))}"
         )
-    top = _Reader({k: data[k] for k in ("name", "description", "seed") if k in data}, "", where)
+    top = checks.TableReader(
+        {k: data[k] for k in ("name", "description", "seed") if k in data}, "", where
+    )
     name = top.string("name", Path(where).stem if where != "<dict>" else "scenario")
     if not _is_folder_name(name):
         raise top.fail("name", name, "a folder name: 1 to 100 characters, no / \\ or control "
@@ -400,12 +252,12 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         raise ConfigError(f"{where}: [robot] must be a table of Params fields")
     params = _params(robot, where)
 
-    r = _Reader(data.get("rcm", {}), "rcm", where)
+    r = checks.TableReader(data.get("rcm", {}), "rcm", where)
     rcm = r.vector("point", [0.0, 0.5], 2, "m")
     convention = r.choice("convention", "paper", CONVENTIONS)
     r.done()
 
-    s = _Reader(data.get("sim", {}), "sim", where)
+    s = checks.TableReader(data.get("sim", {}), "sim", where)
     timestep = s.number("timestep", 5e-4, 1e-5, 5e-3, unit="s")
     rate = s.number("control_rate", 500.0, 1.0, 1.0 / timestep, unit="Hz")
     ratio = 1.0 / (rate * timestep)
@@ -423,14 +275,14 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
                       float(duration), s.boolean("gravity", False))  # fmt: skip
     s.done()
 
-    pr = _Reader(data.get("path", {}), "path", where)
+    pr = checks.TableReader(data.get("path", {}), "path", where)
     speed = pr.number("speed", 0.005, 0.0, 1.0, lo_open=True, unit="m/s")
     wps = pr.get("waypoint", None)
     if not isinstance(wps, list) or len(wps) < 2:
         raise pr.fail("waypoint", wps, "an array of at least two [[path.waypoint]] tables")
     waypoints = []
     for i, w in enumerate(wps):
-        wr = _Reader(w, f"path.waypoint[{i}]", where)
+        wr = checks.TableReader(w, f"path.waypoint[{i}]", where)
         wname = wr.string("name", f"W{i}")
         R0 = wr.number("R0", None, 0.0, 10.0, lo_open=True, unit="m")
         phi = wr.number("phi", None, -math.pi, math.pi, unit="rad")
@@ -444,7 +296,7 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
     except ConfigError as e:  # the path's own checks name no file
         raise ConfigError(f"{where}: {e}") from None
 
-    ir = _Reader(data.get("initial", {}), "initial", where)
+    ir = checks.TableReader(data.get("initial", {}), "initial", where)
     rule = ir.choice("rule", "optimal", INITIAL_RULES)
     icost = ir.choice("cost", "joint_limits", registry.cost_names())
     q0 = ir.vector("q", None, 4, "m")
@@ -455,7 +307,7 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
 
     controller, controller_extra = _controller(data.get("controller", {}), params, sim, where)
 
-    fr = _Reader(data.get("feedback", {}), "feedback", where)
+    fr = checks.TableReader(data.get("feedback", {}), "feedback", where)
     feedback = FeedbackSettings(
         fr.choice("kind", "joint", FEEDBACK),
         fr.number("noise_position", 0.0, 0.0, 0.01, unit="m"),
@@ -472,7 +324,7 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         raise fr.fail("latency", feedback.latency, period)
     fr.done()
 
-    lr = _Reader(data.get("load", {}), "load", where)
+    lr = checks.TableReader(data.get("load", {}), "load", where)
     load_settings = LoadSettings(
         lr.number("payload", 0.0, 0.0, 10.0, unit="kg"),
         lr.number("gravity_direction", -math.pi / 2, -math.pi, math.pi, unit="rad"),
@@ -522,7 +374,7 @@ def _is_folder_name(name: str) -> bool:
 
 def _excitation(table: Any, where: str) -> Excitation | None:
     """The ``[reference]`` section: None for ``kind = "path"`` (no other key allowed then)."""
-    r = _Reader(table, "reference", where)
+    r = checks.TableReader(table, "reference", where)
     kind = r.choice("kind", "path", ("path", *EXCITATIONS))
     if kind == "path":
         r.done()
@@ -607,7 +459,7 @@ def _params(robot: Mapping[str, Any], where: str) -> Params:
 
 
 def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, ...]:
-    r = _Reader(data, "compare", where)
+    r = checks.TableReader(data, "compare", where)
     items = r.get("variant", None)
     r.done()
     if items is None:  # k = 0 (Eq. 13) against the scenario as written; else as written only
@@ -618,7 +470,7 @@ def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, 
         raise r.fail("variant", items, "an array of [[compare.variant]] tables")
     out = []
     for i, it in enumerate(items):
-        vr = _Reader(it, f"compare.variant[{i}]", where)
+        vr = checks.TableReader(it, f"compare.variant[{i}]", where)
         name = vr.string("name", "")
         if not _is_folder_name(name) or not all(c.isalnum() or c in "_-." for c in name):
             raise vr.fail("name", name, "a non-empty name of letters, digits, _ - . (not . or ..)")
@@ -632,76 +484,6 @@ def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, 
     return tuple(out)
 
 
-def parse_override(text: str) -> tuple[str, Any]:
-    """``"section.key=value"`` -> (dotted key, TOML value; bare words are strings)."""
-    if "=" not in text:
-        raise ConfigError(f"--set {text!r}: expected section.key=value, e.g. controller.k=0")
-    key, raw = (s.strip() for s in text.split("=", 1))
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return key, value
-
-
-def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any], where: str) -> dict:
-    """Deep copy of data with dotted keys set (unknown sections/keys are caught by validation)."""
-    out = copy.deepcopy(dict(data))
-    for key, value in overrides.items():
-        parts = key.split(".")
-        node = out
-        for p in parts[:-1]:
-            nxt = node.setdefault(p, {})
-            if not isinstance(nxt, dict):
-                raise ConfigError(f"{where}: override {key}: {p} is not a table")
-            node = nxt
-        node[parts[-1]] = value
-    return out
-
-
-def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
-    """``top`` merged into ``base``: tables merge key by key, anything else replaces."""
-    out = copy.deepcopy(dict(base))
-    for k, v in top.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
-def _resolve_extends(
-    path: Path, chain: tuple[Path, ...] = ()
-) -> tuple[dict[str, Any], tuple[Path, ...]]:
-    """The file's data with its ``extends`` chain resolved (no ``extends`` key left).
-
-    Args:
-        path: The scenario file.
-        chain: The files that extend this one, outermost first (for cycles and messages).
-
-    Returns:
-        The merged data, and every file of the chain (this one first, the last base last).
-    """
-    chain = (*chain, path)
-    data = tomlio.read_toml(path, "scenario")
-    base = data.pop("extends", None)
-    if base is None:
-        return data, chain
-    if not isinstance(base, str) or not base:
-        raise ConfigError(f"{path}: extends = {base!r}: allowed the name of a scenario file "
-                          "(a path relative to this file)")  # fmt: skip
-    base_path = path.parent / base
-    names = " -> ".join(str(p) for p in (*chain, base_path))
-    if base_path.resolve() in [p.resolve() for p in chain]:
-        raise ConfigError(f"{path}: extends = {base!r}: the files extend each other in a "
-                          f"cycle: {names}")  # fmt: skip
-    if not base_path.is_file():
-        raise ConfigError(f"{path}: extends = {base!r}: no such scenario file {base_path} "
-                          f"(chain: {names})")  # fmt: skip
-    base_data, files = _resolve_extends(base_path, chain)
-    return _merge(base_data, data), files
-
-
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Read (resolving ``extends``), override and validate a scenario file.
 
@@ -710,7 +492,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
         overrides: Dotted keys -> values (``--set``), applied before validation.
     """
     path = Path(path)
-    data, files = _resolve_extends(path)
+    data, files = resolve_extends(path)
     if overrides:
         data = apply_overrides(data, overrides, str(path))
     try:
