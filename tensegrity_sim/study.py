@@ -35,7 +35,6 @@ from tensegrity_sim.batch import (
     BatchResult,
     Point,
     run_points,
-    summary_markdown,
     variant_points,
     write_batch_index,
 )
@@ -43,6 +42,7 @@ from tensegrity_sim.health import finished
 from tensegrity_sim.results import read_summary, read_timeseries
 from tensegrity_sim.scenario import Scenario, load_scenario
 from tensegrity_sim.store import atomic_write_text
+from tensegrity_sim.tables import summary_markdown
 
 __all__ = [
     "STUDY",

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from tensegrity_sim import cli, runwriter
-from tensegrity_sim.batch import summary_markdown
 from tensegrity_sim.health import SLACK_N, run_health, tracking_band
 from tensegrity_sim.loop import COLUMNS, simulate
 from tensegrity_sim.results import read_summary, write_run
 from tensegrity_sim.scenario import load_scenario
+from tensegrity_sim.tables import summary_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper_fig3.toml"

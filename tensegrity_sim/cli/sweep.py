@@ -60,18 +60,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Run every point, write sweep.csv, summary.json and the plot; exit code as ``batch_exit``."""
     from tensegrity_sim.batch import (
-        PLOT_METRICS,
         check_scheduler,
         grid_points,
         parse_grid,
-        rows_csv,
         run_points,
-        sweep_rows,
         write_batch_index,
     )
     from tensegrity_sim.plots import sweep_figure
     from tensegrity_sim.runwriter import check_budget, size_text
     from tensegrity_sim.store import atomic_write_text
+    from tensegrity_sim.tables import PLOT_METRICS, rows_csv, sweep_rows
 
     base = load_scenario_arg(args)
     grid = parse_grid(args.grid)
