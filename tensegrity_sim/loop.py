@@ -24,14 +24,16 @@ from tensegrity_sim.plant import Plant
 from tensegrity_sim.progress import Progress
 from tensegrity_sim.runlog import COLUMNS, RunLog, column, group
 from tensegrity_sim.scenario import Scenario
-from tensegrity_sim.tick import ClosedLoop, TickBuffer
+from tensegrity_sim.tick import ClosedLoop, TickBuffer, TickRecord
 
 __all__ = [
     "CHUNK_ROWS",
     "COLUMNS",  # re-exported from runlog, where the columns are defined
     "RunLog",
+    "TickObserver",
     "build_controller",
     "build_cost",
+    "derive_log",
     "initial_configuration",
     "simulate",
 ]
@@ -91,11 +93,17 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
     return loaded_initial_q(scenario, q0, cost) if scenario.has_load() else q0
 
 
+TickObserver = Callable[[ClosedLoop, TickRecord], None]
+"""``on_tick`` of ``simulate``: called after every tick with the loop and the tick's record; it
+may read them (and take its time: the live viewer paces the run), never change them."""
+
+
 def simulate(
     scenario: Scenario,
     *,
     progress: bool | None = None,
     sink: Callable[[np.ndarray, np.ndarray], None] | None = None,
+    on_tick: TickObserver | None = None,
 ) -> RunLog:
     """Run the scenario's closed loop.
 
@@ -110,6 +118,8 @@ def simulate(
         sink: Streaming (memory bounded whatever the duration): ``sink(rows, states)`` gets
             the log every ``CHUNK_ROWS`` ticks and at the end (also the rows logged before an
             exception, which is then re-raised); the log returned then holds no rows.
+        on_tick: Called after each tick that did not diverge (e.g. ``render.live.LiveViewer``);
+            the numbers are the same with or without it.
 
     Returns:
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
@@ -119,7 +129,7 @@ def simulate(
     log = loop.log
 
     def flush() -> None:  # hand the rows over and empty the log (streaming only)
-        sink(_derive(scenario, loop.plant, log), log.states)
+        sink(derive_log(scenario, loop.plant, log), log.states)
         log.rows = 0
 
     plan = prepare(scenario)  # the law's offline work (global_plan: its plan), or None
@@ -145,6 +155,8 @@ def simulate(
                 if rec.error is not None:
                     status, error = "failed", rec.error
                     break
+                if on_tick is not None:
+                    on_tick(loop, rec)
                 if show:
                     wall = time.perf_counter() - t_wall
                     bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
@@ -158,7 +170,7 @@ def simulate(
         t = loop.plant.time
         bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}", force=True)
     wall = time.perf_counter() - t_wall
-    data, states = _derive(scenario, loop.plant, log), log.states
+    data, states = derive_log(scenario, loop.plant, log), log.states
     if sink is not None:
         sink(data, states)
         data, states = data[:0], states[:0]
@@ -167,8 +179,10 @@ def simulate(
     return RunLog(data, states, status, error, wall, q0, report, plan_summary)
 
 
-def _derive(scenario: Scenario, plant: Plant, log: TickBuffer) -> np.ndarray:
-    """Fill the derived columns of the logged rows: tensions, spring lengths, h, RCM errors."""
+def derive_log(scenario: Scenario, plant: Plant, log: TickBuffer) -> np.ndarray:
+    """The time series of a tick log with its derived columns (tensions, spring lengths, h,
+    RCM errors), shape (rows, len(COLUMNS)): what ``simulate`` logs (and an environment's
+    episode, ``envs.RcmTracking.episode_log``)."""
     from tensegrity_sim.metrics import rcm_errors
 
     n = log.rows

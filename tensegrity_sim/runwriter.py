@@ -297,7 +297,8 @@ def rows_for(duration: float, control_period: float) -> int:
 
 
 def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | None = None,
-                  on_simulated: Callable[[], None] | None = None) -> dict[str, Any]:  # fmt: skip
+                  on_simulated: Callable[[], None] | None = None,
+                  on_tick: Callable[..., None] | None = None) -> dict[str, Any]:  # fmt: skip
     """Run a scenario's closed loop into its run folder, streaming; the summary as written.
 
     Memory stays bounded whatever the duration (``loop.CHUNK_ROWS`` rows at a time). Whatever stops
@@ -310,12 +311,13 @@ def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | N
         out_dir: The run folder.
         progress: Show a progress bar (default: when stderr is a terminal).
         on_simulated: Called when the simulation is over and the last writes begin.
+        on_tick: ``simulate``'s per-tick observer (``loop.TickObserver``; the live viewer).
     """
     from tensegrity_sim.loop import simulate
 
     w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
     try:
-        log = simulate(scenario, progress=progress, sink=w.append)
+        log = simulate(scenario, progress=progress, sink=w.append, on_tick=on_tick)
     except Exception as e:
         w.finish(_entries(scenario, "failed", f"{type(e).__name__}: {e}"), 1)
         raise

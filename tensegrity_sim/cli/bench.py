@@ -35,6 +35,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--points", type=int_option(1, 10_000),
                    help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
+    p.add_argument(
+        "--env",
+        action="store_true",
+        help="instead: a step of the learning environments (Eq. 14 as the policy) against a "
+        "closed-loop tick of run",
+    )
+    p.add_argument(
+        "--vector",
+        type=int_option(2, 256),
+        metavar="N",
+        help="instead: steps per second of N (and 2) environments stepped together in one "
+        "worker process per core, against one environment",
+    )
+    p.add_argument(
+        "--render",
+        metavar="COMPARE_DIR",
+        help="instead: a compare folder's default video with one process and with one per "
+        "core, against bare mujoco.Renderer frames of the same size",
+    )
     add_jobs(p)
     p.set_defaults(func=run)
     return p
@@ -47,7 +66,13 @@ def run(args: argparse.Namespace) -> int:
 
     from tensegrity_sim.bench import bench_closed_loop, bench_throughput
 
+    if args.render:
+        return _render(args.render)
+    if args.vector:
+        return _vector(args)
     scenario = load_scenario_arg(args)
+    if args.env:
+        return _env(scenario, args.repeat)
     if args.throughput:
         jobs = args.jobs or os.cpu_count() or 1
         points = args.points or 2 * jobs
@@ -82,4 +107,50 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+    return 0
+
+
+def _render(compare_dir: str) -> int:
+    from tensegrity_sim.render.bench import bench_render
+
+    b = bench_render(compare_dir, progress=True)
+    w, h = b.frame_size
+    print(f"render --compare {compare_dir}: default video {b.frames} frames of {w}x{h} "
+          f"(x{b.speed:g}, {b.video_seconds:.1f} s)")  # fmt: skip
+    pw, ph = b.panel_size
+    print(f"  bare mujoco.Renderer {w}x{h}: {b.bare_fps:6.2f} frames/s; at one panel's "
+          f"{pw}x{ph}: {b.bare_panel_fps:.2f} frames/s")  # fmt: skip
+    for label, wall, cpu in (("1 process", b.one_process, b.one_process_cpu),
+                             (f"{b.workers} processes", b.default, b.default_cpu)):  # fmt: skip
+        print(f"  {label:12s} {wall:7.1f} s  ({b.frames / wall:5.2f} frames/s, CPU {cpu:.1f} s)")
+    return 0
+
+
+def _env(scenario, repeat: int) -> int:
+    from tensegrity_sim.envs.bench import bench_env
+
+    b = bench_env(scenario, repeat)
+    print(f"env {scenario.name}: {b.ticks} ticks per episode, per tick or step (best of "
+          f"{repeat}, the controller or policy included)")  # fmt: skip
+    print(f"  closed loop (run)        {1e6 * b.loop_tick:7.1f} us")
+    for label, v in (("gymnasium.make", b.gym_step), ("gymnasium, unwrapped", b.gym_step_bare),
+                     ("dm_control Environment", b.dm_step)):  # fmt: skip
+        print(f"  {label:24s} {1e6 * v:7.1f} us  ratio {v / b.loop_tick:.3f} (target <= 1.3)")
+    return 0
+
+
+def _vector(args: argparse.Namespace) -> int:
+    from tensegrity_sim.cli.common import overrides, scenario_path
+    from tensegrity_sim.envs.bench import bench_vector
+
+    sets = {"sim.duration": 30.0, **overrides(args.set)}
+    sizes = tuple(sorted({2, 8, args.vector}))
+    b = bench_vector(str(scenario_path(args.scenario)), sets, sizes)
+    print(f"vector: environment steps per second, random actions, {b.steps} steps each")
+    print(f"  one environment (this process)          {b.single:8.0f}")
+    for n, rate in b.vector.items():
+        print(f"  {n} in RcmTrackingVector ({b.workers} workers)  {rate:8.0f}  "
+              f"(x{rate / b.single:.2f})")  # fmt: skip
+    print(f"  2 in gymnasium AsyncVectorEnv           {b.gymnasium_async:8.0f}  "
+          f"(x{b.gymnasium_async / b.single:.2f})")  # fmt: skip
     return 0

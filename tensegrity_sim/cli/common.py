@@ -101,10 +101,10 @@ def add_out(p: argparse.ArgumentParser, help: str, metavar: str = "DIR", **kw: A
     p.add_argument("--out", metavar=metavar, help=help, **kw)
 
 
-def add_jobs(p: argparse.ArgumentParser) -> None:
+def add_jobs(p: argparse.ArgumentParser, what: str = "worker processes") -> None:
     """``--jobs N``: worker processes, 1 to ``MAX_JOBS`` (None: one per core)."""
     p.add_argument("--jobs", type=int_option(1, MAX_JOBS),
-                   help=f"worker processes, 1 to {MAX_JOBS} (default one per core)")  # fmt: skip
+                   help=f"{what}, 1 to {MAX_JOBS} (default one per core)")  # fmt: skip
 
 
 def add_params(p: argparse.ArgumentParser) -> None:

@@ -23,6 +23,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_scenario(p, "scenario TOML (or a run folder)")
     add_set(p)
     add_out(p, "output folder (default results/<name>)")
+    p.add_argument(
+        "--viewer",
+        action="store_true",
+        help="watch the run in MuJoCo's viewer window, paced at real time, with the "
+        "reference path, trace and RCM (needs a display; the numbers are unchanged)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="with --viewer: simulated seconds per second (default 1, real time)",
+    )
     add_quiet(p)
     p.set_defaults(func=run)
     return p
@@ -33,14 +45,44 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_sim.runwriter import check_budget, run_to_folder, size_text
 
     scenario = load_scenario_arg(args)
+    _check_viewer(args)  # without a display: fails at once
     out = out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
     rows, need = check_budget([scenario], out)
+    viewer = _viewer(args, scenario)
     print(f"run {scenario.name} ({scenario.duration:.2f} s simulated, {rows} rows, up to "
           f"{size_text(need)}) -> {out}")  # fmt: skip
-    summary = run_to_folder(scenario, out, progress=not args.quiet)
+    try:
+        summary = run_to_folder(scenario, out, progress=not args.quiet, on_tick=viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
     print_summary(summary)
     print(f"wrote {out}/timeseries.csv, states.npy, summary.json, scenario.toml")
     return {"ok": 0, "warnings": 0, "failed": 1}.get(summary["status"], 130)
+
+
+def _check_viewer(args: argparse.Namespace) -> None:
+    """``--speed`` only with ``--viewer``; ``--viewer`` only with a display (ViewerError)."""
+    speed = getattr(args, "speed", None)
+    if not getattr(args, "viewer", False):
+        if speed is not None:
+            from controllers.errors import ConfigError
+
+            raise ConfigError(f"--speed {speed:g} paces the live viewer: add --viewer")
+        return
+    from tensegrity_sim.render.live import check_display
+
+    check_display()
+
+
+def _viewer(args: argparse.Namespace, scenario):
+    """The live viewer of ``--viewer`` (paced at ``--speed``; its window opens), or None."""
+    if not getattr(args, "viewer", False):
+        return None
+    from tensegrity_sim.render.live import LiveViewer
+
+    speed = getattr(args, "speed", None)
+    return LiveViewer(scenario, 1.0 if speed is None else speed)
 
 
 def print_summary(s: dict) -> None:
