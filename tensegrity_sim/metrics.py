@@ -10,6 +10,7 @@ from controllers import kinematics, statics
 from controllers.costs import JointLimitCost
 from controllers.params import Params
 from tensegrity_sim.path import rcm_from_pose, tool_axis
+from tensegrity_sim.plan import trapezoid_weights
 
 if TYPE_CHECKING:
     from tensegrity_sim.runlog import RunLog
@@ -138,28 +139,11 @@ def summary_metrics(
         out["mean_h_a"] = float(np.mean(ha))
         out["mean_spring_energy_J"] = float(np.mean(U))
         if t is not None:
-            w = _trapezoid_weights(t)
+            w = trapezoid_weights(t)
             out["t_min_joint_margin_s"] = float(t[int(np.argmin(margin))])
             out["h_a_integral_s"] = float(np.sum(w * ha))
             out["spring_energy_integral_Js"] = float(np.sum(w * U))
     return out
-
-
-def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
-    """w_k with sum_k w_k f_k = the trapezoidal integral of f over t.
-
-    Args:
-        t: Sample times [s], shape (n,).
-
-    Returns:
-        Weights [s], shape (n,).
-    """
-    t = np.asarray(t, dtype=float)
-    w = np.zeros(len(t))
-    d = np.diff(t)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
-    return w
 
 
 def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -> dict[str, Any]:

@@ -50,6 +50,7 @@ __all__ = [
     "plan_path",
     "plan_scenario",
     "planned_controller_settings",
+    "trapezoid_weights",
 ]
 
 
@@ -124,8 +125,17 @@ class Plan(NamedTuple):
         return np.asarray(self.q[0], dtype=float)
 
 
-def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
-    """w_k with sum_k w_k f_k = trapezoid integral of f over t [s], shape (n,)."""
+def trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """w_k with sum_k w_k f_k = the trapezoidal integral of f over t (the plan's objective and
+    the run metrics' time integrals use the same weights).
+
+    Args:
+        t: Sample times [s], shape (n,).
+
+    Returns:
+        Weights [s], shape (n,).
+    """
+    t = np.asarray(t, dtype=float)
     w = np.zeros(len(t))
     if len(t) > 1:
         d = np.diff(t)
@@ -142,7 +152,7 @@ def cost_integral(t: np.ndarray, q: np.ndarray, cost: costs.Cost) -> float:
         q: Configurations [m], shape (n, 4).
         cost: The cost h.
     """
-    return float(np.sum(_trapezoid_weights(np.asarray(t, dtype=float)) * cost.value(q)))
+    return float(np.sum(trapezoid_weights(np.asarray(t, dtype=float)) * cost.value(q)))
 
 
 def _make_cost(cost: str | costs.Cost, params: Params, settings: Mapping[str, Any] | None):
@@ -245,7 +255,7 @@ def plan_path(
     n = max(2, math.ceil(T / dt - 1e-9) + 1)
     t = np.linspace(0.0, T, n)
     X = np.array([path.reference(float(tk)).x for tk in t])
-    w = _trapezoid_weights(t)
+    w = trapezoid_weights(t)
     step = float(t[1] - t[0])
     lim = qdot_max * step  # largest self-motion displacement of a joint per sample [m]
 
