@@ -118,6 +118,9 @@ class JointLimitCost:
         params: Robot parameters (the strokes are read from it).
         p1: Weight of the bar actuators [dimensionless].
         p2: Weight of the cable actuators [dimensionless].
+        centre: alpha of each actuator (b1, b2, c1, c2) [m], derived.
+        coef: Weight / (4 (rho_max - alpha)^2) of each actuator [1/m^2], derived:
+            h_a = sum coef_i (rho_i - centre_i)^2.
     """
 
     params: Params
@@ -128,8 +131,8 @@ class JointLimitCost:
     gradient_unit: ClassVar[str] = "1/m"
     h_paper_to_si: ClassVar[float] = 1.0  # h_a is dimensionless
     k_units: ClassVar[tuple[str, str]] = _DIMENSIONLESS_K
-    _centre: tuple[float, ...] = field(init=False, repr=False, compare=False)
-    _coef: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    centre: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    coef: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         p1 = _WEIGHT.check(self.p1, "p1")
@@ -141,8 +144,8 @@ class JointLimitCost:
         w = (p1, p1, p2, p2)
         # h_a = sum_i c_i (q_i - alpha_i)^2 with c_i = w_i / (4 (max_i - alpha_i)^2)
         coef = tuple(wi / (4.0 * (b - c) ** 2) for wi, b, c in zip(w, hi, centre, strict=True))
-        object.__setattr__(self, "_centre", centre)
-        object.__setattr__(self, "_coef", coef)
+        object.__setattr__(self, "centre", centre)
+        object.__setattr__(self, "coef", coef)
 
     def value(self, q: np.ndarray) -> float | np.ndarray:
         """h_a(q), Eq. 15 [dimensionless].
@@ -154,7 +157,7 @@ class JointLimitCost:
             A float, or an array of shape (n,).
         """
         q = _as_q(q)
-        h = np.sum(np.asarray(self._coef) * (q - np.asarray(self._centre)) ** 2, axis=-1)
+        h = np.sum(np.asarray(self.coef) * (q - np.asarray(self.centre)) ** 2, axis=-1)
         return float(h) if q.ndim == 1 else h
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
@@ -167,12 +170,12 @@ class JointLimitCost:
             Shape of q.
         """
         q = _as_q(q)
-        return 2.0 * np.asarray(self._coef) * (q - np.asarray(self._centre))
+        return 2.0 * np.asarray(self.coef) * (q - np.asarray(self.centre))
 
     def gradient_list(self, q: list[float]) -> list[float]:
         """Fast path of ``gradient`` for one configuration: 4 floats [m] -> 4 floats [1/m]."""
-        c0, c1, c2, c3 = self._coef
-        a0, a1, a2, a3 = self._centre
+        c0, c1, c2, c3 = self.coef
+        a0, a1, a2, a3 = self.centre
         q0, q1, q2, q3 = q
         return [
             2.0 * c0 * (q0 - a0),

@@ -36,7 +36,7 @@ import numpy as np
 from controllers import kinematics
 from controllers.costs import Cost
 from controllers.errors import InadmissibleError
-from controllers.kinematics import _forward_terms, _jacobian_terms
+from controllers.kinematics import _jacobian_terms, forward_terms
 from controllers.linalg import null_terms, pinv_apply_terms
 from controllers.params import Params
 from controllers.units import pose_to_paper
@@ -51,7 +51,7 @@ _GRID = (0.2, 0.5, 0.8)  # fractions of the joint box for the fallback seeds
 def _pose(q: Sequence[float], p: Params) -> tuple[float, float, float] | None:
     """forward(q) as floats, or None outside the model's domain (cable cross cannot close)."""
     try:
-        return _forward_terms(q[0], q[1], q[2], q[3], p.L, p.lp, math)
+        return forward_terms(q[0], q[1], q[2], q[3], p.L, p.lp, math)
     except (ValueError, ZeroDivisionError):
         return None
 

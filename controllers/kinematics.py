@@ -22,6 +22,7 @@ __all__ = [
     "Nodes",
     "admissibility",
     "forward",
+    "forward_terms",
     "inverse",
     "is_admissible",
     "jacobian",
@@ -42,8 +43,19 @@ def _as_q(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def _forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
-    """Shared core of forward(); works on floats (xp=math) and arrays (xp=numpy)."""
+def forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
+    """Eqs. 1, 2, 5-7 on separate lengths: the core of ``forward``, and the closed loop's joint
+    feedback on Python floats (no array per control tick).
+
+    Args:
+        rb1, rb2, rc1, rc2: Actuator lengths [m], floats (xp = math) or arrays (xp = numpy).
+        L: Length of the cable cross's fixed bars [m].
+        lp: Half thickness of the intermediate component [m].
+        xp: ``math`` or ``numpy``.
+
+    Returns:
+        (x, y, phi) ([m], [m], [rad]).
+    """
     sqrt = xp.sqrt
     sq1, sq2 = rb1 * rb1, rb2 * rb2  # each used twice (the tick's joint feedback runs this)
     s = 0.5 * sqrt(sq1 + sq2)  # Eq. 1
@@ -76,13 +88,13 @@ def forward(q: np.ndarray, params: Params) -> np.ndarray:
     if q.ndim == 1:
         rb1, rb2, rc1, rc2 = q.tolist()
         try:
-            return np.array(_forward_terms(rb1, rb2, rc1, rc2, params.L, params.lp, math))
+            return np.array(forward_terms(rb1, rb2, rc1, rc2, params.L, params.lp, math))
         except (ValueError, ZeroDivisionError):
             raise InadmissibleError(
                 f"forward(q = {q.tolist()} m): the cable cross cannot close "
                 "(needs rho_c1 rho_c2 < L^2 and |rho_c1 - rho_c2| < 2 L_A3B3)"
             ) from None
-    x, y, phi = _forward_terms(q[:, 0], q[:, 1], q[:, 2], q[:, 3], params.L, params.lp, np)
+    x, y, phi = forward_terms(q[:, 0], q[:, 1], q[:, 2], q[:, 3], params.L, params.lp, np)
     return np.stack([x, y, phi], axis=-1)
 
 

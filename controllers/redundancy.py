@@ -121,7 +121,7 @@ class PseudoInverseController(TaskController):
         g0, g1, g2 = self._gains
         cost = self._cost
         if self._k and type(cost) is JointLimitCost:  # h_a's gradient inlined
-            (c0, c1, c2, c3), (a0, a1, a2, a3) = cost._coef, cost._centre
+            (c0, c1, c2, c3), (a0, a1, a2, a3) = cost.coef, cost.centre
             grad = (1.0, 2.0 * c0, a0, 2.0 * c1, a1, 2.0 * c2, a2, 2.0 * c3, a3)
         else:  # 0.0: no null-space term; -1.0: the cost's own gradient_list
             grad = (0.0 if not self._k else -1.0,) + (0.0,) * 8

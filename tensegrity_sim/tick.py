@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from controllers.errors import TensegrityError
-from controllers.kinematics import _forward_terms
+from controllers.kinematics import forward_terms
 from tensegrity_sim.mjcf import ModelOptions
 from tensegrity_sim.path import Reference
 from tensegrity_sim.plant import Plant, Reading
@@ -179,7 +179,7 @@ class ClosedLoop:
             if self._fb_pose:  # the tracker: seeded noise, delayed by the latency
                 fb = self._tracker.measure(r.pose)
             else:
-                fb = _forward_terms(*r.q, self._L, self._lp, math)
+                fb = forward_terms(*r.q, self._L, self._lp, math)
             obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
         return obs
 

@@ -192,7 +192,7 @@ def kinematic_sns_loop(ctl, path, q0, dt: float, t_end: float):
         t = k * dt
         ref = path.reference(t)
         ctl.set_time(t)
-        qd = ctl.velocity_list(q, kinematics._forward_terms(*q, P.L, P.lp, math), ref.x,
+        qd = ctl.velocity_list(q, kinematics.forward_terms(*q, P.L, P.lp, math), ref.x,
                                ref.xdot)  # fmt: skip
         new = [min(max(a + b * dt, lo), hi) for a, b, lo, hi in zip(q, qd, LO, HI, strict=True)]
         clipped += new != [a + b * dt for a, b in zip(q, qd, strict=True)]

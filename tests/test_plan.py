@@ -63,7 +63,7 @@ def kinematic_loop(ctl, path: RcmPath, q0, dt: float, t_end: float):
     for k in range(round(t_end / dt) + 1):
         t = k * dt
         ref = path.reference(t)
-        x = kinematics._forward_terms(*q, P.L, P.lp, math)
+        x = kinematics.forward_terms(*q, P.L, P.lp, math)
         if set_time is not None:
             set_time(t)
         qd = ctl.velocity_list(q, x, ref.x, ref.xdot)
