@@ -1,34 +1,21 @@
 """The controllers' world: the analytic model, secondary costs and redundancy resolution.
 
 Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
-plug-ins: each registers itself in ``controllers.registry`` when its module is imported; the
+plug-ins: each registers itself in ``controllers.laws.registry`` when its module is imported; the
 built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``,
 ``shape_lag``).
 """
 
-from controllers import (
-    costs,
-    ik,
-    kinematics,
-    limits,
-    planned,
-    redundancy,
-    registry,
-    shape_lag,
-    statics,
-    units,
-)
-from controllers.base import Controller
-from controllers.costs import (
+from controllers.laws import costs, ik, limits, planned, redundancy, registry, shape_lag, units
+from controllers.laws.base import Controller
+from controllers.laws.costs import (
     DistanceToLimitsCost,
     JointLimitCost,
     SpringEnergyCost,
 )
-from controllers.ik import self_motion_optimum
-from controllers.kinematics import forward, jacobian
-from controllers.linalg import null_vector, pinv_3x4
-from controllers.redundancy import GradientProjectionController, PseudoInverseController
-from controllers.registry import (
+from controllers.laws.ik import self_motion_optimum
+from controllers.laws.redundancy import GradientProjectionController, PseudoInverseController
+from controllers.laws.registry import (
     CONTROLLERS,
     COSTS,
     make_controller,
@@ -36,6 +23,9 @@ from controllers.registry import (
     register_cost,
     register_law,
 )
+from controllers.model import kinematics, statics
+from controllers.model.kinematics import forward, jacobian
+from controllers.model.linalg import null_vector, pinv_3x4
 
 __all__ = [
     "CONTROLLERS",

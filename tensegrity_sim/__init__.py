@@ -13,10 +13,10 @@ from typing import TYPE_CHECKING, Any
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from controllers.errors import ConfigError, InadmissibleError, SimulationError, TensegrityError
-from controllers.params import Params, load_params
+from controllers.model.params import Params, load_params
 
 if TYPE_CHECKING:
-    from tensegrity_sim.plant import Plant
+    from tensegrity_sim.plant.plant import Plant
 
 __version__ = "0.1.0"
 
@@ -34,7 +34,7 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name == "Plant":
-        from tensegrity_sim.plant import Plant
+        from tensegrity_sim.plant.plant import Plant
 
         return Plant
     raise AttributeError(f"module 'tensegrity_sim' has no attribute {name!r}")

@@ -1,8 +1,8 @@
 """Shared fixtures: parameter sets, seeded sampling, and an independent node construction.
 
 The geometry helpers here are written from the paper's description (circle intersections of the
-rhombus and of the isosceles trapezoid), not from ``controllers.kinematics``, so that tests can
-compare the package against a second, independent construction.
+rhombus and of the isosceles trapezoid), not from ``controllers.model.kinematics``, so that tests
+can compare the package against a second, independent construction.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from support import ALT_A, ALT_B, PARAM_SETS, SEED, draw_admissible
 
-from controllers.params import Params
+from controllers.model.params import Params
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -147,7 +147,7 @@ def build_pose() -> Callable[[np.ndarray, Params], np.ndarray]:
 def _registry_restored():
     """Laws and costs a test registers (e.g. a bundled scenario's ``plugins``) are removed
     afterwards, so every test sees the built-in set."""
-    from controllers import registry
+    from controllers.laws import registry
 
     laws, costs = set(registry.law_names()), set(registry.cost_names())
     yield

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import kinematics
-from controllers.params import Params
+from controllers.model import kinematics
+from controllers.model.params import Params
 
 SEED = 20210601  # every random draw in the suite derives from this
 

@@ -1,88 +1,26 @@
-"""The architecture's rules, checked on the real import graph (grimp, import-linter's engine)."""
+"""The architecture's rules (import-linter's contracts) and its extension points, as documented."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
-import grimp
 import pytest
 
 from controllers.errors import ConfigError
 
-PACKAGES = ("tensegrity_sim", "controllers")
+ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def graph() -> grimp.ImportGraph:
-    return grimp.build_graph(*PACKAGES, include_external_packages=True, cache_dir=None)
-
-
-def _cycles(graph: grimp.ImportGraph) -> list[list[str]]:
-    """Strongly connected components of more than one module (Tarjan, iterative)."""
-    mods = sorted(m for m in graph.modules if m.split(".")[0] in PACKAGES)
-    succ = {
-        m: sorted(n for n in graph.find_modules_directly_imported_by(m) if n in set(mods))
-        for m in mods
-    }
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on: set[str] = set()
-    out: list[list[str]] = []
-    counter = 0
-    for root in mods:
-        if root in index:
-            continue
-        work = [(root, iter(succ[root]))]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on.add(root)
-        while work:
-            v, it = work[-1]
-            for w in it:
-                if w not in index:
-                    index[w] = low[w] = counter
-                    counter += 1
-                    stack.append(w)
-                    on.add(w)
-                    work.append((w, iter(succ[w])))
-                    break
-                if w in on:
-                    low[v] = min(low[v], index[w])
-            else:
-                work.pop()
-                if work:
-                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
-                if low[v] == index[v]:
-                    comp = []
-                    while True:
-                        w = stack.pop()
-                        on.discard(w)
-                        comp.append(w)
-                        if w == v:
-                            break
-                    if len(comp) > 1:
-                        out.append(sorted(comp))
-    return out
-
-
-def test_no_import_cycles(graph):
-    """No module of either package reaches itself through imports (lazy imports included)."""
-    assert _cycles(graph) == []
-
-
-def test_controllers_stand_alone(graph):
-    """The analytic side imports nothing of the plant's side and nothing that imports MuJoCo."""
-    for m in sorted(graph.modules):
-        if m.split(".")[0] != "controllers":
-            continue
-        bad = {
-            n
-            for n in graph.find_modules_directly_imported_by(m)
-            if n.split(".")[0] in ("tensegrity_sim", "mujoco", "dm_control", "dm_env")
-        }
-        assert not bad, f"{m} imports {sorted(bad)}"
+def test_the_import_contracts_hold():
+    """Every contract of .importlinter is kept: the layers of both packages, controllers standing
+    alone, and no import cycle between the modules of any package (lazy imports included)."""
+    lint = Path(sys.executable).with_name("lint-imports")
+    done = subprocess.run([str(lint), "--no-cache", "--config", str(ROOT / ".importlinter")],
+                          cwd=ROOT, capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "broken" in done.stdout and " 0 broken" in done.stdout
 
 
 # --- the extension points of docs/architecture.md, exercised as written there ------------
@@ -90,7 +28,7 @@ def test_controllers_stand_alone(graph):
 
 def test_a_scenario_extends_another_with_only_what_differs(tmp_path):
     """A scenario file that extends the paper's holds one key and resolves to it plus that key."""
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
     f = tmp_path / "fast.toml"
@@ -106,10 +44,10 @@ def test_a_figure_is_one_registered_function(tmp_path):
     run folders alone, beside the built-in figures."""
     import matplotlib.pyplot as plt
 
-    from tensegrity_sim import plots
-    from tensegrity_sim.loop import simulate
-    from tensegrity_sim.results import write_run
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
+    from tensegrity_sim.runs import plots
+    from tensegrity_sim.runs.loop import simulate
+    from tensegrity_sim.runs.results import write_run
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
     for name, k in (("k0", 0.0), ("k1e6", 1e6)):

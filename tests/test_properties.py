@@ -19,11 +19,11 @@ import pytest
 from hypothesis import event, example, given
 from hypothesis import strategies as st
 
-from controllers import tomlio
 from controllers.errors import TensegrityError
-from controllers.params import Params, load_params, params_to_toml
+from controllers.model import tomlio
+from controllers.model.params import Params, load_params, params_to_toml
 from tensegrity_sim import cli
-from tensegrity_sim.scenario import Scenario, load_scenario, parse_override
+from tensegrity_sim.config.scenario import Scenario, load_scenario, parse_override
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper_fig3.toml"
@@ -194,17 +194,17 @@ def test_overrides_apply_or_fail_with_the_package_error(short_scenario, sets):
 
 # --- the command line ----------------------------------------------------------------------
 WORK = (
-    "tensegrity_sim.loop.simulate",
-    "tensegrity_sim.batch.run_points",
-    "tensegrity_sim.validate.validate",
-    "tensegrity_sim.validate_dynamics.validate_dynamics",
-    "tensegrity_sim.validate_gravity.validate_gravity",
-    "tensegrity_sim.compliance.compliance_map",
-    "tensegrity_sim.bench.bench_closed_loop",
-    "tensegrity_sim.bench.bench_throughput",
-    "tensegrity_sim.workspace.workspace_map",
-    "tensegrity_sim.mjcf.write_models",
-    "tensegrity_sim.study.study",
+    "tensegrity_sim.runs.loop.simulate",
+    "tensegrity_sim.runs.batch.run_points",
+    "tensegrity_sim.analyses.validate.validate",
+    "tensegrity_sim.analyses.validate_dynamics.validate_dynamics",
+    "tensegrity_sim.analyses.validate_gravity.validate_gravity",
+    "tensegrity_sim.analyses.compliance.compliance_map",
+    "tensegrity_sim.bench.loop.bench_closed_loop",
+    "tensegrity_sim.bench.loop.bench_throughput",
+    "tensegrity_sim.analyses.workspace.workspace_map",
+    "tensegrity_sim.plant.mjcf.write_models",
+    "tensegrity_sim.analyses.study.study",
 )
 """Where each command starts working (simulating, mapping, writing models)."""
 

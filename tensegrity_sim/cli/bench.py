@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     import os
     import tempfile
 
-    from tensegrity_sim.bench import bench_closed_loop, bench_throughput
+    from tensegrity_sim.bench.loop import bench_closed_loop, bench_throughput
 
     if args.render:
         return _render(args.render)
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _render(compare_dir: str) -> int:
-    from tensegrity_sim.render.bench import bench_render
+    from tensegrity_sim.bench.render import bench_render
 
     b = bench_render(compare_dir, progress=True)
     w, h = b.frame_size
@@ -127,7 +127,7 @@ def _render(compare_dir: str) -> int:
 
 
 def _env(scenario, repeat: int) -> int:
-    from tensegrity_sim.envs.bench import bench_env
+    from tensegrity_sim.bench.env import bench_env
 
     b = bench_env(scenario, repeat)
     print(f"env {scenario.name}: {b.ticks} ticks per episode, per tick or step (best of "
@@ -140,8 +140,8 @@ def _env(scenario, repeat: int) -> int:
 
 
 def _vector(args: argparse.Namespace) -> int:
+    from tensegrity_sim.bench.env import bench_vector
     from tensegrity_sim.cli.common import overrides, scenario_path
-    from tensegrity_sim.envs.bench import bench_vector
 
     sets = {"sim.duration": 30.0, **overrides(args.set)}
     sizes = tuple(sorted({2, 8, args.vector}))

@@ -10,11 +10,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from controllers.errors import ConfigError
-from controllers.params import Params, load_params
+from controllers.model.params import Params, load_params
 
 if TYPE_CHECKING:
-    from tensegrity_sim.batch import BatchResult
-    from tensegrity_sim.scenario import Scenario
+    from tensegrity_sim.config.scenario import Scenario
+    from tensegrity_sim.runs.batch import BatchResult
 
 __all__ = [
     "MAX_JOBS",
@@ -136,7 +136,7 @@ def out_dir(arg: str | None, default: Path) -> Path:
     Raises:
         ConfigError: the folder is an existing file or cannot be created or written.
     """
-    from tensegrity_sim.store import check_output_dir
+    from tensegrity_sim.io.store import check_output_dir
 
     return check_output_dir(Path(arg) if arg else default, "--out" if arg else "output folder")
 
@@ -149,14 +149,14 @@ def scenario_path(arg: str) -> Path:
 
 def overrides(items: list[str] | None) -> dict[str, Any]:
     """``--set`` items (KEY=VALUE) as dotted key -> parsed value."""
-    from tensegrity_sim.scenario import parse_override
+    from tensegrity_sim.config.scenario import parse_override
 
     return dict(parse_override(s) for s in items or [])
 
 
 def load_scenario_arg(args: argparse.Namespace) -> Scenario:
     """The scenario of ``args.scenario`` with the ``--set`` overrides of ``args.set``."""
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
 
     return load_scenario(scenario_path(args.scenario), overrides(args.set))
 
@@ -190,7 +190,7 @@ def batch_exit(result: BatchResult) -> int:
               f"{', '.join(result.missing)}")  # fmt: skip
     if result.errors:
         print(f"errors: {', '.join(result.errors)}")
-    from tensegrity_sim.health import finished
+    from tensegrity_sim.runs.health import finished
 
     failed = [n for n, s in result.summaries.items() if not finished(s.get("status"))]
     if failed:

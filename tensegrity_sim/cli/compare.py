@@ -34,11 +34,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run the variants, write summary.json/.md and the figures; exit code as ``batch_exit``."""
-    from tensegrity_sim.batch import run_points, variant_points, write_batch_index
-    from tensegrity_sim.plots import compare_figures
-    from tensegrity_sim.runwriter import check_budget, size_text
-    from tensegrity_sim.store import atomic_write_text
-    from tensegrity_sim.tables import summary_markdown
+    from tensegrity_sim.io.store import atomic_write_text
+    from tensegrity_sim.runs.batch import run_points, variant_points, write_batch_index
+    from tensegrity_sim.runs.plots import compare_figures
+    from tensegrity_sim.runs.runwriter import check_budget, size_text
+    from tensegrity_sim.runs.tables import summary_markdown
 
     base = load_scenario_arg(args)
     points = variant_points(base)  # every variant validated before anything runs

@@ -57,9 +57,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Compute, write the figures and the JSON, print a summary; exit code 0."""
-    from tensegrity_sim.compliance import compliance_map, plot_compliance
-    from tensegrity_sim.scenario import load_scenario
-    from tensegrity_sim.store import atomic_write_json
+    from tensegrity_sim.analyses.compliance import compliance_map, plot_compliance
+    from tensegrity_sim.config.scenario import load_scenario
+    from tensegrity_sim.io.store import atomic_write_json
 
     if args.n_R0 < 2 or args.n_phi < 2:
         raise ConfigError(f"compliance --n-R0 {args.n_R0} --n-phi {args.n_phi}: allowed >= 2")

@@ -21,7 +21,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Write tensegrity.xml and scene.xml into ``--out``; returns 0."""
-    from tensegrity_sim.mjcf import write_models
+    from tensegrity_sim.plant.mjcf import write_models
 
     params = load_params_arg(args.params)
     for f in write_models(out_dir(args.out, Path("models")), params):

@@ -42,7 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the run folder, print its summary; exit code 0 ok, 1 failed, 130."""
-    from tensegrity_sim.runwriter import check_budget, run_to_folder, size_text
+    from tensegrity_sim.runs.runwriter import check_budget, run_to_folder, size_text
 
     scenario = load_scenario_arg(args)
     _check_viewer(args)  # without a display: fails at once

@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run what is missing, print one line per case, write study.json and study.md."""
-    from tensegrity_sim.study import study
+    from tensegrity_sim.analyses.study import study
 
     out = out_dir(args.out, Path("results/redundancy-study"))  # writable, before any run
     return study(out, args.only, jobs=args.jobs)

@@ -59,17 +59,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run every point, write sweep.csv, summary.json and the plot; exit code as ``batch_exit``."""
-    from tensegrity_sim.batch import (
+    from tensegrity_sim.io.store import atomic_write_text
+    from tensegrity_sim.runs.batch import (
         check_scheduler,
         grid_points,
         parse_grid,
         run_points,
         write_batch_index,
     )
-    from tensegrity_sim.plots import sweep_figure
-    from tensegrity_sim.runwriter import check_budget, size_text
-    from tensegrity_sim.store import atomic_write_text
-    from tensegrity_sim.tables import PLOT_METRICS, rows_csv, sweep_rows
+    from tensegrity_sim.runs.plots import sweep_figure
+    from tensegrity_sim.runs.runwriter import check_budget, size_text
+    from tensegrity_sim.runs.tables import PLOT_METRICS, rows_csv, sweep_rows
 
     base = load_scenario_arg(args)
     grid = parse_grid(args.grid)

@@ -1,8 +1,8 @@
 """``tensegrity-sim validate``: the plant against the analytic models.
 
 Static (default): settled MuJoCo poses against the analytic forward model. ``--dynamics``:
-MuJoCo's linearisation and step responses against ``controllers.dynamics``. ``--gravity``:
-settled poses under gravity, a payload and tool loads against ``controllers.equilibrium``.
+MuJoCo's linearisation and step responses against ``controllers.model.dynamics``. ``--gravity``:
+settled poses under gravity, a payload and tool loads against ``controllers.model.equilibrium``.
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--dynamics",
         action="store_true",
-        help="instead: MuJoCo's linearisation and step responses vs controllers.dynamics",
+        help="instead: MuJoCo's linearisation and step responses vs controllers.model.dynamics",
     )
     p.add_argument(
         "--gravity",
         action="store_true",
-        help="instead: settled poses under gravity and loads vs controllers.equilibrium",
+        help="instead: settled poses under gravity and loads vs controllers.model.equilibrium",
     )
     p.add_argument(
         "--samples",
@@ -74,7 +74,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Validate and print the errors against their bounds; exit code 0 (PASS) or 1 (FAIL)."""
-    from tensegrity_sim.validate import BOUNDS, validate
+    from tensegrity_sim.analyses.validate import BOUNDS, validate
 
     if args.dynamics and args.gravity:
         raise ConfigError("validate: --dynamics and --gravity exclude each other")
@@ -119,8 +119,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_dynamics(args: argparse.Namespace) -> int:
     """The dynamic validation; writes the JSON report with --out; exit 0 (PASS) or 1."""
-    from tensegrity_sim.store import atomic_write_json, check_output_file
-    from tensegrity_sim.validate_dynamics import format_report, validate_dynamics
+    from tensegrity_sim.analyses.validate_dynamics import format_report, validate_dynamics
+    from tensegrity_sim.io.store import atomic_write_json, check_output_file
 
     samples = 30 if args.samples is None else args.samples
     params = load_params_arg(args.params)
@@ -136,8 +136,8 @@ def _run_dynamics(args: argparse.Namespace) -> int:
 
 def _run_gravity(args: argparse.Namespace) -> int:
     """The validation under gravity and loads; exit 0 (PASS) or 1 (a bound missed)."""
-    from controllers.loads import Load, gravity_vector
-    from tensegrity_sim.validate_gravity import format_report, validate_gravity
+    from controllers.model.loads import Load, gravity_vector
+    from tensegrity_sim.analyses.validate_gravity import format_report, validate_gravity
 
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")

@@ -70,17 +70,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Write workspace.png/.svg/.json and print where the path is closest; returns 0."""
-    from tensegrity_sim.path import CONVENTIONS
-    from tensegrity_sim.scenario import load_scenario
-    from tensegrity_sim.store import atomic_write_json
-    from tensegrity_sim.workspace import (
+    from tensegrity_sim.analyses.workspace import (
         RADIAL_SPAN,
         clearance_to_json,
         map_to_json,
         path_clearance,
         workspace_map,
     )
-    from tensegrity_sim.workspace_figures import plot_workspace
+    from tensegrity_sim.analyses.workspace_figures import plot_workspace
+    from tensegrity_sim.config.path import CONVENTIONS
+    from tensegrity_sim.config.scenario import load_scenario
+    from tensegrity_sim.io.store import atomic_write_json
 
     src = scenario_path(args.scenario)
     scenario = load_scenario(src, overrides(args.set))

@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.scenario import Scenario
+from tensegrity_sim.config.scenario import Scenario
 
 __all__ = [
     "ENV_ID",
@@ -116,7 +116,7 @@ def load_env_scenario(
         if overrides:
             raise ConfigError("overrides apply to a scenario file, not to a Scenario object")
         return scenario
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
 
     path = Path(scenario)
     return load_scenario(path / "scenario.toml" if path.is_dir() else path, overrides)
@@ -142,9 +142,9 @@ class RcmTracking:
     def __init__(
         self, scenario: Scenario, weights: RewardWeights | None = None, *, record: bool = True
     ) -> None:
-        from tensegrity_sim.laws import prepare
-        from tensegrity_sim.loop import initial_configuration
-        from tensegrity_sim.tick import ClosedLoop
+        from tensegrity_sim.plant.tick import ClosedLoop
+        from tensegrity_sim.preparation.registry import prepare
+        from tensegrity_sim.runs.loop import initial_configuration
 
         self.scenario = scenario
         self.weights = weights or RewardWeights()
@@ -265,8 +265,8 @@ class RcmTracking:
         Raises:
             ConfigError: if the task does not record, or no episode was started.
         """
-        from tensegrity_sim.loop import derive_log
-        from tensegrity_sim.runlog import RunLog
+        from tensegrity_sim.plant.runlog import RunLog
+        from tensegrity_sim.runs.loop import derive_log
 
         log = self.loop.log
         if log is None or self._first_reset:

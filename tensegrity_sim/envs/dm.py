@@ -21,8 +21,8 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_env import specs
 
+from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.envs.core import RcmTracking, RewardWeights, StepResult, load_env_scenario
-from tensegrity_sim.scenario import Scenario
 
 __all__ = ["OBSERVATION_SPEC", "RcmTrackingTask", "TensegrityPhysics", "make_dm_env"]
 

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.envs.core import (
     ENV_ID,
     OBSERVATION,
@@ -19,7 +20,6 @@ from tensegrity_sim.envs.core import (
     RewardWeights,
     load_env_scenario,
 )
-from tensegrity_sim.scenario import Scenario
 
 __all__ = ["ENV_ID", "RcmTrackingEnv", "register"]
 

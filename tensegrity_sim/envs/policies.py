@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.scenario import Scenario
+from tensegrity_sim.config.scenario import Scenario
 
 __all__ = ["ControllerPolicy"]
 
@@ -31,8 +31,8 @@ class ControllerPolicy:
     """
 
     def __init__(self, scenario: Scenario, plan: Any = None) -> None:
-        from controllers.base import Controller
-        from tensegrity_sim.loop import build_controller
+        from controllers.laws.base import Controller
+        from tensegrity_sim.runs.loop import build_controller
 
         self.controller = c = build_controller(scenario, plan)
         self._velocity = c.velocity_list

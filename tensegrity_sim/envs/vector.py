@@ -27,8 +27,8 @@ from gymnasium.vector.utils import batch_space
 from gymnasium.vector.vector_env import AutoresetMode
 
 from controllers.errors import ConfigError
+from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.envs.core import OBSERVATION, RcmTracking, RewardWeights, load_env_scenario
-from tensegrity_sim.scenario import Scenario
 
 __all__ = ["INFO_KEYS", "RcmTrackingVector"]
 

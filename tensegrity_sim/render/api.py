@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tensegrity_sim.io.store import check_output_dir, check_output_file
 from tensegrity_sim.render.gl import dispatch
 from tensegrity_sim.render.job import make_job
 from tensegrity_sim.render.replay import (
@@ -20,7 +21,6 @@ from tensegrity_sim.render.replay import (
     compare_runs,
     output_path,
 )
-from tensegrity_sim.store import check_output_dir, check_output_file
 
 __all__ = ["render_compare", "render_run", "render_scenario"]
 
@@ -111,8 +111,8 @@ def render_scenario(
     Returns:
         The path of the video. A run that failed is still rendered up to where it stopped.
     """
-    from tensegrity_sim.runwriter import check_budget, run_to_folder
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
+    from tensegrity_sim.runs.runwriter import check_budget, run_to_folder
 
     scenario = load_scenario(scenario_path, overrides)
     if run_dir is None:

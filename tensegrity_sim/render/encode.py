@@ -75,7 +75,7 @@ class GifWriter:
         """
         from PIL import Image
 
-        from tensegrity_sim import mjcf
+        from tensegrity_sim.plant import mjcf
 
         keys = [mjcf.GREEN, mjcf.GREEN_DARK, mjcf.BLUE, mjcf.SPRING, mjcf.CABLE, mjcf.GREY,
                 mjcf.NODE, (0.35, 0.75, 0.80), (0.30, 0.45, 0.95), (0.9, 0.1, 0.1), REF_RGBA,
@@ -103,7 +103,7 @@ class GifWriter:
         self.frames.append(im.quantize(palette=self.palette, dither=Image.Dither.NONE))
 
     def finish(self) -> None:
-        from tensegrity_sim.store import atomic_write_bytes
+        from tensegrity_sim.io.store import atomic_write_bytes
 
         buf = io.BytesIO()
         first, *rest = self.frames

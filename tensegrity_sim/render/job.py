@@ -121,7 +121,7 @@ def execute(job: dict[str, Any], panels: list[Panel] | None = None) -> Path:
                 p.close()
         return Path(job["out"])
     out = Path(job["out"])
-    from tensegrity_sim.progress import Progress
+    from tensegrity_sim.io.progress import Progress
 
     writer: Mp4Writer | GifWriter = GifWriter(out, plan.fps) if gif else Mp4Writer(out, plan.fps)
     label = f"render {out.name} (x{plan.speed:g})"

@@ -40,8 +40,8 @@ from tensegrity_sim.render.overlays import (
 from tensegrity_sim.render.replay import RenderError
 
 if TYPE_CHECKING:
-    from tensegrity_sim.scenario import Scenario
-    from tensegrity_sim.tick import ClosedLoop, TickRecord
+    from tensegrity_sim.config.scenario import Scenario
+    from tensegrity_sim.plant.tick import ClosedLoop, TickRecord
 
 __all__ = [
     "SYNC_RATE",
@@ -128,7 +128,7 @@ class LiveScene:
     def __init__(self, scenario: Scenario) -> None:
         import mujoco
 
-        from tensegrity_sim.path import pose_from_rcm
+        from tensegrity_sim.config.path import pose_from_rcm
         from tensegrity_sim.render.panels import hide_tool_stub
         from tensegrity_sim.render.replay import replay_model
 
@@ -214,7 +214,7 @@ class LiveScene:
 
     def caption(self, rec: TickRecord) -> tuple[str, str]:
         """(labels, values): time, control law, radius and angle errors, one per line."""
-        from tensegrity_sim.metrics import rcm_errors
+        from tensegrity_sim.runs.metrics import rcm_errors
 
         sc, path = self.scenario, self.scenario.path
         r, ref = rec.obs.reading, rec.obs.ref

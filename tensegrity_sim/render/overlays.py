@@ -298,7 +298,7 @@ def draw_overlays(
     """
     import mujoco
 
-    from tensegrity_sim.path import tool_axis
+    from tensegrity_sim.config.path import tool_axis
 
     add_ribbons(scene, ref, REF_RGBA)
     om = np.asarray(marks.om, dtype=float)

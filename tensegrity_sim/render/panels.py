@@ -82,7 +82,7 @@ def _extent(run: Run, model, data, samples: int = 24) -> np.ndarray:
     """Bounding box [[xmin, zmin], [xmax, zmax]] [m] of what is drawn over the run."""
     import mujoco
 
-    from tensegrity_sim.path import pose_from_rcm, tool_axis
+    from tensegrity_sim.config.path import pose_from_rcm, tool_axis
 
     G = mujoco.mjtGeom
     shown = [
@@ -150,7 +150,7 @@ def make_panels(job: dict[str, Any]) -> list[Panel]:
 
 
 def _make_panel(run: Run, model, data, camera: str, size, shadows: bool, fit) -> Panel:
-    from tensegrity_sim.path import pose_from_rcm
+    from tensegrity_sim.config.path import pose_from_rcm
 
     most = (int(model.vis.global_.offwidth), int(model.vis.global_.offheight))
     if size[0] > most[0] or size[1] > most[1]:

@@ -122,7 +122,7 @@ def render_parallel(
             q: queue.Queue = queue.Queue(maxsize=_AHEAD)
             threading.Thread(target=_read_frames, args=(r, nbytes, q), daemon=True).start()
             queues.append(q)
-        from tensegrity_sim.progress import Progress
+        from tensegrity_sim.io.progress import Progress
 
         label = f"render {out.name} (x{plan.speed:g}, {workers} processes)"
         t0 = time.perf_counter()

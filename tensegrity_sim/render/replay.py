@@ -22,7 +22,7 @@ from controllers.errors import TensegrityError
 if TYPE_CHECKING:
     import mujoco
 
-    from tensegrity_sim.scenario import Scenario
+    from tensegrity_sim.config.scenario import Scenario
 
 __all__ = [
     "COMPARE_SIZE",
@@ -77,7 +77,7 @@ def replay_model(scenario: Scenario) -> mujoco.MjModel:
     """
     import mujoco
 
-    from tensegrity_sim.mjcf import ROBOT_FILE, ModelOptions, robot_xml, scene_xml
+    from tensegrity_sim.plant.mjcf import ROBOT_FILE, ModelOptions, robot_xml, scene_xml
 
     options = ModelOptions(timestep=scenario.sim.timestep, gravity=scenario.sim.gravity)
     robot = robot_xml(scenario.params, options)
@@ -121,8 +121,8 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
         RenderError: if a file is missing, states.npy is not rows of finite numbers, or
             timeseries.csv lacks a column the overlays need.
     """
-    from tensegrity_sim.results import read_states, read_timeseries
-    from tensegrity_sim.scenario import load_scenario
+    from tensegrity_sim.config.scenario import load_scenario
+    from tensegrity_sim.runs.results import read_states, read_timeseries
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -151,7 +151,7 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
                           "stopped before its first tick): nothing to replay")  # fmt: skip
     status, error = "ok", None
     if (folder / "summary.json").is_file():
-        from tensegrity_sim.results import read_summary
+        from tensegrity_sim.runs.results import read_summary
 
         s = read_summary(folder)
         status, error = str(s.get("status", "ok")), s.get("error")

@@ -1,0 +1,144 @@
+"""A gravity-aware Eq. 14: the feedback pose and Jacobian from the loaded equilibrium.
+
+A plug-in law (docs/plugins.md): ``plugins = ["controllers.laws.gravity_aware:register"]`` in a
+scenario registers it (``scenarios/gravity_study.toml`` does). Law ``gravity_aware``: the
+gradient projection law of ``controllers.laws.redundancy`` (same keys, same gains, same null-space
+term) whose model is ``controllers.model.equilibrium`` instead of Eqs. 5-12: with joint feedback the
+pose fed back is ``forward_loaded(measured q)`` and the Jacobian ``jacobian_loaded`` (implicit-
+function theorem); with pose feedback the measured pose is kept and only the Jacobian changes.
+The load and the masses are the scenario's: the plant side hands them over
+(``tensegrity_sim.preparation.loaded``, a law preparation). Each tick warm-starts Newton's method
+from the previous tick's passive coordinates, with chord steps on a Hessian renewed every
+``HESSIAN_EVERY`` ticks. Where the loaded model has no equilibrium at the measured lengths (a
+slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in ``report()``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.errors import TensegrityError
+from controllers.laws.costs import Cost
+from controllers.laws.redundancy import GradientProjectionController, GradientProjectionSettings
+from controllers.laws.registry import register_law
+from controllers.laws.units import PAPER_GAINS_SI
+from controllers.model.equilibrium import equilibrium_loaded, jacobian_from
+from controllers.model.inertia import MassModel
+from controllers.model.loads import Load
+from controllers.model.params import Params
+
+__all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings", "register"]
+
+# Ticks between fresh Hessians: in between, chord steps with the last one (the pose is exact
+# to the gradient tolerance either way; the Jacobian lags by at most this many ticks).
+HESSIAN_EVERY = 25
+
+
+class GravityAwareController(GradientProjectionController):
+    """Eq. 14 on the loaded model (see the module docstring).
+
+    Args:
+        params: Robot parameters.
+        gains, k, cost, feedforward, damping, speed_limit: As ``GradientProjectionController``.
+        load: Gravity and tool loads (``Load()``: the law is Eq. 14 up to round-off).
+        mass: Mass table figures, the payload included.
+        model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.
+    """
+
+    __slots__ = ("_eq_load", "_eq_mass", "_fallback", "_h", "_j", "_model_pose", "_ticks", "_z")
+
+    def __init__(
+        self,
+        params: Params,
+        gains: Sequence[float] = PAPER_GAINS_SI,
+        k: float = 1.0,
+        cost: Cost | None = None,
+        feedforward: bool = False,
+        damping: float = 0.0,
+        speed_limit: float | Sequence[float] | None = None,
+        load: Load | None = None,
+        mass: MassModel | None = None,
+        model_pose: bool = True,
+    ) -> None:
+        super().__init__(params, gains, k, cost, feedforward, damping, speed_limit)
+        self._eq_load = load or Load()
+        self._eq_mass = mass
+        self._model_pose = bool(model_pose)
+        self._z = None
+        self._h = None
+        self._ticks = 0
+        self._fallback = 0
+        self._j: tuple[float, ...] = ()
+
+    def velocity_list(
+        self,
+        q: Sequence[float],
+        x: Sequence[float],
+        x_ref: Sequence[float],
+        xdot_ref: Sequence[float] | None = None,
+    ) -> list[float]:
+        """Eq. 14 with x = forward_loaded(q) (when model_pose) and J = jacobian_loaded(q).
+
+        Args:
+            q: Measured actuator lengths [m], 4 floats.
+            x: Measured pose ([m], [m], [rad]) (used unless model_pose).
+            x_ref: Reference pose, 3 floats.
+            xdot_ref: Reference velocity (with feedforward).
+
+        Returns:
+            qdot [m/s], 4 floats.
+        """
+        self._ticks += 1
+        try:
+            eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
+                                    self._eq_mass, self._z, hessian=self._h)  # fmt: skip
+        except TensegrityError:
+            # no loaded equilibrium at the measured lengths (e.g. a cable went slack, which
+            # the model's fixed lengths cannot describe): this tick uses Eqs. 5-12
+            self._fallback += 1
+            self._z = self._h = None
+            self._j = ()
+            return super().velocity_list(q, x, x_ref, xdot_ref)
+        if self._ticks % HESSIAN_EVERY == 0 or eq.iterations > 3:
+            self._h = None  # the next tick computes a fresh one
+        else:
+            self._h = eq.hessian
+        self._z = eq.z
+        self._j = tuple(jacobian_from(eq, self._params).ravel().tolist())
+        fb = eq.pose.tolist() if self._model_pose else x
+        return super().velocity_list(q, fb, x_ref, xdot_ref)
+
+    def jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
+        """The loaded Jacobian of this tick's q, row-major as 12 floats (Eqs. 8-12 on a
+        fallback tick)."""
+        return self._j or super().jacobian_flat(q)
+
+    def report(self) -> dict[str, int]:
+        """Ticks run, and ticks on which the loaded model had no equilibrium (Eqs. 5-12 used)."""
+        return {"ticks": self._ticks, "model_fallback_ticks": self._fallback}
+
+
+@dataclass(frozen=True)
+class GravityAwareSettings(GradientProjectionSettings):
+    """The keys of ``gradient_projection`` (a variant switches ``law`` alone)."""
+
+    def label(self) -> str:
+        """E.g. "Eq. 14 on the loaded model, h_a, k = 1e+06"."""
+        return f"Eq. 14 on the loaded model, {self.cost_settings.label()}, k = {self.k:g}"
+
+    def caption(self) -> str:
+        """The law in words and k in the scenario's units."""
+        return f"gradient projection (Eq. 14), gravity-aware model,  {self.k_text()}"
+
+    def paper_curve(self) -> str | None:
+        """Not one of the paper's curves."""
+        return None
+
+
+def register() -> None:
+    """Register law ``gravity_aware`` (idempotent): a scenario's
+    ``plugins = ["controllers.laws.gravity_aware:register"]`` calls it, in every worker too."""
+    register_law("gravity_aware", GravityAwareController, GravityAwareSettings)

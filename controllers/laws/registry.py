@@ -1,0 +1,273 @@
+"""The one registry of control laws and secondary costs, by name.
+
+A law is a ``Controller`` subclass plus its ``LawSettings`` dataclass (the scenario keys); a
+cost is a class with ``value``/``gradient``/``gradient_list`` plus its ``CostSettings``::
+
+    register_law("my_law", MyController, MySettings)
+    register_cost("my_cost", MyCost, MyCostSettings)
+
+Laws and costs register when their module is imported (the built-in ones are imported by
+``controllers/__init__``; a plug-in module is named in a scenario's ``plugins`` key).
+Scenario parsing, the closed loop, figures and captions only look names up here. This module
+imports no law: laws import it.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from controllers.errors import ConfigError
+from controllers.laws.base import Controller
+from controllers.laws.settings import CostSettings, LawSettings
+
+if TYPE_CHECKING:
+    from controllers.model.params import Params
+
+__all__ = [
+    "CONTROLLERS",
+    "COSTS",
+    "CostEntry",
+    "LawEntry",
+    "cost_entry",
+    "cost_names",
+    "law_entry",
+    "law_names",
+    "make_controller",
+    "make_cost",
+    "register_cost",
+    "register_law",
+    "unregister_cost",
+    "unregister_law",
+]
+
+
+@dataclass(frozen=True)
+class LawEntry:
+    """A registered control law.
+
+    Attributes:
+        name: Registry name (the scenario's ``controller.law``).
+        controller: The ``Controller`` subclass; ``controller(params, **settings)``.
+        settings: Its ``LawSettings`` dataclass.
+    """
+
+    name: str
+    controller: type[Controller]
+    settings: type[LawSettings]
+
+
+@dataclass(frozen=True)
+class CostEntry:
+    """A registered secondary cost.
+
+    Attributes:
+        name: Registry name (the scenario's ``controller.cost``).
+        cost: The cost class; ``cost(params, **settings)``.
+        settings: Its ``CostSettings`` dataclass.
+    """
+
+    name: str
+    cost: type
+    settings: type[CostSettings]
+
+
+_LAWS: dict[str, LawEntry] = {}
+_COSTS: dict[str, CostEntry] = {}
+
+
+class _Classes(Mapping[str, type]):
+    """Read-only live view name -> class of one registry."""
+
+    def __init__(self, entries: Mapping[str, LawEntry | CostEntry], attr: str) -> None:
+        self._entries, self._attr = entries, attr
+
+    def __getitem__(self, name: str) -> type:
+        return getattr(self._entries[name], self._attr)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __repr__(self) -> str:
+        return f"{{{', '.join(f'{k!r}: {v.__name__}' for k, v in self.items())}}}"
+
+
+CONTROLLERS: Mapping[str, type] = _Classes(_LAWS, "controller")
+"""Controller classes by law name (a live view of the registry)."""
+
+COSTS: Mapping[str, type] = _Classes(_COSTS, "cost")
+"""Cost classes by name (a live view of the registry)."""
+
+
+def _claim(cls: type, attr: str, name: str) -> None:
+    """Give ``cls.attr`` the registry name, or check it is that name already."""
+    have = cls.__dict__.get(attr, "")
+    if have and have != name:
+        raise ConfigError(f"{cls.__name__}.{attr} = {have!r} but it is registered as {name!r}")
+    if not have:
+        setattr(cls, attr, name)
+
+
+def _check_name(name: Any, what: str) -> None:
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ConfigError(f"{what} name {name!r}: expected an identifier (letters, digits, _)")
+
+
+def register_law(name: str, controller: type[Controller], settings: type[LawSettings]) -> None:
+    """Register a control law (idempotent for the same classes).
+
+    Args:
+        name: The scenario's ``controller.law`` value (an identifier).
+        controller: A ``Controller`` subclass taking ``params`` first and its settings as
+            keyword arguments (``settings.controller_settings()`` gives them).
+        settings: Its ``LawSettings`` frozen dataclass.
+
+    Raises:
+        ConfigError: the name is taken by other classes, or a class is of the wrong kind.
+    """
+    _check_name(name, "law")
+    if not (isinstance(controller, type) and issubclass(controller, Controller)):
+        raise ConfigError(f"law {name!r}: {controller!r} is not a controllers.laws.base.Controller")
+    if not controller.defines_velocity():
+        raise ConfigError(f"law {name!r}: {controller!r} defines no velocity_list or velocity")
+    if not (isinstance(settings, type) and issubclass(settings, LawSettings)):
+        raise ConfigError(
+            f"law {name!r}: {settings!r} is not a controllers.laws.settings.LawSettings"
+        )
+    entry = LawEntry(name, controller, settings)
+    if _LAWS.get(name, entry) != entry:
+        raise ConfigError(f"law {name!r} is already registered ({_LAWS[name].controller!r})")
+    _claim(controller, "name", name)
+    _claim(settings, "law", name)
+    _LAWS[name] = entry
+
+
+def register_cost(name: str, cost: type, settings: type[CostSettings]) -> None:
+    """Register a secondary cost (idempotent for the same classes).
+
+    Args:
+        name: The scenario's ``controller.cost`` value (an identifier).
+        cost: A class ``cost(params, **settings)`` with ``value(q)``, ``gradient(q)`` and
+            ``gradient_list(q)``, and class attributes ``unit`` (of h), ``h_paper_to_si``
+            (factor taking h from the paper's units to SI, for ``units = "paper"``) and
+            ``k_units`` (the unit of k in the paper's units and in SI, for captions).
+        settings: Its ``CostSettings`` frozen dataclass (the keys after ``params``).
+
+    Raises:
+        ConfigError: the name is taken by other classes, or a class lacks what is needed.
+    """
+    _check_name(name, "cost")
+    for attr in ("value", "gradient", "gradient_list"):
+        if not callable(getattr(cost, attr, None)):
+            raise ConfigError(f"cost {name!r}: {cost!r} has no {attr}()")
+    for attr in ("unit", "h_paper_to_si", "k_units"):
+        if not hasattr(cost, attr):
+            raise ConfigError(f"cost {name!r}: {cost!r} has no class attribute {attr}")
+    if not (isinstance(settings, type) and issubclass(settings, CostSettings)):
+        raise ConfigError(
+            f"cost {name!r}: {settings!r} is not a controllers.laws.settings.CostSettings"
+        )
+    entry = CostEntry(name, cost, settings)
+    if _COSTS.get(name, entry) != entry:
+        raise ConfigError(f"cost {name!r} is already registered ({_COSTS[name].cost!r})")
+    _claim(cost, "name", name)
+    _claim(settings, "cost", name)
+    _COSTS[name] = entry
+
+
+def unregister_law(name: str) -> None:
+    """Remove a law (e.g. a test's plug-in, once the test is done); unknown names are ignored."""
+    _LAWS.pop(name, None)
+
+
+def unregister_cost(name: str) -> None:
+    """Remove a cost; unknown names are ignored."""
+    _COSTS.pop(name, None)
+
+
+def law_names() -> tuple[str, ...]:
+    """Registered law names, sorted."""
+    return tuple(sorted(_LAWS))
+
+
+def cost_names() -> tuple[str, ...]:
+    """Registered cost names, sorted."""
+    return tuple(sorted(_COSTS))
+
+
+def law_entry(name: str) -> LawEntry:
+    """The registered law, or ConfigError listing the valid names."""
+    try:
+        return _LAWS[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"unknown controller {name!r}; valid controllers: {', '.join(law_names())}"
+        ) from None
+
+
+def cost_entry(name: str) -> CostEntry:
+    """The registered cost, or ConfigError listing the valid names."""
+    try:
+        return _COSTS[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"unknown cost {name!r}; valid costs: {', '.join(cost_names())}"
+        ) from None
+
+
+def _unknown(what: str, name: str, given: Mapping[str, Any], valid: list[str]) -> None:
+    unknown = [k for k in given if k not in valid]
+    if unknown:
+        raise ConfigError(
+            f"{what} {name!r}: unknown setting(s) {', '.join(map(repr, unknown))}; "
+            f"valid settings: {', '.join(valid) if valid else '(none)'}"
+        )
+
+
+def make_cost(name: str, params: Params, **settings: Any) -> Any:
+    """Build a secondary objective by registry name.
+
+    Args:
+        name: A registered cost ("joint_limits", "spring_energy", "distance_to_limits", ...).
+        params: Robot parameters.
+        **settings: The cost's own settings, e.g. ``p1``, ``p2`` for "joint_limits".
+
+    Raises:
+        ConfigError: unknown name (the message lists the valid names), unknown setting (the
+            message lists the valid settings of that cost), or a value out of range.
+    """
+    entry = cost_entry(name)
+    _unknown("cost", name, settings, list(entry.settings.specs()))
+    return entry.cost(params, **settings)
+
+
+def make_controller(name: str, params: Params, **settings: Any) -> Controller:
+    """Build a controller by law name with its constructor's keyword arguments (SI units).
+
+    For controllers with a ``cost`` argument, ``cost`` may be a cost object or a registry name,
+    in which case ``cost_settings`` (a mapping) is passed to ``make_cost``.
+
+    Raises:
+        ConfigError: unknown name or setting (the message lists the valid ones), or a value
+            out of range.
+    """
+    cls = law_entry(name).controller
+    valid = [n for n in inspect.signature(cls.__init__).parameters if n not in ("self", "params")]
+    if "cost" in valid:
+        valid.append("cost_settings")
+    _unknown("controller", name, settings, valid)
+    cost_settings = settings.pop("cost_settings", None)
+    cost = settings.get("cost")
+    if cost_settings is not None:
+        if not isinstance(cost_settings, Mapping):
+            raise ConfigError(f"cost_settings = {cost_settings!r}: expected a mapping")
+        if not isinstance(cost, str):
+            raise ConfigError("cost_settings needs cost given by name (a string)")
+    if isinstance(cost, str):
+        settings["cost"] = make_cost(cost, params, **dict(cost_settings or {}))
+    return cls(params, **settings)

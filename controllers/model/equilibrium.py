@@ -1,0 +1,438 @@
+"""The equilibrium under gravity and tool loads: forward kinematics and Jacobian with the loads.
+
+The paper's model (Eqs. 1-7) takes the passive shape from the springs alone. Under gravity, a
+payload and a load at the tool the passive coordinates settle elsewhere. Here they are the
+minimum, at fixed actuated lengths q, of
+
+    V(z) = U_springs(z) + U_gravity(z) - W_load(z)
+
+over the eight passive coordinates of ``controllers.model.dynamics`` (Eq. 4's free sides q_u1, q_u2
+and the four rail shifts; z[:4] = q): U_springs is ``dynamics.potential`` (Eq. 4's U1 + U2
+plus the half springs' rail terms), U_gravity = -sum_b m_b g . c_b(z) over the bodies of
+``controllers.model.inertia.mass_distribution`` (the payload included), and
+W_load = F . O_m + tau phi - k_t/2 d^2 (``controllers.model.loads.Load``). Newton's method on the
+gradient (complex step, exact) and Hessian (central differences of it) starts from Eqs. 1-2.
+The equilibrium is stable when H_zz = d2V/dz_passive2 is positive definite; the actuator
+forces are -dV/dq there.
+
+``compliance`` gives the Cartesian stiffness at O_m (3x3) from the same Hessian.
+
+The pose follows as ``forward_loaded``; its Jacobian by the implicit-function theorem: the
+passive coordinates move with q as dz/dq = -H_zz^-1 H_zq, so
+
+    J_loaded = d pose/dq + d pose/dz . dz/dq.
+
+Numpy only.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from controllers.errors import InadmissibleError, TensegrityError
+from controllers.model import dynamics, kinematics, statics
+from controllers.model.inertia import MassModel, mass_distribution
+from controllers.model.loads import Load
+from controllers.model.params import Params
+
+__all__ = [
+    "Compliance",
+    "LoadedEquilibrium",
+    "NoEquilibriumError",
+    "compliance",
+    "equilibrium_loaded",
+    "forward_loaded",
+    "jacobian_from",
+    "jacobian_loaded",
+    "loaded_potential",
+    "project_to_pose_loaded",
+]
+
+N_Z = dynamics.N_Z
+PASSIVE = slice(4, N_Z)
+_H_CS = 1e-30  # complex step
+_H_FD = 1e-6  # central differences of the gradient [m]
+_GRAD_TOL = 1e-9  # |dV/dz_passive| at convergence [N]
+
+
+class NoEquilibriumError(TensegrityError):
+    """Newton's method found no stable equilibrium of the passive coordinates."""
+
+
+class LoadedEquilibrium(NamedTuple):
+    """The loaded equilibrium at fixed actuated lengths.
+
+    Attributes:
+        z: Coordinates (``dynamics.COORDINATES``) [m], shape (12,); z[:4] = q.
+        pose: Pose of O_m [x, y, phi] ([m], [m], [rad]), shape (3,).
+        hessian: d2V/dz2 [N/m...], shape (12, 12) (no servo term).
+        stable: H_zz (the passive block) positive definite.
+        min_eigenvalue: Smallest eigenvalue of H_zz [N/m].
+        actuator_tensions: Axial forces [b1, b2, c1, c2] = -dV/dq [N], tension positive (the
+            bars are in compression, the cables must pull: > 0).
+        spring_tensions: Elastic forces of the ten spring tendons (``dynamics.TENDONS``) [N].
+        iterations: Newton iterations taken.
+        problems: Why the configuration is not admissible under the load (slack cables,
+            springs out of range, instability), empty when it is.
+    """
+
+    z: np.ndarray
+    pose: np.ndarray
+    hessian: np.ndarray
+    stable: bool
+    min_eigenvalue: float
+    actuator_tensions: np.ndarray
+    spring_tensions: np.ndarray
+    iterations: int
+    problems: tuple[str, ...]
+
+
+class _Model:
+    """The potential's fixed data: springs, masses, load (built once per solve)."""
+
+    def __init__(self, params: Params, load: Load, mass: MassModel | None) -> None:
+        self.params = params
+        self.load = load
+        bodies = mass_distribution(params, mass)
+        self.names = list(bodies)
+        self.mass = np.array([bodies[n].mass for n in self.names])
+        self.com = np.array([bodies[n].com for n in self.names])
+        self.g = np.asarray(load.gravity, dtype=float)
+        self.force = np.asarray(load.force, dtype=float)
+        self.anchor = np.asarray(load.anchor, dtype=float)
+
+    def energy(self, Z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
+        """V(Z) [J] for Z shape (..., 12), complex allowed; up_ref fixes phi's branch."""
+        p, ld = self.params, self.load
+        V = dynamics.potential(Z, Z[..., :4], p)  # springs only: the servo term vanishes
+        fr = dynamics.body_frames(Z, p)
+        if ld.has_gravity:
+            for n, m, c in zip(self.names, self.mass, self.com, strict=True):
+                a, u = fr[dynamics.FIXED_TO.get(n, n)]
+                nrm = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+                pos = a + c[0] * u + c[1] * nrm
+                V = V - m * (pos @ self.g)
+        om, up = fr["platform"]
+        if ld.has_tool_load:
+            # phi - phi_ref, analytic in Z: atan(cross / dot) with the reference axis
+            dphi = np.arctan(
+                (up_ref[0] * up[..., 1] - up_ref[1] * up[..., 0])
+                / (up_ref[0] * up[..., 0] + up_ref[1] * up[..., 1])
+            )
+            V = V - om @ self.force - ld.torque * dphi
+        if ld.tissue_stiffness:
+            t = np.stack([-up[..., 1], up[..., 0]], axis=-1)  # the tool: platform normal
+            v = self.anchor - om
+            vt = v[..., 0] * t[..., 0] + v[..., 1] * t[..., 1]
+            d2 = v[..., 0] ** 2 + v[..., 1] ** 2 - vt**2
+            V = V + 0.5 * ld.tissue_stiffness * d2
+        return V
+
+    def gradient(self, z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
+        """dV/dz [N] at real z, shape (..., 12) -> (..., 12) (complex step)."""
+        Z = np.asarray(z, dtype=complex)[..., None, :] + 1j * _H_CS * np.eye(N_Z)
+        return np.imag(self.energy(Z, up_ref)) / _H_CS
+
+    def hessian(self, z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
+        """d2V/dz2, shape (12, 12): central differences of the exact gradient."""
+        E = _H_FD * np.eye(N_Z)
+        G = self.gradient(np.concatenate([z + E, z - E]), up_ref)
+        H = (G[:N_Z] - G[N_Z:]).T / (2 * _H_FD)
+        return 0.5 * (H + H.T)
+
+
+def _platform_axis(z: np.ndarray, params: Params) -> np.ndarray:
+    return np.real(dynamics.body_frames(z, params)["platform"][1])
+
+
+def _pose(z: np.ndarray, params: Params) -> np.ndarray:
+    om, up = dynamics.body_frames(z, params)["platform"]
+    return np.array([om[0], om[1], np.arctan2(up[1], up[0])])
+
+
+def loaded_potential(
+    z: np.ndarray, params: Params, load: Load, mass: MassModel | None = None
+) -> float:
+    """V(z) = U_springs + U_gravity - W_load [J], up to a constant (the torque's reference).
+
+    Args:
+        z: Coordinates (``dynamics.COORDINATES``) [m], shape (12,).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+    """
+    z = np.asarray(z, dtype=float)
+    return float(_Model(params, load, mass).energy(z, np.array([1.0, 0.0])))
+
+
+def equilibrium_loaded(
+    q: np.ndarray,
+    params: Params,
+    load: Load,
+    mass: MassModel | None = None,
+    z_guess: np.ndarray | None = None,
+    max_iter: int = 50,
+    hessian: np.ndarray | None = None,
+) -> LoadedEquilibrium:
+    """The equilibrium of the passive coordinates at actuated lengths q under the load.
+
+    Minimises V over z[4:] by Newton's method with a backtracking line search (from Eqs. 1-2,
+    or from ``z_guess``, e.g. the previous control tick's).
+
+    Args:
+        q: Actuator lengths [m], shape (4,) (admissible without load).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+        z_guess: Starting coordinates [m], shape (12,) (its first four are replaced by q).
+        max_iter: Newton iterations before giving up.
+        hessian: A Hessian near the solution, shape (12, 12) (e.g. the previous tick's): up
+            to 10 chord steps with it first, and the result carries it (``stable`` and
+            ``min_eigenvalue`` are then that matrix's); Newton's method if they fail.
+
+    Raises:
+        InadmissibleError: q violates a joint limit or the unloaded spring ranges.
+        NoEquilibriumError: no convergence, or the minimum found is not strict (H_zz not
+            positive definite): no stable equilibrium near Eqs. 1-2.
+    """
+    q = np.asarray(q, dtype=float)
+    if z_guess is None:
+        problems = kinematics.admissibility(q, params)
+        if problems:
+            raise InadmissibleError("equilibrium_loaded(q): " + "; ".join(problems))
+        qu1, qu2 = statics.analytic_unconstrained(q, params)
+        z = np.concatenate([q, qu1, qu2, np.zeros(4)])
+    else:
+        z = np.array(z_guess, dtype=float)
+        z[:4] = q
+    model = _Model(params, load, mass)
+    up_ref = _platform_axis(z, params)
+    if hessian is not None:  # the chord method: cheap near a known equilibrium
+        Hp = np.asarray(hessian)[PASSIVE, PASSIVE]
+        zc = z.copy()
+        for n in range(1, 11):
+            G = model.gradient(zc, up_ref)
+            if np.abs(G[PASSIVE]).max() < _GRAD_TOL:
+                eig = np.linalg.eigvalsh(Hp)
+                return _result(zc, np.asarray(hessian), eig, -G[:4], n, params)
+            zc[PASSIVE] -= np.linalg.solve(Hp, G[PASSIVE])
+    z, iterations = _newton(model, z, up_ref, max_iter, q)
+    H = model.hessian(z, up_ref)
+    eig = np.linalg.eigvalsh(H[PASSIVE, PASSIVE])
+    tensions = -model.gradient(z, up_ref)[:4]
+    return _result(z, H, eig, tensions, iterations, params)
+
+
+def _newton(
+    model: _Model, z: np.ndarray, up_ref: np.ndarray, max_iter: int, q: np.ndarray
+) -> tuple[np.ndarray, int]:
+    """Newton's method on the passive coordinates: (z, iterations).
+
+    Far from the minimum a backtracking line search on V keeps the steps descending; close to
+    it (|grad| < 1e-3 N with H_zz positive definite) full steps converge quadratically, where
+    V's decrease would be below its round-off.
+    """
+    for n in range(1, max_iter + 1):
+        g = model.gradient(z, up_ref)[PASSIVE]
+        if np.abs(g).max() < _GRAD_TOL:
+            return z, n
+        Hp = model.hessian(z, up_ref)[PASSIVE, PASSIVE]
+        try:
+            C = np.linalg.cholesky(Hp)
+            step = -np.linalg.solve(C.T, np.linalg.solve(C, g))
+            convex = True
+        except np.linalg.LinAlgError:  # not convex here: a scaled gradient step
+            step = -g / max(np.abs(np.diag(Hp)).max(), 1.0)
+            convex = False
+        if convex and np.abs(g).max() < 1e-3:
+            z = z.copy()
+            z[PASSIVE] += step
+            continue
+        V0 = float(np.real(model.energy(z, up_ref)))
+        a = 1.0
+        while a > 1e-8:
+            zn = z.copy()
+            zn[PASSIVE] += a * step
+            with np.errstate(invalid="ignore"):  # a trial step may leave the geometry's domain
+                Vn = float(np.real(model.energy(zn, up_ref)))
+            if np.isfinite(Vn) and Vn <= V0 + 1e-4 * a * float(g @ step):
+                break
+            a *= 0.5
+        else:
+            raise NoEquilibriumError(f"equilibrium_loaded(q={q.tolist()}): line search failed")
+        z = zn
+    raise NoEquilibriumError(
+        f"equilibrium_loaded(q={q.tolist()}): no convergence in {max_iter} iterations"
+    )
+
+
+def _result(z, H, eig, tensions, it, params: Params) -> LoadedEquilibrium:
+    k, l0, _ = dynamics._spring_table(params)
+    ell = dynamics.tendon_lengths(z, params)
+    springs = k * (ell[: len(k)] - l0)
+    problems = []
+    stable = bool(eig[0] > 0)
+    if not stable:
+        problems.append(f"unstable: smallest eigenvalue of H_zz {eig[0]:.4g} N/m <= 0")
+    for i, name in ((2, "c1"), (3, "c2")):
+        if tensions[i] <= 0:
+            problems.append(f"cable {name} slack (tension {tensions[i]:.4g} N)")
+    for name, ten in zip((t[0] for t in dynamics.TENDONS), springs, strict=True):
+        if ten < 0:
+            problems.append(f"{name} shorter than its free length (tension {ten:.4g} N)")
+    return LoadedEquilibrium(
+        z, _pose(z, params), H, stable, float(eig[0]), tensions, springs, it, tuple(problems)
+    )
+
+
+def forward_loaded(
+    q: np.ndarray,
+    params: Params,
+    load: Load,
+    mass: MassModel | None = None,
+    z_guess: np.ndarray | None = None,
+) -> np.ndarray:
+    """Pose [x, y, phi] ([m], [m], [rad]) of O_m at actuated lengths q under the load.
+
+    With ``Load()`` and no payload this is ``kinematics.forward`` (Eqs. 5-7).
+
+    Args:
+        q: Actuator lengths [m], shape (4,).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+        z_guess: Starting coordinates [m], shape (12,).
+    """
+    return equilibrium_loaded(q, params, load, mass, z_guess).pose
+
+
+def jacobian_from(eq: LoadedEquilibrium, params: Params) -> np.ndarray:
+    """d pose / dq at a loaded equilibrium, shape (3, 4) (implicit-function theorem).
+
+    Args:
+        eq: The equilibrium (``equilibrium_loaded``).
+        params: Robot parameters.
+    """
+    z = eq.z
+
+    def pose(Z):
+        om, up = dynamics.body_frames(Z, params)["platform"]
+        return np.concatenate([om, up], axis=-1)
+
+    Z = z.astype(complex) + 1j * _H_CS * np.eye(N_Z)
+    P0 = pose(z)
+    dP = np.imag(pose(Z)).T / _H_CS  # (4, 12)
+    dphi = (P0[2] * dP[3] - P0[3] * dP[2]) / (P0[2:] @ P0[2:])
+    D = np.vstack([dP[:2], dphi])  # (3, 12)
+    H = eq.hessian
+    dzdq = -np.linalg.solve(H[PASSIVE, PASSIVE], H[PASSIVE, :4])  # (8, 4)
+    return D[:, :4] + D[:, PASSIVE] @ dzdq
+
+
+def jacobian_loaded(
+    q: np.ndarray,
+    params: Params,
+    load: Load,
+    mass: MassModel | None = None,
+    z_guess: np.ndarray | None = None,
+) -> np.ndarray:
+    """d forward_loaded / dq [m/m, rad/m], shape (3, 4): dz/dq = -H_zz^-1 H_zq.
+
+    With ``Load()`` and no payload this is ``kinematics.jacobian`` (Eqs. 8-12).
+
+    Args:
+        q: Actuator lengths [m], shape (4,).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+        z_guess: Starting coordinates [m], shape (12,).
+    """
+    return jacobian_from(equilibrium_loaded(q, params, load, mass, z_guess), params)
+
+
+def project_to_pose_loaded(
+    q0: np.ndarray,
+    x_target: np.ndarray,
+    params: Params,
+    load: Load,
+    mass: MassModel | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+) -> np.ndarray:
+    """Actuator lengths near q0 whose loaded pose is x_target: q <- q - J_loaded^+ (x - x*).
+
+    Minimum-norm Gauss-Newton steps from q0 (e.g. the gravity-free optimum of a pose), so the
+    result stays close to q0's place on the self-motion manifold.
+
+    Args:
+        q0: Starting lengths [m], shape (4,).
+        x_target: Pose [x, y, phi] ([m], [m], [rad]), shape (3,).
+        params: Robot parameters.
+        load: Gravity and tool loads.
+        mass: Mass table figures (the payload included).
+        tol: Largest |pose - x_target| at the end ([m] and [rad]).
+        max_iter: Iterations before giving up.
+
+    Raises:
+        NoEquilibriumError: no convergence.
+    """
+    q = np.array(q0, dtype=float)
+    z = None
+    for _ in range(max_iter):
+        eq = equilibrium_loaded(q, params, load, mass, z)
+        z = eq.z
+        r = eq.pose - np.asarray(x_target, dtype=float)
+        if np.abs(r).max() < tol:
+            return q
+        q = q - np.linalg.pinv(jacobian_from(eq, params)) @ r
+    raise NoEquilibriumError(f"project_to_pose_loaded: no convergence towards {x_target}")
+
+
+class Compliance(NamedTuple):
+    """Small-displacement compliance of the pose of O_m under a wrench at O_m.
+
+    Attributes:
+        compliance: C = D (H + K_servo)^-1 D^T [m/N, m/(N m), rad/(N m)], shape (3, 3): the
+            pose change (dx, dy, dphi) per wrench (F_x, F_y, tau) applied at O_m.
+        stiffness: Its inverse, the Cartesian stiffness at O_m [N/m, N, N m/rad], (3, 3).
+    """
+
+    compliance: np.ndarray
+    stiffness: np.ndarray
+
+
+def compliance(eq: LoadedEquilibrium, params: Params, kp: np.ndarray | None = None) -> Compliance:
+    """The Cartesian compliance and stiffness at O_m of a loaded equilibrium.
+
+    A wrench w = (F_x, F_y, tau) at O_m does the generalised force D^T w on the coordinates
+    (D = d pose/dz, shape (3, 12)); the structure answers with dz = (H + K_servo)^-1 D^T w,
+    H the loaded potential's Hessian (springs, gravity, loads: its pre-stress included) and
+    K_servo = diag(kp) on the actuated lengths (the position servos' stiffness: the lengths
+    yield by force/kp, as the plant's do). The pose moves by D dz.
+
+    Args:
+        eq: The equilibrium (``equilibrium_loaded``).
+        params: Robot parameters.
+        kp: Servo stiffnesses [N/m], shape (4,) (``dynamics.ServoGains().kp`` by default;
+            ``np.full(4, np.inf)`` holds the lengths rigidly).
+    """
+    kp = dynamics.ServoGains().kp if kp is None else np.asarray(kp, dtype=float)
+    z = eq.z
+
+    def pose(Z):
+        om, up = dynamics.body_frames(Z, params)["platform"]
+        return np.concatenate([om, up], axis=-1)
+
+    Z = z.astype(complex) + 1j * _H_CS * np.eye(N_Z)
+    P0 = pose(z)
+    dP = np.imag(pose(Z)).T / _H_CS
+    D = np.vstack([dP[:2], (P0[2] * dP[3] - P0[3] * dP[2]) / (P0[2:] @ P0[2:])])
+    if np.isinf(kp).all():
+        Dp, H = D[:, PASSIVE], eq.hessian[PASSIVE, PASSIVE]
+    else:
+        Dp, H = D, eq.hessian + np.diag(np.concatenate([kp, np.zeros(N_Z - 4)]))
+    C = Dp @ np.linalg.solve(H, Dp.T)
+    C = 0.5 * (C + C.T)
+    return Compliance(C, np.linalg.inv(C))

@@ -1,0 +1,118 @@
+"""Benchmarks: the closed loop against bare physics for the same simulated time."""
+
+from __future__ import annotations
+
+import resource
+import time
+from typing import NamedTuple
+
+from tensegrity_sim.config.scenario import Scenario
+from tensegrity_sim.plant.tick import ClosedLoop
+from tensegrity_sim.runs.loop import initial_configuration, simulate
+
+__all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throughput"]
+
+
+class BenchResult(NamedTuple):
+    """Wall times [s] of one benchmark (best of the repeats).
+
+    Attributes:
+        sim_time: Simulated time of each run [s].
+        physics_steps: Number of physics steps (mj_step equivalents).
+        bare_physics: ``Plant.advance(n)`` alone (mj_step1, mj_step2, mj_step(n - 1)),
+            commands held.
+        closed_loop: The control loop (measure, control, command, step, log).
+        closed_loop_total: Including set-up (IK for q0, model build) and derived columns.
+        peak_rss_mb: Peak resident memory of the process [MB].
+    """
+
+    sim_time: float
+    physics_steps: int
+    bare_physics: float
+    closed_loop: float
+    closed_loop_total: float
+    peak_rss_mb: float
+
+    @property
+    def ratio(self) -> float:
+        """closed_loop / bare_physics."""
+        return self.closed_loop / self.bare_physics
+
+
+def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
+    """Time the scenario's closed loop and bare physics over the same simulated time.
+
+    Bare physics is ``Plant.advance`` over all the run's physics steps at once (the same
+    integration as the loop's ticks, commands held); the closed loop is ``loop.simulate``.
+    """
+    loop = ClosedLoop(scenario)
+    steps = loop.ticks * loop.substeps
+    q0 = initial_configuration(scenario)
+    bare, closed, total = [], [], []
+    for _ in range(repeat):
+        loop.reset(q0)
+        t0 = time.perf_counter()
+        loop.plant.advance(steps)
+        bare.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        log = simulate(scenario, progress=False)
+        total.append(time.perf_counter() - t0)
+        closed.append(log.wall_time)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return BenchResult(steps * loop.plant.timestep, steps, min(bare), min(closed), min(total), rss)
+
+
+class ThroughputResult(NamedTuple):
+    """A sweep's wall time against its ideal (M / N single runs).
+
+    Attributes:
+        points: Sweep points M.
+        jobs: Worker processes N.
+        single_run: Wall time of one point run alone in a fresh process, as a user's
+            ``tensegrity-sim run`` (interpreter start, imports, simulate, write) [s].
+        single_run_warm: The same point run in this already warm process (no start-up) [s].
+        sweep: Wall time of the M-point sweep on N workers (their start-up included) [s].
+    """
+
+    points: int
+    jobs: int
+    single_run: float
+    single_run_warm: float
+    sweep: float
+
+    @property
+    def ratio(self) -> float:
+        """sweep / ((M / N) x single run); the target is <= 1.2."""
+        return self.sweep / (self.points / self.jobs * self.single_run)
+
+    @property
+    def ratio_warm(self) -> float:
+        """The same against the warm single run (stricter: the sweep pays start-up, it not)."""
+        return self.sweep / (self.points / self.jobs * self.single_run_warm)
+
+
+def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -> ThroughputResult:
+    """Time one point alone, then a sweep of ``points`` k values on ``jobs`` local workers."""
+    import shutil
+    from pathlib import Path
+
+    from tensegrity_sim.runs.batch import _args, _local_executor, grid_points, run_point, run_points
+
+    out = Path(out_dir)
+    shutil.rmtree(out, ignore_errors=True)
+    single = grid_points(scenario, {"controller.k": [scenario.controller.k]})
+    t0 = time.perf_counter()
+    with _local_executor(1) as ex:  # a fresh spawned process, like a command-line run
+        ex.submit(run_point, *_args(single[0], out / "single_cold")).result()
+    t_single = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run_points(single, out / "single_warm", jobs=1)
+    t_warm = time.perf_counter() - t0
+    ks = [scenario.controller.k * (1 + i * 1e-3) for i in range(points)]  # distinct points
+    grid = grid_points(scenario, {"controller.k": ks})
+    t0 = time.perf_counter()
+    r = run_points(grid, out / "sweep", jobs=jobs)
+    t_sweep = time.perf_counter() - t0
+    if not r.complete:
+        raise RuntimeError(f"throughput sweep incomplete: {r.errors or r.missing}")
+    return ThroughputResult(points, jobs, t_single, t_warm, t_sweep)

@@ -1,0 +1,436 @@
+"""Global redundancy resolution: the best self-motion along a whole path, by dynamic programming.
+
+The paper resolves the redundancy locally (Eq. 14: gradient projection, tick by tick) and names
+"global optimization" as its first perspective (Section 4). This module does it offline.
+
+Every configuration reaching a pose x is q = inverse(x, a) for one cable-cross spring length
+a in [l0c, l0c + delta_ec] (``kinematics.inverse``: the closed-form self-motion manifold), so a
+joint trajectory that follows the path exactly is a scalar function a(t). Sampling the path at
+t_k (every ``dt`` seconds, e.g. 0.1 s) and a on a grid a_j (``n_a`` points), the plan solves
+
+    min_{j_0 .. j_N}  sum_k w_k h(q_k(j_k))          (trapezoid rule for the integral of h dt)
+    s.t.  q_k(j_k) = inverse(x*(t_k), a_{j_k}) admissible, with joint margin >= ``margin``,
+          max_i |q_i(x*(t_k), a_{j_k}) - q_i(x*(t_k), a_{j_(k-1)})| <= qdot_max (t_k - t_(k-1)),
+
+by dynamic programming: the Bellman recursion V_k(j) = w_k h_kj + min_i V_(k-1)(i) over the
+allowed transitions i -> j, then backtracking. The rate bound says that the self-motion alone
+moves no joint faster than qdot_max. It is a bound on how fast a may change, local because
+|dq/da| varies tenfold along the manifold: |da/dt| <~ qdot_max / |dq/da|_inf. A uniform bound
+|a_k - a_(k-1)| <= adot_max dt can be given instead. The motion along the path adds the task
+part, about J^+ xdot*. Banded over the grid the DP is O(N n_a W) with W the widest allowed
+step; two passes of iterative DP in a shrinking corridor then refine a to 1/100 of the grid
+step (``plan_path``). About one second for the paper's 120 s path.
+
+The result is a joint-space reference q*(t) with forward(q*(t_k)) = x*(t_k) exactly, plus its
+derivative. It is handed to ``controllers.laws.planned.PlannedController`` (numpy only), which
+tracks it in the null space of J while Eq. 13 keeps the task.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from controllers.errors import ConfigError, InadmissibleError
+from controllers.laws import costs
+from controllers.model import checks, kinematics
+from controllers.model.params import Params
+from tensegrity_sim.config.path import RcmPath
+from tensegrity_sim.config.reachability import joint_margin
+from tensegrity_sim.preparation.registry import register_preparation
+
+if TYPE_CHECKING:
+    from tensegrity_sim.config.scenario import Scenario
+
+__all__ = [
+    "Plan",
+    "cost_integral",
+    "plan_path",
+    "plan_scenario",
+    "planned_controller_settings",
+    "trapezoid_weights",
+]
+
+
+class Plan(NamedTuple):
+    """A joint-space reference along the path, optimal for an integral cost.
+
+    Attributes:
+        t: Sample times [s], shape (n,).
+        a: Cable-cross spring length chosen at each sample [m], shape (n,).
+        q: q*(t_k) = inverse(x*(t_k), a_k) [m], shape (n, 4).
+        qdot: dq*/dt by central differences [m/s], shape (n, 4).
+        x: The path's reference poses x*(t_k) ([m], [m], [rad]), shape (n, 3).
+        h: h(q*(t_k)) [cost unit], shape (n,).
+        margin: Distance of q*(t_k) to the nearest actuator limit [m], shape (n,).
+        cost_name: Registry name of the cost (``controllers.laws.costs.COSTS``).
+        cost_integral: Trapezoid integral of h over the samples [cost unit x s].
+        pointwise_integral: The same for the pointwise optimum, min over every candidate
+            evaluated at each sample (grid and refinement corridors), ignoring the rate bound:
+            a lower bound for every admissible path on those candidates [cost unit x s].
+        min_margin: min_k margin [m].
+        adot_bound: The uniform a-rate bound, if one was given [m/s] (else NaN).
+        qdot_max: The joint-speed limit bounding the self-motion [m/s] (NaN if adot_bound).
+        max_adot: max_k |a_k - a_(k-1)| / dt of the plan [m/s].
+        max_self_motion_speed: max_k,i |q_i(x_k, a_k) - q_i(x_k, a_(k-1))| / dt, the joint
+            speed due to self-motion alone [m/s] (<= qdot_max).
+        max_joint_speed: max_k,i |qdot_i| of the plan, task motion included [m/s].
+        n_a: Grid points over a.
+        margin_required: Joint margin imposed on every sample [m].
+    """
+
+    t: np.ndarray
+    a: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    x: np.ndarray
+    h: np.ndarray
+    margin: np.ndarray
+    cost_name: str
+    cost_integral: float
+    pointwise_integral: float
+    min_margin: float
+    adot_bound: float
+    qdot_max: float
+    max_adot: float
+    max_self_motion_speed: float
+    max_joint_speed: float
+    n_a: int
+    margin_required: float
+
+    def summary(self) -> dict[str, Any]:
+        """The plan's figures in people's units (mm, mm/s, s)."""
+        return {
+            "cost": self.cost_name,
+            "cost_integral": self.cost_integral,
+            "pointwise_integral": self.pointwise_integral,
+            "mean_cost": self.cost_integral / float(self.t[-1] - self.t[0]),
+            "min_joint_margin_mm": self.min_margin * 1e3,
+            "max_adot_mm_s": self.max_adot * 1e3,
+            "max_self_motion_speed_mm_s": self.max_self_motion_speed * 1e3,
+            "max_joint_speed_mm_s": self.max_joint_speed * 1e3,
+            "samples": len(self.t),
+            "dt_s": float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0,
+            "n_a": self.n_a,
+        }
+
+    def controller_settings(self) -> dict[str, Any]:
+        """The plan arrays for ``controllers.laws.planned.PlannedController`` (a
+        ``Preparation``)."""
+        return {"plan_t": self.t, "plan_q": self.q, "plan_qdot": self.qdot}
+
+    def initial_q(self) -> np.ndarray:
+        """A planned run starts on its plan: q*(t_0) [m], shape (4,)."""
+        return np.asarray(self.q[0], dtype=float)
+
+
+def trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """w_k with sum_k w_k f_k = the trapezoidal integral of f over t (the plan's objective and
+    the run metrics' time integrals use the same weights).
+
+    Args:
+        t: Sample times [s], shape (n,).
+
+    Returns:
+        Weights [s], shape (n,).
+    """
+    t = np.asarray(t, dtype=float)
+    w = np.zeros(len(t))
+    if len(t) > 1:
+        d = np.diff(t)
+        w[:-1] += 0.5 * d
+        w[1:] += 0.5 * d
+    return w
+
+
+def cost_integral(t: np.ndarray, q: np.ndarray, cost: costs.Cost) -> float:
+    """Trapezoid integral of h(q(t)) dt over a sampled trajectory [cost unit x s].
+
+    Args:
+        t: Times [s], shape (n,).
+        q: Configurations [m], shape (n, 4).
+        cost: The cost h.
+    """
+    return float(np.sum(trapezoid_weights(np.asarray(t, dtype=float)) * cost.value(q)))
+
+
+def _make_cost(cost: str | costs.Cost, params: Params, settings: Mapping[str, Any] | None):
+    if isinstance(cost, str):
+        return costs.make_cost(cost, params, **dict(settings or {}))
+    if settings:
+        raise ConfigError("cost_settings needs the cost given by name")
+    if not callable(getattr(cost, "value", None)):
+        raise ConfigError(
+            f"cost = {cost!r}: expected a cost name or object (controllers.laws.costs)"
+        )
+    return cost
+
+
+def _evaluate(X: np.ndarray, A: np.ndarray, params: Params, h: costs.Cost, margin: float):
+    """q, admissibility (with joint margin) and h on candidates A ((m,) shared or (n, m))."""
+    n = len(X)
+    A2 = np.broadcast_to(A, (n, A.shape[-1]))
+    Q = np.stack([kinematics.inverse(x, ak, params) for x, ak in zip(X, A2, strict=True)])
+    ok = np.asarray(kinematics.is_admissible(np.nan_to_num(Q.reshape(-1, 4), nan=-1.0), params))
+    ok = ok.reshape(A2.shape) & (joint_margin(Q, params) >= margin)
+    H = np.full(A2.shape, np.inf)
+    H[ok] = h.value(Q[ok])
+    return Q, ok, H
+
+
+def _backtrack(back: np.ndarray, V: np.ndarray) -> np.ndarray:
+    j = np.empty(len(back), dtype=np.int64)
+    j[-1] = int(np.argmin(V))
+    for k in range(len(back) - 1, 0, -1):
+        j[k - 1] = back[k, j[k]]
+    return j
+
+
+def plan_path(
+    path: RcmPath,
+    params: Params,
+    cost: str | costs.Cost = "joint_limits",
+    *,
+    cost_settings: Mapping[str, Any] | None = None,
+    dt: float = 0.1,
+    t_end: float | None = None,
+    n_a: int = 401,
+    qdot_max: float = 0.02,
+    adot_max: float | None = None,
+    margin: float = 0.0,
+    a_start: float | None = None,
+    refine: int = 2,
+) -> Plan:
+    """Globally optimal self-motion along the path, by dynamic programming (module docstring).
+
+    Minimises the trapezoid integral of h(q(t)) over samples t_k of [0, t_end] (spacing <= dt)
+    subject to forward(q(t_k)) = x*(t_k), admissibility (``kinematics.is_admissible``) with a
+    joint margin, and the rate bound: by default the self-motion between two samples moves no
+    joint faster than qdot_max, max_i |q_i(x_k, a_k) - q_i(x_k, a_(k-1))| <= qdot_max dt (a
+    local a-rate bound qdot_max / |dq/da|_inf), or, if adot_max is given, |a_k - a_(k-1)| <=
+    adot_max dt.
+
+    Algorithm: a banded DP over the a grid (``n_a`` points, O(n n_a W)), then ``refine``
+    passes of iterative dynamic programming (Luus): the same DP over 41 candidates per sample
+    in a corridor of +-2 previous steps around the last solution, which divides the a
+    resolution by 10 per pass (0.25 mm -> 2.5 um for Table 1 with the defaults) while keeping
+    every constraint exact. The corridor contains the previous solution, so refining never
+    increases the cost. Without refinement a(t) is a staircase of grid steps whose finite
+    differences make qdot* jerky.
+
+    Args:
+        path: The RCM path; x*(t) = path.reference(t).x.
+        params: Robot parameters.
+        cost: A cost name ("joint_limits" = h_a of Eq. 15, "spring_energy" = U1 + U2,
+            "distance_to_limits" = barrier) or a cost object.
+        cost_settings: Settings of a named cost (e.g. {"p1": 1, "p2": 1}).
+        dt: Largest sample period [s] (the control period or coarser).
+        t_end: Last sample time [s]; default the path's end time.
+        n_a: Grid points over a in [l0c, l0c + delta_ec].
+        qdot_max: Joint-speed limit on the self-motion [m/s].
+        adot_max: A uniform a-rate bound instead [m/s].
+        margin: Required distance of every sample to the actuator limits [m].
+        a_start: Start at the candidate of a nearest to this [m] (e.g. the a of a given q0);
+            default: free start.
+        refine: Refinement passes (0: the grid solution).
+
+    Returns:
+        The plan.
+
+    Raises:
+        ConfigError: bad settings, or a rate bound that allows no grid step at all.
+        InadmissibleError: no admissible path (the message gives the first time, pose and
+            reason where the set of reachable candidates becomes empty).
+    """
+    h = _make_cost(cost, params, cost_settings)
+    dt = checks.positive(dt, "dt", unit="s")
+    n_a = checks.integer(n_a, "n_a", lo=3)
+    margin = checks.nonnegative(margin, "margin", unit="m")
+    refine = checks.integer(refine, "refine", lo=0)
+    if adot_max is None:
+        qdot_max = checks.positive(qdot_max, "qdot_max", unit="m/s")
+        bound = math.nan
+    else:
+        bound, qdot_max = checks.positive(adot_max, "adot_max", unit="m/s"), math.nan
+    T = path.end_time if t_end is None else float(t_end)
+    n = max(2, math.ceil(T / dt - 1e-9) + 1)
+    t = np.linspace(0.0, T, n)
+    X = np.array([path.reference(float(tk)).x for tk in t])
+    w = trapezoid_weights(t)
+    step = float(t[1] - t[0])
+    lim = qdot_max * step  # largest self-motion displacement of a joint per sample [m]
+
+    a = np.linspace(params.l0c, params.l0c + params.delta_ec, n_a)
+    da = float(a[1] - a[0])
+    Q, ok, H = _evaluate(X, a, params, h, margin)
+    best_pointwise = H.min(axis=1)
+
+    # Rate bound on the grid: masks[d - 1][k, i] says whether a_i <-> a_(i+d) is allowed at
+    # sample k. With the joint-speed limit it is max_l |q_l(x_k, a_(i+d)) - q_l(x_k, a_i)| <=
+    # qdot_max dt: a local a-rate bound qdot_max / |dq/da|_inf (|dq/da| grows tenfold towards
+    # the cable stroke's lower end, so one global bound would freeze the middle of the manifold).
+    masks: list[np.ndarray | None] = []
+    for d in range(1, n_a):
+        if adot_max is not None:
+            if d * da > bound * step * (1 + 1e-9):
+                break
+            masks.append(None)
+            continue
+        with np.errstate(invalid="ignore"):
+            m_d = np.max(np.abs(Q[:, d:] - Q[:, :-d]), axis=-1) <= lim  # NaN -> False
+        if not m_d.any():
+            break
+        masks.append(m_d)
+    if not masks:
+        raise ConfigError(
+            f"the rate bound allows no self-motion of one grid step ({da * 1e3:.3g} mm of a) "
+            f"in dt = {step:g} s: raise n_a, dt or the speed limit"
+        )
+
+    V = w[0] * H[0]
+    if a_start is not None:
+        V = np.where(np.arange(n_a) == int(np.argmin(np.abs(a - a_start))), V, np.inf)
+    _check_alive(V, 0, t, X, ok, path)
+    back = np.zeros((n, n_a), dtype=np.int32)
+    idx = np.arange(n_a)
+    for k in range(1, n):
+        best, arg = V.copy(), idx.copy()  # staying put wins ties: no needless self-motion
+        for d, m_d in enumerate(masks, start=1):  # min of V over the allowed i = j -+ d
+            allow = None if m_d is None else m_d[k]
+            up, b = V[:-d], best[d:]  # from i = j - d (views: assignments write into best)
+            better = up < b if allow is None else (up < b) & allow
+            b[better] = up[better]
+            arg[d:][better] = idx[:-d][better]
+            down, b = V[d:], best[:-d]  # from i = j + d
+            better = down < b if allow is None else (down < b) & allow
+            b[better] = down[better]
+            arg[:-d][better] = idx[d:][better]
+        V = best + w[k] * H[k]
+        back[k] = arg
+        _check_alive(V, k, t, X, ok, path)
+    j = _backtrack(back, V)
+    a_k, q, hk = a[j], Q[np.arange(n), j], H[np.arange(n), j]
+
+    half = 2.0 * da
+    for _ in range(refine):  # iterative DP in a shrinking corridor around the last solution
+        offs = np.linspace(-half, half, _N_REFINE)  # contains 0: the last solution
+        A = np.clip(a_k[:, None] + offs, a[0], a[-1])
+        QA, _, HA = _evaluate(X, A, params, h, margin)
+        best_pointwise = np.minimum(best_pointwise, HA.min(axis=1))
+        V = w[0] * HA[0]
+        if a_start is not None:
+            V = np.where(np.arange(_N_REFINE) == int(np.argmin(np.abs(A[0] - a_start))), V,
+                         np.inf)  # fmt: skip
+        back = np.zeros((n, _N_REFINE), dtype=np.int32)
+        for k in range(1, n):
+            if adot_max is None:  # self-motion at the pose of sample k, previous -> new
+                Qp = kinematics.inverse(X[k], A[k - 1], params)
+                with np.errstate(invalid="ignore"):
+                    D = np.max(np.abs(QA[k][None, :, :] - Qp[:, None, :]), axis=-1)
+                allow = lim >= D  # [i, j]: from A[k-1, i] to A[k, j]
+            else:
+                allow = np.abs(A[k][None, :] - A[k - 1][:, None]) <= bound * step * (1 + 1e-9)
+            C = np.where(allow, V[:, None], np.inf)
+            i_best = np.argmin(C, axis=0)
+            V = C[i_best, np.arange(_N_REFINE)] + w[k] * HA[k]
+            back[k] = i_best
+        jj = _backtrack(back, V)
+        a_k, q, hk = A[np.arange(n), jj], QA[np.arange(n), jj], HA[np.arange(n), jj]
+        half = 2.0 * (offs[1] - offs[0])
+
+    qdot = np.gradient(q, t, axis=0)
+    q_prev_a = np.stack([kinematics.inverse(X[k], a_k[k - 1], params) for k in range(1, n)])
+    self_speed = np.max(np.abs(q[1:] - q_prev_a), axis=-1) / np.diff(t)
+    m = joint_margin(q, params)
+    return Plan(
+        t=t,
+        a=a_k,
+        q=q,
+        qdot=qdot,
+        x=X,
+        h=hk,
+        margin=m,
+        cost_name=getattr(h, "name", type(h).__name__),
+        cost_integral=float(np.sum(w * hk)),
+        pointwise_integral=float(np.sum(w * best_pointwise)),
+        min_margin=float(m.min()),
+        adot_bound=bound,
+        qdot_max=float(qdot_max),
+        max_adot=float(np.max(np.abs(np.diff(a_k)) / np.diff(t))),
+        max_self_motion_speed=float(np.max(self_speed)),
+        max_joint_speed=float(np.max(np.abs(qdot))),
+        n_a=int(n_a),
+        margin_required=float(margin),
+    )
+
+
+_N_REFINE = 41  # candidates per sample in a refinement pass (odd: the centre is kept)
+
+
+def _check_alive(V: np.ndarray, k: int, t, X, ok, path: RcmPath) -> None:
+    """Raise InadmissibleError when no grid point is reachable at sample k."""
+    if np.isfinite(V).any():
+        return
+    R0, phi = path.polar(float(t[k]))[:2]
+    why = (
+        "no admissible configuration with the required margin at this pose"
+        if not ok[k].any()
+        else "the admissible configurations cannot be reached from the previous sample "
+        "within the rate bound"
+    )
+    raise InadmissibleError(
+        f"no admissible plan: at t = {t[k]:.2f} s (R0 = {R0 * 1e3:.2f} mm, phi = "
+        f"{math.degrees(phi):.2f} deg, x* = {np.round(X[k, :2] * 1e3, 3).tolist()} mm) {why}"
+    )
+
+
+# --- scenario glue (what build_controller needs) --------------------------------------------
+
+
+def plan_scenario(scenario: Scenario, **overrides: Any) -> Plan:
+    """The plan of a scenario: its path, robot, cost (and p1, p2 for h_a) and speed limit.
+
+    Settings come from ``scenario.controller`` (``cost`` and its settings, ``plan_dt`` [s],
+    ``plan_n_a``, ``plan_qdot_max`` [m/s], ``margin`` [m]:
+    ``controllers.laws.planned.PlanSettings``); keyword overrides win. The plan covers the whole
+    run (``scenario.duration``). Registered as the preparation of law "global_plan"
+    (``tensegrity_sim.preparation.registry``).
+
+    Args:
+        scenario: A loaded scenario.
+        **overrides: Keyword arguments of ``plan_path`` (e.g. cost="distance_to_limits").
+    """
+    c = scenario.settings_as("global_plan")
+    cost = overrides.pop("cost", c.cost)
+    cs = overrides.pop("cost_settings", None)
+    if cs is None:
+        cs = scenario.cost_settings(cost).to_dict()
+    kw: dict[str, Any] = {
+        "dt": c.plan_dt,
+        "n_a": c.plan_n_a,
+        "qdot_max": c.plan_qdot_max,
+        "margin": c.margin,
+        "t_end": scenario.duration,
+    }
+    kw |= overrides
+    return plan_path(scenario.path, scenario.params, cost, cost_settings=cs, **kw)
+
+
+def planned_controller_settings(scenario: Scenario, plan: Plan, k_q: float | None = None) -> dict:
+    """Settings for ``make_controller("global_plan", params, **settings)`` from a scenario.
+
+    The task gains (converted to SI once, as for Eqs. 13-14), feed-forward, damping and speed
+    limit of the scenario, the plan arrays, and the null-space tracking gain k_q [1/s] (the
+    scenario's ``k_q`` if present, else 2 1/s).
+    """
+    c = scenario.settings_as("global_plan")
+    kw = c.controller_settings() | plan.controller_settings()
+    if k_q is not None:
+        kw["k_q"] = float(k_q)
+    return kw
+
+
+register_preparation("global_plan", plan_scenario)

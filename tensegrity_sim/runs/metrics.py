@@ -1,0 +1,162 @@
+"""Metrics of a run: RCM errors, saturation, tensions, spring ranges (vectorised, from logs)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from controllers.laws.costs import JointLimitCost
+from controllers.model import kinematics, statics
+from controllers.model.params import Params
+from tensegrity_sim.config.path import rcm_from_pose, tool_axis
+from tensegrity_sim.preparation.global_plan import trapezoid_weights
+
+if TYPE_CHECKING:
+    from tensegrity_sim.config.scenario import Scenario
+    from tensegrity_sim.plant.runlog import RunLog
+
+__all__ = ["RcmErrors", "log_metrics", "rcm_errors", "summary_metrics"]
+
+ACT = ("b1", "b2", "c1", "c2")
+
+
+class RcmErrors(NamedTuple):
+    """Errors on the RCM constraint, each shape (n,).
+
+    Attributes:
+        radius: | |O_m - O_RCM| - R0*(t) | [m].
+        angle: | phi - phi*(t) | [rad].
+        axis: Angle between the tool axis and the line O_m -> O_RCM [rad].
+    """
+
+    radius: np.ndarray
+    angle: np.ndarray
+    axis: np.ndarray
+
+
+def rcm_errors(x, R0_ref, phi_ref, rcm, convention: str) -> RcmErrors:
+    """Errors on the RCM constraint (the paper's Fig. 3 bottom, plus the tool-axis error).
+
+    Args:
+        x: Measured poses [x, y, phi] ([m], [m], [rad]), shape (n, 3).
+        R0_ref: Reference tool distance [m], shape (n,).
+        phi_ref: Reference orientation [rad], shape (n,).
+        rcm: O_RCM [m], shape (2,).
+        convention: ``"paper"`` or ``"normal"`` (defines the tool axis).
+    """
+    x = np.asarray(x, dtype=float)
+    r, towards = rcm_from_pose(x, rcm)
+    axis = tool_axis(x[:, 2], convention)
+    cosang = np.clip(np.sum(axis * towards, axis=-1), -1.0, 1.0)
+    return RcmErrors(
+        np.abs(r - np.asarray(R0_ref)), np.abs(x[:, 2] - np.asarray(phi_ref)), np.arccos(cosang)
+    )
+
+
+def summary_metrics(
+    x: np.ndarray,
+    R0_ref: np.ndarray,
+    phi_ref: np.ndarray,
+    saturated: np.ndarray,
+    cable_tension: np.ndarray,
+    spring_lengths: np.ndarray,
+    params: Params,
+    rcm,
+    convention: str,
+    q: np.ndarray | None = None,
+    t: np.ndarray | None = None,
+    t_start: float | None = None,
+) -> dict[str, Any]:
+    """The summary numbers of a run (units in the key names; people read these).
+
+    Args:
+        x: True poses, shape (n, 3).
+        R0_ref: Reference R0 [m], shape (n,).
+        phi_ref: Reference phi [rad], shape (n,).
+        saturated: Whether each actuator's command was clipped at that tick, shape (n, 4).
+        cable_tension: Cable pulls [N], shape (n, 2).
+        spring_lengths: Equivalent spring lengths [m], shape (n, 6).
+        params: Robot parameters (for the spring ranges).
+        rcm: O_RCM [m].
+        convention: RCM convention.
+        q: Measured actuator lengths [m], shape (n, 4): adds the distance to the joint limits,
+            the mean h_a (Eq. 15, p1 = p2 = 1), the mean spring energy U1 + U2 and the dynamic
+            deviation x - forward(q) (mean and max of its position part [mm], mean |phi| part
+            [deg]).
+        t: Times of the samples [s], shape (n,): adds the smallest cable pull after the first
+            second, when the actuators saturated, when the
+            distance to the joint limits was smallest (with ``q``) and the time integrals of
+            h_a and of U1 + U2 (trapezoidal rule, with ``q``).
+        t_start: When the run began [s] (the samples may be a later part of it, as when a run
+            is written in chunks); None: ``t[0]``.
+    """
+    e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
+    ranges = kinematics.spring_ranges(params)
+    below = spring_lengths < ranges[:, 0]
+    above = spring_lengths > ranges[:, 1]
+    names = kinematics.SPRING_NAMES
+    out = {
+        "mean_radius_error_mm": float(np.mean(e.radius) * 1e3),
+        "max_radius_error_mm": float(np.max(e.radius) * 1e3),
+        "mean_angle_error_deg": float(np.degrees(np.mean(e.angle))),
+        "max_angle_error_deg": float(np.degrees(np.max(e.angle))),
+        "mean_axis_error_deg": float(np.degrees(np.mean(e.axis))),
+        "max_axis_error_deg": float(np.degrees(np.max(e.axis))),
+        "saturation_fraction": [float(v) for v in np.mean(saturated, axis=0)],
+        "saturation_any_fraction": float(np.mean(np.any(saturated, axis=1))),
+        "min_cable_tension_N": float(np.min(cable_tension)),
+        "spring_range_violations": {
+            "fraction_below_l0": {n: float(v) for n, v in zip(names, below.mean(0), strict=True)},
+            "fraction_above_l0_plus_delta": {
+                n: float(v) for n, v in zip(names, above.mean(0), strict=True)
+            },
+            "any_fraction": float(np.mean(np.any(below | above, axis=1))),
+        },
+    }
+    if t is not None:
+        t = np.asarray(t, dtype=float)
+        any_sat = np.any(saturated, axis=1)
+        start = t[0] if t_start is None else t_start
+        late = t >= start + 1.0  # after the first second (the start from rest)
+        out["min_cable_tension_after_1s_N"] = (
+            float(np.min(cable_tension[late])) if late.any() else None
+        )
+        out["saturation_t_range_s"] = (
+            [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
+        )
+    if q is not None:
+        margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
+        ha = JointLimitCost(params).value(q)
+        U = statics.potential_energy(q, params)
+        # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
+        dev = np.asarray(x, dtype=float) - kinematics.forward(q, params)
+        dxy = np.hypot(dev[:, 0], dev[:, 1])
+        out["mean_dynamic_deviation_mm"] = float(np.mean(dxy) * 1e3)
+        out["max_dynamic_deviation_mm"] = float(np.max(dxy) * 1e3)
+        out["mean_dynamic_deviation_deg"] = float(np.degrees(np.mean(np.abs(dev[:, 2]))))
+        out["min_joint_margin_mm"] = float(np.min(margin) * 1e3)
+        out["mean_h_a"] = float(np.mean(ha))
+        out["mean_spring_energy_J"] = float(np.mean(U))
+        if t is not None:
+            w = trapezoid_weights(t)
+            out["t_min_joint_margin_s"] = float(t[int(np.argmin(margin))])
+            out["h_a_integral_s"] = float(np.sum(w * ha))
+            out["spring_energy_integral_Js"] = float(np.sum(w * U))
+    return out
+
+
+def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -> dict[str, Any]:
+    """``summary_metrics`` of a closed-loop log (what a run folder's summary.json holds).
+
+    Args:
+        scenario: The scenario that was run.
+        log: ``runlog.RunLog`` with at least one row.
+        t_start: When the run began [s], if the log holds a later part of it.
+    """
+    return summary_metrics(
+        log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
+        log.group("cable_tension"), log.group("spring"), scenario.params,
+        scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
+        t_start=t_start,
+    )  # fmt: skip

@@ -1,0 +1,106 @@
+"""The generated MJCF: committed files, names, annotations, loading."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.model.inertia import MassModel
+from tensegrity_sim import Params
+from tensegrity_sim.plant.mjcf import ModelOptions, robot_xml, scene_xml, write_models
+
+MODELS = Path(__file__).resolve().parents[3] / "models"
+
+
+def test_committed_models_equal_generator_output(tmp_path):
+    """models/ holds exactly what `tensegrity-sim model` writes from the defaults."""
+    written = write_models(tmp_path)
+    for f in written:
+        committed = MODELS / f.name
+        assert committed.exists(), f"{committed} missing: run `tensegrity-sim model --out models`"
+        assert committed.read_text() == f.read_text(), (
+            f"{committed} differs from the generator: run `tensegrity-sim model --out models`"
+        )
+
+
+def test_model_has_meaningful_names():
+    """Bars, cables, springs, actuators and closures carry the indexed names users rely on."""
+    m = mujoco.MjModel.from_xml_string(robot_xml())
+    for j in ("bar_b1", "bar_b2", "rail_a1", "hinge_mid", "hinge_platform"):
+        assert m.joint(j).id >= 0
+    tendons = {m.tendon(i).name for i in range(m.ntendon)}
+    assert {"cable_c1", "cable_c2", "spring_b_left", "spring_b_right"} <= tendons
+    for cross in ("b_bottom", "b_top", "c_bottom", "c_top"):
+        assert {f"spring_{cross}_left", f"spring_{cross}_right"} <= tendons
+    assert [m.actuator(i).name for i in range(m.nu)] == ["act_b1", "act_b2", "act_c1", "act_c2"]
+    assert m.neq == 2 and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+
+def test_model_physics_follow_params():
+    """Masses, stiffnesses, free lengths and dampers are Table 1's (halves: 2K, l0/2, 2c)."""
+    p = Params()
+    m = mujoco.MjModel.from_xml_string(robot_xml(p))
+    o = MassModel()  # the node mass moved from ModelOptions to the mass model
+    bars = [m.body(f"bar_b{i}_sleeve").mass[0] + m.body(f"bar_b{i}_rod").mass[0] for i in (1, 2)]
+    assert bars == pytest.approx([p.mb, p.mb])
+    assert m.body("bar_c1").mass[0] == pytest.approx(p.mb)
+    assert m.body("intermediate").mass[0] == pytest.approx(p.mp)
+    assert m.body("platform").mass[0] == pytest.approx(p.mp)
+    nodes = [m.body(f"node_{n}").mass[0] for n in ("a1", "b1", "a2", "a3", "b3", "a4")]
+    assert nodes == pytest.approx([o.node_mass] * 6)
+    assert float(m.body_mass.sum()) == pytest.approx(4 * p.mb + 2 * p.mp + 6 * o.node_mass)
+
+    def spring(name):
+        i = m.tendon(name).id
+        return m.tendon_stiffness[i], m.tendon_lengthspring[i, 0], m.tendon_damping[i]
+
+    assert spring("spring_b_bottom_left") == pytest.approx((2 * p.K, p.l0b / 2, 2 * p.damping))
+    assert spring("spring_b_left") == pytest.approx((p.K, p.l0b, p.damping))
+    assert spring("spring_c_top_right") == pytest.approx((2 * p.K, p.l0c / 2, 2 * p.damping))
+    assert not m.tendon_stiffnesspoly.any() and not m.tendon_dampingpoly.any()  # linear
+    assert m.joint("bar_b1").damping[0] == pytest.approx(p.damping)
+    assert spring("cable_c1")[0] == 0.0
+    assert m.actuator("act_c1").forcerange[1] == 0.0  # a cable only pulls
+    assert m.opt.gravity.tolist() == [0, 0, 0]
+
+
+def test_gravity_option():
+    """gravity=True adds -9.81 m/s^2 along the paper's -y (MuJoCo -z)."""
+    m = mujoco.MjModel.from_xml_string(robot_xml(options=ModelOptions(gravity=True)))
+    assert m.opt.gravity.tolist() == [0, 0, -9.81]
+
+
+def test_every_tuned_value_is_commented():
+    """The XML explains the time step, solref/solimp, kp, node mass and spring split."""
+    xml = robot_xml()
+    for needle in ("timestep", "solref", "kp", "node bodies", "half springs", "contacts off"):
+        assert f"<!-- {needle}" in xml or needle in xml.split("-->")[0] or f" {needle}" in xml
+    assert xml.count("<!--") >= 9
+
+
+def test_scene_loads_and_steps_without_warnings(tmp_path):
+    """scene.xml (with the robot included) compiles, has the cameras and steps cleanly."""
+    write_models(tmp_path)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    assert m.camera("front").id >= 0 and m.site("rcm").id >= 0
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, 200)
+    assert all(d.warning[i].number == 0 for i in range(len(d.warning)))
+    assert "include" in scene_xml()
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{}, {"K": 400.0, "l0b": 0.12, "l0c": 0.09, "delta_ec": 0.11}, {"L": 0.25, "l0c": 0.15}],
+)
+def test_generator_accepts_other_params(changes):
+    """Any valid Params compiles, assembled so that the connect sites coincide."""
+    p = Params().replace(**changes)
+    m = mujoco.MjModel.from_xml_string(robot_xml(p))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    for a, b in (("a2", "a2_tip"), ("a4", "a4_tip")):
+        assert np.linalg.norm(d.site(a).xpos - d.site(b).xpos) < 1e-9
