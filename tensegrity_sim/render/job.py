@@ -10,7 +10,6 @@ and writes them raw to the file descriptor ``frame_fd`` (a worker of ``render.pa
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -128,12 +127,10 @@ def execute(job: dict[str, Any], panels: list[Panel] | None = None) -> Path:
     try:
         for p in panels:
             p.open()
-        t0 = time.perf_counter()
-        with Progress(n, label, enabled=job.get("progress")) as bar:
+        with Progress(n, label, unit="frame", enabled=job.get("progress")) as bar:
             for k, frame in enumerate(render_frames(panels, plan, range(n))):
                 writer.append(frame)
-                rate = (k + 1) / max(time.perf_counter() - t0, 1e-9)
-                bar.update(k + 1, f"frame {k + 1}/{n}  {rate:5.1f} frames/s", force=k + 1 == n)
+                bar.update(k + 1)
         writer.finish()
     except BaseException:
         writer.abort()

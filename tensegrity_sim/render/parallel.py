@@ -23,7 +23,6 @@ import subprocess
 import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -125,15 +124,13 @@ def render_parallel(
         from tensegrity_sim.io.progress import Progress
 
         label = f"render {out.name} (x{plan.speed:g}, {workers} processes)"
-        t0 = time.perf_counter()
-        with Progress(n, label, enabled=job.get("progress")) as bar:
+        with Progress(n, label, unit="frame", enabled=job.get("progress")) as bar:
             for k in range(n):
                 buf = queues[k % workers].get()
                 if buf is None:
                     _raise_worker_error(procs[k % workers], errors[k % workers], k)
                 writer.append(np.frombuffer(buf, dtype=np.uint8).reshape(shape))
-                rate = (k + 1) / max(time.perf_counter() - t0, 1e-9)
-                bar.update(k + 1, f"frame {k + 1}/{n}  {rate:5.1f} frames/s", force=k + 1 == n)
+                bar.update(k + 1)
         for p, err in zip(procs, errors, strict=True):
             if p.wait() != 0:
                 _raise_worker_error(p, err, n)

@@ -18,7 +18,7 @@ from controllers.laws import costs, ik, registry
 from controllers.laws.base import Controller
 from tensegrity_sim.config.path import pose_from_rcm
 from tensegrity_sim.config.scenario import Scenario
-from tensegrity_sim.io.progress import Progress
+from tensegrity_sim.io.progress import SIM_TIME, Progress
 from tensegrity_sim.plant.plant import Plant
 from tensegrity_sim.plant.runlog import COLUMNS, RunLog, column, group
 from tensegrity_sim.plant.tick import ClosedLoop, TickBuffer, TickRecord
@@ -141,7 +141,8 @@ def simulate(
     set_time = controller.set_time  # a no-op but for time-indexed controllers (plans)
     status, error = "ok", None
     t_wall = time.perf_counter()
-    with Progress(scenario.duration, f"run {scenario.name}", enabled=progress) as bar:
+    with Progress(scenario.duration, f"run {scenario.name}", unit=SIM_TIME,
+                  enabled=progress) as bar:  # fmt: skip
         show = bar.enabled
         try:
             for _ in range(loop.ticks):
@@ -158,17 +159,14 @@ def simulate(
                 if on_tick is not None:
                     on_tick(loop, rec)
                 if show:
-                    wall = time.perf_counter() - t_wall
-                    bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}")
+                    bar.update(t)
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
         except Exception:
             if sink is not None:  # the rows logged before it (its own tick is not one)
                 flush()
             raise
-        wall = time.perf_counter() - t_wall
-        t = loop.plant.time
-        bar.update(t, f"t = {t:7.2f} s  real-time x{t / max(wall, 1e-9):6.1f}", force=True)
+        bar.update(loop.plant.time)  # drawn when the block ends
     wall = time.perf_counter() - t_wall
     data, states = derive_log(scenario, loop.plant, log), log.states
     if sink is not None:
