@@ -28,6 +28,7 @@ import numpy as np
 
 from controllers.errors import ConfigError
 from tensegrity_sim.config.scenario import Scenario
+from tensegrity_sim.runs.health import is_slack
 
 __all__ = [
     "ENV_ID",
@@ -52,8 +53,6 @@ OBSERVATION = (
 DEFAULT_MAX_SPEED = 0.05
 """Action bound without a scenario speed limit [m/s]: ten times the fastest the paper's
 controllers ask for on its path (5.3 mm/s), so they are never clipped by it."""
-SLACK_PULL = 1e-6
-"""A cable whose pull is at or below this counts as slack [N] (as in the videos)."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +63,7 @@ class RewardWeights:
         radius: Per mm of radius error |‖O_m − O_RCM‖ − R0*| [1/mm].
         angle: Per degree of angle error |φ − φ*| [1/deg].
         saturation: Per actuator whose set-point was clipped this step.
-        slack: Per slack cable (pull <= ``SLACK_PULL``) this step.
+        slack: Per slack cable (``runs.health.is_slack``: pull < 1e-6 N) this step.
         failure: Once, on the step the plant diverges (the episode then terminates).
     """
 
@@ -227,7 +226,7 @@ class RcmTracking:
         rec = self.last_record = self.loop.step([a0, a1, a2, a3])  # logs it when recording
         self._count += 1
         f, (c1, c2) = rec.actuator_force, self._cables
-        slack = (-f[c1] <= SLACK_PULL) + (-f[c2] <= SLACK_PULL)
+        slack = is_slack(-f[c1]) + is_slack(-f[c2])  # servo forces: minus the pulls
         sat = rec.sat
         saturated = int(sat[0] + sat[1] + sat[2] + sat[3])
         w = self.weights

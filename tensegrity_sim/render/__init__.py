@@ -11,8 +11,8 @@ to the renderer's scene after ``update_scene``:
 * the tool axis from O_m along ``tool_axis(phi, convention)`` up to R0* + 4 cm, through the RCM
   (the model's own tool stub lies along the platform normal, which is the tool only in the
   ``normal`` convention, so it is hidden);
-* the RCM (the scene's red site, plus a crosshair); slack cables (logged pull <= 1e-6 N) drawn
-  thin and grey instead of dark blue;
+* the RCM (the scene's red site, plus a crosshair); slack cables (logged pull < 1e-6 N,
+  ``runs.health.SLACK_N``) drawn thin and grey instead of dark blue;
 * a caption (name, time [s], control law, k in the scenario's units, radius error [mm], angle
   error [deg]) and a legend, drawn on the image with Pillow.
 
@@ -40,7 +40,6 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tensegrity_sim.render.api import render_compare, render_run, render_scenario
-from tensegrity_sim.render.overlays import SLACK_TENSION
 from tensegrity_sim.render.panels import FIT
 from tensegrity_sim.render.replay import (
     COMPARE_SIZE,
@@ -66,7 +65,6 @@ __all__ = [
     "GIF_FPS",
     "GIF_SIZE",
     "MAX_SIZE",
-    "SLACK_TENSION",
     "VIDEO_SECONDS",
     "RenderError",
     "auto_speed",

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tensegrity_sim.render.overlays import AXIS_RGBA, RCM_RGBA, REF_RGBA, SLACK_RGBA, TRACE_RGBA
+from tensegrity_sim.runs.health import SLACK_N
 
 if TYPE_CHECKING:
     from tensegrity_sim.render.overlays import Panel
@@ -80,7 +81,7 @@ def _legend(draw, h: int, fs: int) -> None:
         ("line", TRACE_RGBA, "end-effector trace (logged x, y)"),
         ("line", AXIS_RGBA, "tool axis (through the RCM)"),
         ("cross", RCM_RGBA, "RCM"),
-        ("line", SLACK_RGBA, "slack cable (pull ≤ 1e-6 N)"),
+        ("line", SLACK_RGBA, f"slack cable (pull < {SLACK_N:g} N)"),
     ]
     font = _font(fs)
     pad, gap = max(4, fs // 3), max(2, fs // 5)

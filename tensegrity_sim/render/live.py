@@ -29,7 +29,6 @@ from tensegrity_sim.render.overlays import (
     SHIFT_REF,
     SHIFT_TRACE,
     SLACK_RGBA,
-    SLACK_TENSION,
     Marks,
     Ribbons,
     draw_overlays,
@@ -38,6 +37,7 @@ from tensegrity_sim.render.overlays import (
     xz,
 )
 from tensegrity_sim.render.replay import RenderError
+from tensegrity_sim.runs.health import is_slack
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -189,7 +189,7 @@ class LiveScene:
         mujoco.mj_forward(self.model, self.data)
         pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
         for k, tid in enumerate(self._cables):
-            slack = pull[k] <= SLACK_TENSION
+            slack = is_slack(pull[k])
             self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]
             w = self._cable_width[k]
             self.model.tendon_width[tid] = 0.5 * w if slack else w

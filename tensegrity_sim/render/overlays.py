@@ -4,7 +4,7 @@ Added after ``update_scene`` as decor geoms: the reference path (the scenario's 
 mapped to poses; the paper's (x, y) plane is MuJoCo's x-z plane), the end-effector trace so far
 (logged x, y), the reference point x*(t); the tool axis from O_m along ``tool_axis(phi,
 convention)`` up to R0* + 4 cm, through the RCM; the RCM crosshair. Slack cables (logged pull
-<= ``SLACK_TENSION``) are drawn thin and grey instead of dark blue.
+below ``runs.health.SLACK_N``, ``is_slack``) are drawn thin and grey instead of dark blue.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from tensegrity_sim.render.replay import set_replay_state
+from tensegrity_sim.runs.health import is_slack
 
 if TYPE_CHECKING:
     from tensegrity_sim.render.replay import Run
@@ -27,7 +28,6 @@ __all__ = [
     "SHIFT_REF",
     "SHIFT_TRACE",
     "SLACK_RGBA",
-    "SLACK_TENSION",
     "TRACE_RGBA",
     "Marks",
     "Panel",
@@ -44,9 +44,6 @@ __all__ = [
     "width_scale",
     "xz",
 ]
-
-SLACK_TENSION = 1e-6
-"""A cable whose logged pull is at or below this is drawn slack [N]."""
 
 # Overlay colours (RGBA) and widths at 720 px image height [px]; scaled with the height.
 REF_RGBA = (0.05, 0.06, 0.09, 1.0)
@@ -230,10 +227,10 @@ def panel_ribbons(p: Panel) -> tuple[Ribbons, Ribbons]:
 
 
 def style_cables(p: Panel, j: int) -> None:
-    """Cables whose logged pull at timeseries row j is <= SLACK_TENSION: grey and thinner."""
+    """Cables slack (``is_slack``) at timeseries row j: grey and thinner."""
     m, s = p.model, p.run.series
     for k, (tid, col) in enumerate(zip(p.cables, ("tension_c1", "tension_c2"), strict=True)):
-        slack = s[col][j] <= SLACK_TENSION
+        slack = is_slack(s[col][j])
         m.tendon_rgba[tid] = SLACK_RGBA if slack else p.cable_rgba[k]
         m.tendon_width[tid] = 0.5 * p.cable_width[k] if slack else p.cable_width[k]
 

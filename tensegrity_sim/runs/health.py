@@ -3,15 +3,15 @@
 Three checks, each a warning in the summary when it fires (``status`` then reads
 ``"warnings"`` instead of ``"ok"``; the run is complete and is not run again by a batch):
 
-* slack cables: ticks where a cable pulls less than ``SLACK_N`` (a cable cannot push; the
-  mechanism is then no longer the tensegrity the model describes);
+* slack cables: ticks where a cable pulls less than ``SLACK_N`` (``is_slack``; a cable cannot
+  push; the mechanism is then no longer the tensegrity the model describes);
 * spring-range violations: ticks where an equivalent spring is outside [l0, l0 + delta];
 * tracking: a mean radius error beyond the band the scenario implies, ``tracking_band``.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -27,6 +27,7 @@ __all__ = [
     "count_chunk",
     "finished",
     "health_of_counts",
+    "is_slack",
     "run_health",
     "status_with_health",
     "tracking_band",
@@ -35,7 +36,21 @@ __all__ = [
 FINISHED = ("ok", "warnings")
 """Statuses of a run that went to its end (a batch keeps it, a rerun does not redo it)."""
 SLACK_N = 1e-6
-"""A cable pulling less than this is slack [N] (a taut cable of the paper pulls > 1 N)."""
+"""A cable pulling less than this is slack [N] (a taut cable of the paper pulls > 1 N): the one
+threshold of the health checks, the environments' reward and the videos' grey cables."""
+
+
+def is_slack(pull: Any) -> Any:
+    """Whether a cable pulling ``pull`` [N] is slack: less than ``SLACK_N``, or not a number
+    (a diverged run).
+
+    Args:
+        pull: A number (then a bool is returned, at a number's cost: the environments call
+            this every step) or an array (then a bool array of its shape).
+    """
+    if isinstance(pull, np.ndarray):
+        return ~(pull >= SLACK_N)
+    return not pull >= SLACK_N
 
 
 class Health(NamedTuple):
@@ -111,7 +126,7 @@ def count_chunk(
     n = len(radius_error)
     if not n:
         return 0, 0, 0, 0.0
-    slack = np.any(~(np.asarray(cable_tension) >= SLACK_N), axis=1)  # (NaN is slack too)
+    slack = np.any(is_slack(np.asarray(cable_tension)), axis=1)
     ranges = kinematics.spring_ranges(scenario.params)
     ell = np.asarray(spring_lengths)
     out = np.any((ell < ranges[:, 0]) | (ell > ranges[:, 1]), axis=1)

@@ -149,7 +149,7 @@ def test_compare_renders_runs_side_by_side(compare_dir: Path) -> None:
 
 
 def test_slack_cable_drawn_grey_and_thin(run_dir: Path) -> None:
-    """A cable whose logged pull is <= 1e-6 N gets the slack colour and a thinner line."""
+    """A cable whose logged pull is below 1e-6 N gets the slack colour and a thinner line."""
     job = render_job.make_job([(None, run_dir)], run_dir / "x.mp4", FPS, SIZE, 1.0, "front", False,
                       False, False)  # fmt: skip
     (p,) = panels.make_panels(job)  # no GL needed: the styling is set on the model

@@ -9,6 +9,7 @@ a run too long for the disk is refused before it starts.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ import pytest
 from tensegrity_sim import cli
 from tensegrity_sim.config.scenario import load_scenario
 from tensegrity_sim.runs import runwriter
-from tensegrity_sim.runs.health import SLACK_N, run_health, tracking_band
+from tensegrity_sim.runs.health import SLACK_N, is_slack, run_health, tracking_band
 from tensegrity_sim.runs.loop import COLUMNS, simulate
 from tensegrity_sim.runs.results import read_summary, write_run
 from tensegrity_sim.runs.tables import summary_markdown
@@ -97,6 +98,16 @@ def test_health_counts_nan_pulls_as_slack(short):
     springs = log.data[:, [COL[c] for c in COLUMNS if c.startswith("spring_")]]
     h = run_health(s, ten, springs, log.data[:, COL["radius_error"]])
     assert h.slack_ticks == 1 and h.warnings
+
+
+def test_one_slack_rule_for_numbers_and_arrays():
+    """Below SLACK_N (or NaN) is slack, SLACK_N itself is taut: health, rewards, videos."""
+    for pull in (0.0, -0.0, SLACK_N / 2, math.nan):
+        assert is_slack(pull) is True
+    for pull in (SLACK_N, 1.0, np.float64(2.4)):
+        assert is_slack(pull) is False
+    a = np.array([[0.0, 2.0], [np.nan, SLACK_N]])
+    assert is_slack(a).tolist() == [[True, False], [True, False]]
 
 
 def test_non_finite_metrics_make_a_failed_run_with_its_summary(tmp_path, capsys):
