@@ -16,12 +16,6 @@ policy and a learner.
 
 from __future__ import annotations
 
-import os
-
-# Offscreen rendering (render()) must not default to GLFW on a headless machine; the backend
-# is chosen when mujoco is first imported.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from tensegrity_sim.envs.core import (
     ENV_ID,
     OBSERVATION,

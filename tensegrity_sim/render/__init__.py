@@ -25,19 +25,15 @@ functions below).
 Defaults: the whole run in about 20 s of video (``auto_speed``), 30 frames/s, 1280x720 (a
 comparison 960x720 per panel), rendered by one process per core (``parallel``).
 
-OpenGL: ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU without a GPU).
-The backend is fixed when ``mujoco`` is first imported, so when the renderer cannot be created
+OpenGL: without a display ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU
+without a GPU), with one MuJoCo's own default (GLFW); see ``tensegrity_sim``. The backend is
+fixed when ``mujoco`` is first imported, so when the renderer cannot be created
 in this process, the other backends are probed in a subprocess and the rendering runs in a
 subprocess with the first that works (``python -m tensegrity_sim.render --worker JOB``); when
 none works, ``RenderError`` says what to install.
 """
 
 from __future__ import annotations
-
-import os
-
-# Must precede the first `import mujoco` of the process (the backend is chosen at import).
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tensegrity_sim.render.api import render_compare, render_run, render_scenario
 from tensegrity_sim.render.panels import FIT

@@ -1,11 +1,12 @@
 """OpenGL backends: probing them, and rendering in a subprocess with one that works.
 
-``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU without a GPU). The
-backend is fixed when ``mujoco`` is first imported, so when the renderer cannot be created in
-this process, the other backends are probed in a subprocess and the job runs in a subprocess
-with the first that works (``python -m tensegrity_sim.render --worker JOB``); when none works,
-``RenderError`` says what to install. Several rendering processes (``render.parallel``) are
-started with the backend found to work.
+Without a display ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU without a
+GPU; set by ``import tensegrity_sim``), with one MuJoCo's default (GLFW). The backend is fixed
+when ``mujoco`` is first imported, so when the renderer cannot be created in this process, the
+other backends are probed in a subprocess and the job runs in a subprocess with the first that
+works (``python -m tensegrity_sim.render --worker JOB``); when none works, ``RenderError`` says
+what to install. Several rendering processes (``render.parallel``) are started with the backend
+found to work.
 """
 
 from __future__ import annotations
