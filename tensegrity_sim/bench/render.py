@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from tensegrity_sim.render.api import render_compare
-from tensegrity_sim.render.job import check_job, frame_plan, frame_shape, make_job
+from tensegrity_sim.render.job import RenderJob, check_job, frame_plan, frame_shape
 from tensegrity_sim.render.parallel import worker_count
 from tensegrity_sim.render.replay import COMPARE_SIZE, DEFAULT_FPS, compare_runs
 
@@ -102,8 +102,8 @@ def bench_render(compare_dir: str | Path, progress: bool = False) -> RenderBench
         progress: Show the renders' progress bars.
     """
     runs = compare_runs(compare_dir)
-    job = make_job(runs, Path("unused.mp4"), DEFAULT_FPS, COMPARE_SIZE, None, "front", False,
-                   False, False, None)  # fmt: skip
+    job = RenderJob(runs=tuple(runs), out=Path("unused.mp4"), fps=DEFAULT_FPS, size=COMPARE_SIZE,
+                    workers=None)  # fmt: skip
     panels = check_job(job)
     plan = frame_plan(job, panels)
     n = len(plan.times)

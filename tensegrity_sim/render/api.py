@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from tensegrity_sim.io.store import check_output_dir, check_output_file
 from tensegrity_sim.render.gl import dispatch
-from tensegrity_sim.render.job import make_job
+from tensegrity_sim.render.job import RenderJob
 from tensegrity_sim.render.replay import (
     COMPARE_SIZE,
     DEFAULT_FPS,
@@ -31,6 +32,19 @@ def _defaults(fps, size, gif: bool, compare: bool) -> tuple[float, tuple[int, in
     if size is None:
         size = GIF_SIZE if gif else (COMPARE_SIZE if compare else DEFAULT_SIZE)
     return fps, tuple(size)
+
+
+def _render(runs: Sequence[tuple[str | None, Path]], default: Path, *, compare: bool, out, fps,
+            size, speed, camera: str, progress, gif: bool, shadows: bool,
+            workers) -> Path:  # fmt: skip
+    """The video of runs (``render_run``'s arguments); ``default``: its file without suffix."""
+    path, gif = output_path(out, default, gif)
+    check_output_file(path)
+    fps, size = _defaults(fps, size, gif, compare)
+    progress = sys.stderr.isatty() if progress is None else progress
+    return dispatch(RenderJob(runs=tuple(runs), out=path, fps=fps, size=size, speed=speed,
+                              camera=camera, progress=progress, gif=gif, shadows=shadows,
+                              workers=workers))  # fmt: skip
 
 
 def render_run(
@@ -75,12 +89,9 @@ def render_run(
     run_dir = Path(run_dir)
     if not run_dir.is_dir():  # before the output check, which would create it
         raise RenderError(f"{run_dir}: no such run folder")
-    path, gif = output_path(out, run_dir / "video", gif)
-    check_output_file(path)
-    fps, size = _defaults(fps, size, gif, compare=False)
-    progress = sys.stderr.isatty() if progress is None else progress
-    runs = [(None, run_dir)]
-    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows, workers))
+    return _render([(None, run_dir)], run_dir / "video", compare=False, out=out, fps=fps,
+                   size=size, speed=speed, camera=camera, progress=progress, gif=gif,
+                   shadows=shadows, workers=workers)  # fmt: skip
 
 
 def render_scenario(
@@ -160,8 +171,6 @@ def render_compare(
     """
     compare_dir = Path(compare_dir)
     runs = compare_runs(compare_dir)
-    path, gif = output_path(out, compare_dir / "compare", gif)
-    check_output_file(path)
-    fps, size = _defaults(fps, size, gif, compare=True)
-    progress = sys.stderr.isatty() if progress is None else progress
-    return dispatch(make_job(runs, path, fps, size, speed, camera, progress, gif, shadows, workers))
+    return _render(runs, compare_dir / "compare", compare=True, out=out, fps=fps, size=size,
+                   speed=speed, camera=camera, progress=progress, gif=gif, shadows=shadows,
+                   workers=workers)  # fmt: skip

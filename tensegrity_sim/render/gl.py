@@ -11,6 +11,7 @@ found to work.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -18,10 +19,9 @@ import sys
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
 
 from controllers.errors import TensegrityError
-from tensegrity_sim.render.job import check_job, execute, frame_plan
+from tensegrity_sim.render.job import RenderJob, check_job, execute, frame_plan, worker_command
 from tensegrity_sim.render.parallel import render_parallel, worker_count
 from tensegrity_sim.render.replay import RenderError
 
@@ -106,16 +106,13 @@ def _fallbacks(current: str) -> list[str]:
     return [b for b in ("egl", "osmesa") if b != current]
 
 
-def run_in_subprocess(job: dict[str, Any], backend: str) -> Path:
+def run_in_subprocess(job: RenderJob, backend: str) -> Path:
     """Render the job in ``python -m tensegrity_sim.render --worker`` with MUJOCO_GL=backend."""
     fd, err = tempfile.mkstemp(prefix="tensegrity-render-", suffix=".txt")
     os.close(fd)
     try:
-        job = dict(job, error_file=err)
-        r = subprocess.run(
-            [sys.executable, "-m", "tensegrity_sim.render", "--worker", json.dumps(job)],
-            env=_child_env(backend),
-        )
+        job = dataclasses.replace(job, error_file=Path(err))
+        r = subprocess.run(worker_command(job), env=_child_env(backend))
         msg = Path(err).read_text(encoding="utf-8").strip()
     finally:
         Path(err).unlink(missing_ok=True)
@@ -123,18 +120,18 @@ def run_in_subprocess(job: dict[str, Any], backend: str) -> Path:
         raise KeyboardInterrupt
     if r.returncode != 0:
         raise RenderError(msg or f"rendering with MUJOCO_GL={backend} failed ({r.returncode})")
-    return Path(job["out"])
+    return job.out
 
 
-def dispatch(job: dict[str, Any]) -> Path:
+def dispatch(job: RenderJob) -> Path:
     """Render the job: here, in worker processes, or in a subprocess with a backend that works.
 
-    One process (``job["workers"] == 1``, or a short video) renders here when GL works in this
+    One process (``job.workers == 1``, or a short video) renders here when GL works in this
     process, else in a subprocess with the first fallback backend that works; more processes
     (``render.parallel``) use this process's backend if it works, else that fallback.
     """
     ok, why = _gl_in_process()
-    workers = job.get("workers", 1)
+    workers = job.workers
     if ok and workers == 1:
         return execute(job)  # validates every input before it opens a GL context
     try:
@@ -168,7 +165,7 @@ def _working_fallback(why: str) -> str:
 
 def worker(argv: list[str]) -> int:
     """``python -m tensegrity_sim.render --worker JOB``: render a job, errors to a file."""
-    job = json.loads(argv[argv.index("--worker") + 1])
+    job = RenderJob.from_data(json.loads(argv[argv.index("--worker") + 1]))
     try:
         execute(job)
         return 0
@@ -176,5 +173,5 @@ def worker(argv: list[str]) -> int:
         return 130
     except Exception as e:  # reported to the parent, which raises RenderError with it
         msg = str(e) if isinstance(e, TensegrityError) else f"{type(e).__name__}: {e}"
-        Path(job["error_file"]).write_text(msg, encoding="utf-8")
+        Path(job.error_file).write_text(msg, encoding="utf-8")  # type: ignore[arg-type]
         return 2

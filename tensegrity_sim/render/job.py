@@ -1,16 +1,20 @@
-"""A render job: what to render, as plain data, so it runs here or in worker processes.
+"""A render job: what to render, a frozen value that crosses to worker processes as plain data.
 
-``make_job`` builds it, ``check_job`` checks every input that needs no GL, ``execute`` renders
-it in this process: for each video frame at simulated time ``t = frame / fps * speed`` the
-nearest logged state of each run is drawn, captioned, the panels laid out in a grid, and the
-frame appended to the writer. A job with a ``stride`` [i, n] renders only frames i, i + n, ...
-and writes them raw to the file descriptor ``frame_fd`` (a worker of ``render.parallel``).
+``RenderJob`` is the job (``to_data`` / ``from_data`` for the subprocess hop), ``check_job``
+checks every input that needs no GL, ``execute`` renders it in this process: for each video
+frame at simulated time ``t = frame / fps * speed`` the nearest logged state of each run is
+drawn, captioned, the panels laid out in a grid, and the frame appended to the writer. A job
+with a ``stride`` (i, n) renders only frames i, i + n, ... and writes them raw to the file
+descriptor ``frame_fd`` (a worker of ``render.parallel``).
 """
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Iterable, Iterator
+import sys
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -24,15 +28,73 @@ from tensegrity_sim.render.replay import RenderError, auto_speed, check_size, ch
 
 __all__ = [
     "FramePlan",
+    "RenderJob",
     "check_job",
     "execute",
     "frame_plan",
     "frame_shape",
     "grid_shape",
-    "make_job",
     "render_frames",
     "side_by_side",
+    "video_writer",
+    "worker_command",
 ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RenderJob:
+    """One video to render: its runs and settings, by keyword (checked by ``check_job``).
+
+    Attributes:
+        runs: (name shown, or None for the folder's, run folder) per panel, in order.
+        out: The video file (.mp4 or .gif).
+        fps: Frames per second of the video [1/s].
+        size: (width, height) of each panel [px].
+        speed: Simulated seconds per second of video; None: ``auto_speed``.
+        camera: A named camera of the scene, or ``panels.FIT``.
+        progress: Show a progress bar over the frames.
+        gif: Write a looping GIF (else MP4).
+        shadows: Shadows and the floor reflection.
+        workers: Rendering processes; None: one per core, fewer for short videos
+            (``render.parallel.worker_count``).
+        stride: (i, n): render only frames i, i + n, ..., raw to ``frame_fd`` (a worker of
+            ``render.parallel``); None: every frame, encoded to ``out``.
+        frame_fd: The file descriptor such a worker writes its frames to.
+        error_file: Where a worker subprocess writes why it failed.
+    """
+
+    runs: tuple[tuple[str | None, Path], ...]
+    out: Path
+    fps: float
+    size: tuple[int, int]
+    speed: float | None = None
+    camera: str = "front"
+    progress: bool = False
+    gif: bool = False
+    shadows: bool = False
+    workers: int | None = 1
+    stride: tuple[int, int] | None = None
+    frame_fd: int | None = None
+    error_file: Path | None = None
+
+    def to_data(self) -> dict[str, Any]:
+        """The job as JSON-ready plain data (paths as strings, tuples as lists)."""
+        d = asdict(self)
+        d["runs"] = [[name, str(folder)] for name, folder in self.runs]
+        d["out"] = str(self.out)
+        d["error_file"] = None if self.error_file is None else str(self.error_file)
+        return d
+
+    @classmethod
+    def from_data(cls, data: Mapping[str, Any]) -> RenderJob:
+        """The job from ``to_data``'s plain data."""
+        d = dict(data)
+        d["runs"] = tuple((name, Path(folder)) for name, folder in d["runs"])
+        d["out"] = Path(d["out"])
+        d["size"] = tuple(d["size"])
+        d["stride"] = None if d.get("stride") is None else tuple(d["stride"])
+        d["error_file"] = None if d.get("error_file") is None else Path(d["error_file"])
+        return cls(**d)
 
 
 class FramePlan(NamedTuple):
@@ -53,12 +115,11 @@ class FramePlan(NamedTuple):
     legend: bool
 
 
-def frame_plan(job: dict[str, Any], panels: list[Panel]) -> FramePlan:
+def frame_plan(job: RenderJob, panels: list[Panel]) -> FramePlan:
     """The frames of a job: their times and rows; a ``speed`` of None is ``auto_speed``."""
-    gif = bool(job["gif"])
     t_end = max(float(p.run.states[-1, 0]) for p in panels)
-    speed = job["speed"] if job["speed"] is not None else auto_speed(t_end)
-    fps, speed = check_timing(job["fps"], speed, gif)
+    speed = job.speed if job.speed is not None else auto_speed(t_end)
+    fps, speed = check_timing(job.fps, speed, bool(job.gif))
     n = math.floor(t_end * fps / speed + 1e-9) + 1
     times = np.arange(n) * speed / fps
     rows = []
@@ -92,42 +153,41 @@ def render_frames(
         yield imgs[0][..., :3] if len(imgs) == 1 else side_by_side(imgs)
 
 
-def execute(job: dict[str, Any], panels: list[Panel] | None = None) -> Path:
-    """Render a job (plain data, see ``make_job``) in this process; returns the output path.
+def execute(job: RenderJob, panels: list[Panel] | None = None) -> Path:
+    """Render a job in this process; returns the output path.
 
-    With ``job["stride"] = [i, n]`` only frames i, i + n, ... are rendered and written raw
-    (uint8, ``frame_shape`` each) to the file descriptor ``job["frame_fd"]``.
+    With ``job.stride = (i, n)`` only frames i, i + n, ... are rendered and written raw
+    (uint8, ``frame_shape`` each) to the file descriptor ``job.frame_fd``.
 
     Args:
         job: The job.
         panels: Its panels from ``check_job`` (loaded and checked here when None).
     """
-    gif = bool(job["gif"])
     if panels is None:
         panels = check_job(job)
     plan = frame_plan(job, panels)
     n = len(plan.times)
-    if job.get("stride"):
-        first, step = (int(v) for v in job["stride"])
+    if job.stride is not None:
+        first, step = (int(v) for v in job.stride)
         try:
             for p in panels:
                 p.open()
-            with open(int(job["frame_fd"]), "wb") as f:
+            with open(int(job.frame_fd), "wb") as f:  # type: ignore[arg-type]
                 for frame in render_frames(panels, plan, range(first, n, step)):
                     f.write(np.ascontiguousarray(frame).data)
         finally:
             for p in panels:
                 p.close()
-        return Path(job["out"])
-    out = Path(job["out"])
+        return job.out
+    out = job.out
     from tensegrity_sim.io.progress import Progress
 
-    writer: Mp4Writer | GifWriter = GifWriter(out, plan.fps) if gif else Mp4Writer(out, plan.fps)
+    writer = video_writer(out, plan.fps, job.gif)
     label = f"render {out.name} (x{plan.speed:g})"
     try:
         for p in panels:
             p.open()
-        with Progress(n, label, unit="frame", enabled=job.get("progress")) as bar:
+        with Progress(n, label, unit="frame", enabled=job.progress) as bar:
             for k, frame in enumerate(render_frames(panels, plan, range(n))):
                 writer.append(frame)
                 bar.update(k + 1)
@@ -164,41 +224,30 @@ def side_by_side(imgs: list[np.ndarray]) -> np.ndarray:
     return frame
 
 
-def make_job(
-    runs, out: Path, fps, size, speed, camera, progress, gif, shadows, workers: int | None = 1
-) -> dict[str, Any]:
-    """The job as plain JSON data: runs as [name or None, folder], then the video settings.
-
-    ``speed`` None is ``auto_speed``; ``workers`` is the number of rendering processes (None:
-    one per core, fewer for short videos; see ``render.parallel.worker_count``).
-    """
-    return {
-        "runs": [[name, str(folder)] for name, folder in runs],
-        "out": str(out),
-        "fps": fps,
-        "size": list(size),
-        "speed": speed,
-        "camera": camera,
-        "progress": progress,
-        "gif": gif,
-        "shadows": shadows,
-        "workers": workers,
-    }
+def worker_command(job: RenderJob) -> list[str]:
+    """The command line of a subprocess that renders ``job``: ``python -m tensegrity_sim.render
+    --worker JOB`` (``render.gl.worker``), the job as JSON."""
+    return [sys.executable, "-m", "tensegrity_sim.render", "--worker", json.dumps(job.to_data())]
 
 
-def check_job(job: dict[str, Any]) -> list[Panel]:
+def video_writer(out: Path, fps: float, gif: bool) -> Mp4Writer | GifWriter:
+    """The writer of a video file: GIF or MP4 (H.264)."""
+    return GifWriter(out, fps) if gif else Mp4Writer(out, fps)
+
+
+def check_job(job: RenderJob) -> list[Panel]:
     """Every input check that needs no GL (so bad input fails fast, before any fallback).
 
     Returns:
         The job's panels (not opened).
     """
-    gif = bool(job["gif"])
-    check_timing(job["fps"], job["speed"] if job["speed"] is not None else 1.0, gif)
-    check_size(tuple(job["size"]), gif)
-    workers = job.get("workers")
+    gif = bool(job.gif)
+    check_timing(job.fps, job.speed if job.speed is not None else 1.0, gif)
+    check_size(tuple(job.size), gif)
+    workers = job.workers
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise RenderError(f"jobs = {workers!r}: allowed a whole number of processes >= 1")
-    return make_panels(job)
+    return make_panels(job.runs, job.size, job.camera, job.shadows)
 
 
 def _nearest(times: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -8,6 +8,8 @@ so each panel knows its metres per pixel in the plane of the RCM.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -135,18 +137,26 @@ def _fit_camera(box: np.ndarray, size: tuple[int, int], fovy_deg: float):
     return cam
 
 
-def make_panels(job: dict[str, Any]) -> list[Panel]:
-    """Load the job's runs and set up one panel each (no GL)."""
-    size, camera = tuple(job["size"]), str(job["camera"])
-    runs = [load_run(folder, name) for name, folder in job["runs"]]
-    built = [(run, *_prepare_model(run)) for run in runs]
+def make_panels(runs: Sequence[tuple[str | None, Path]], size: tuple[int, int], camera: str,
+                shadows: bool) -> list[Panel]:  # fmt: skip
+    """Load the runs and set up one panel each (no GL).
+
+    Args:
+        runs: (name shown, or None for the folder's, run folder) per panel.
+        size: (width, height) of each panel [px].
+        camera: A named camera of the scene, or ``FIT``.
+        shadows: Shadows and the floor reflection.
+    """
+    size, camera = tuple(size), str(camera)
+    loaded = [load_run(folder, name) for name, folder in runs]
+    built = [(run, *_prepare_model(run)) for run in loaded]
     fit = None
     if camera == FIT:
         # One view for every panel (the union of their extents): comparisons share a scale.
         boxes = np.array([_extent(run, m, d) for run, m, d in built])
         box = np.stack([boxes[:, 0].min(0), boxes[:, 1].max(0)])
         fit = _fit_camera(box, size, float(built[0][1].vis.global_.fovy))
-    return [_make_panel(run, m, d, camera, size, bool(job["shadows"]), fit) for run, m, d in built]
+    return [_make_panel(run, m, d, camera, size, bool(shadows), fit) for run, m, d in built]
 
 
 def _make_panel(run: Run, model, data, camera: str, size, shadows: bool, fit) -> Panel:

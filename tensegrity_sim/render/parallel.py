@@ -15,21 +15,25 @@ in one process (``worker_count``).
 from __future__ import annotations
 
 import contextlib
-import json
+import dataclasses
 import math
 import os
 import queue
 import subprocess
-import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tensegrity_sim.render.encode import GifWriter, Mp4Writer
-from tensegrity_sim.render.job import FramePlan, frame_shape
+from tensegrity_sim.render.job import (
+    FramePlan,
+    RenderJob,
+    frame_shape,
+    video_writer,
+    worker_command,
+)
 from tensegrity_sim.render.replay import RenderError
 
 if TYPE_CHECKING:
@@ -74,7 +78,7 @@ def _read_frames(fd: int, nbytes: int, q: queue.Queue) -> None:
 
 
 def render_parallel(
-    job: dict[str, Any],
+    job: RenderJob,
     panels: list[Panel],
     plan: FramePlan,
     workers: int,
@@ -83,7 +87,7 @@ def render_parallel(
     """Render the job's video with ``workers`` processes and encode it here.
 
     Args:
-        job: The job (``job.make_job``), checked.
+        job: The job, checked (``job.check_job``).
         panels: Its panels (not opened: only their count and size are used here).
         plan: Its frames (``job.frame_plan``).
         workers: Rendering processes, >= 1.
@@ -95,13 +99,11 @@ def render_parallel(
     Raises:
         RenderError: when a worker fails (its message).
     """
-    out = Path(job["out"])
+    out = job.out
     shape = frame_shape(len(panels), panels[0].size)
     nbytes = math.prod(shape)
     n = len(plan.times)
-    writer: Mp4Writer | GifWriter = (
-        GifWriter(out, plan.fps) if job["gif"] else Mp4Writer(out, plan.fps)
-    )
+    writer = video_writer(out, plan.fps, job.gif)
     procs: list[subprocess.Popen] = []
     queues: list[queue.Queue] = []
     errors: list[Path] = []
@@ -111,11 +113,10 @@ def render_parallel(
             os.close(fd)
             errors.append(Path(err))
             r, w = os.pipe()
-            wjob = dict(job, speed=plan.speed, stride=[i, workers], frame_fd=w, error_file=err,
-                        progress=False)  # fmt: skip
-            cmd = [sys.executable, "-m", "tensegrity_sim.render", "--worker", json.dumps(wjob)]
+            wjob = dataclasses.replace(job, speed=plan.speed, stride=(i, workers), frame_fd=w,
+                                       error_file=Path(err), progress=False)  # fmt: skip
             try:
-                procs.append(subprocess.Popen(cmd, env=env, pass_fds=(w,)))
+                procs.append(subprocess.Popen(worker_command(wjob), env=env, pass_fds=(w,)))
             finally:
                 os.close(w)  # the worker holds the write end; EOF when it exits
             q: queue.Queue = queue.Queue(maxsize=_AHEAD)
@@ -124,7 +125,7 @@ def render_parallel(
         from tensegrity_sim.io.progress import Progress
 
         label = f"render {out.name} (x{plan.speed:g}, {workers} processes)"
-        with Progress(n, label, unit="frame", enabled=job.get("progress")) as bar:
+        with Progress(n, label, unit="frame", enabled=job.progress) as bar:
             for k in range(n):
                 buf = queues[k % workers].get()
                 if buf is None:

@@ -150,9 +150,7 @@ def test_compare_renders_runs_side_by_side(compare_dir: Path) -> None:
 
 def test_slack_cable_drawn_grey_and_thin(run_dir: Path) -> None:
     """A cable whose logged pull is below 1e-6 N gets the slack colour and a thinner line."""
-    job = render_job.make_job([(None, run_dir)], run_dir / "x.mp4", FPS, SIZE, 1.0, "front", False,
-                      False, False)  # fmt: skip
-    (p,) = panels.make_panels(job)  # no GL needed: the styling is set on the model
+    (p,) = panels.make_panels([(None, run_dir)], SIZE, "front", False)  # no GL: styles on the model
     p.run.series["tension_c1"][:] = 0.0
     overlays.style_cables(p, 0)
     c1, c2 = p.cables
@@ -226,10 +224,22 @@ def test_gl_fallback_renders_in_a_subprocess(run_dir: Path, tmp_path: Path, monk
     monkeypatch.setattr(gl, "_backend", lambda: "glfw")
     out = render.render_run(run_dir, tmp_path / "sub.mp4", fps=2, size=(160, 120), progress=False)
     assert iio.imread(out).shape == (_expected_frames(run_dir, 2), 120, 160, 3)
-    job = render_job.make_job([(None, run_dir)], tmp_path / "bad.mp4", 2, (160, 120), 1.0, "top",
-                      False, False, False)  # fmt: skip
+    job = render_job.RenderJob(runs=((None, run_dir),), out=tmp_path / "bad.mp4", fps=2,
+                               size=(160, 120), speed=1.0, camera="top")  # fmt: skip
     with pytest.raises(render.RenderError, match="front, close"):  # the worker's own error
         gl.run_in_subprocess(job, "egl")
+
+
+def test_a_job_crosses_to_a_worker_as_plain_data(run_dir: Path, tmp_path: Path) -> None:
+    """Every field of a job comes back equal from its JSON (the worker subprocess's input)."""
+    job = render_job.RenderJob(
+        runs=((None, run_dir), ("b", tmp_path)), out=tmp_path / "v.gif", fps=10.0,
+        size=(160, 120), speed=None, camera="fit", progress=True, gif=True, shadows=True,
+        workers=None, stride=(1, 3), frame_fd=7, error_file=tmp_path / "e.txt",
+    )  # fmt: skip
+    assert render_job.RenderJob.from_data(json.loads(json.dumps(job.to_data()))) == job
+    with pytest.raises(AttributeError):  # frozen
+        job.fps = 30.0  # type: ignore[misc]
 
 
 def test_many_panels_are_laid_out_in_a_grid() -> None:
@@ -262,8 +272,8 @@ def test_a_failing_worker_fails_the_video(run_dir: Path, tmp_path: Path) -> None
     from tensegrity_sim.render import parallel
 
     out = tmp_path / "bad.mp4"
-    job = render_job.make_job([(None, run_dir)], out, FPS, SIZE, 1.0, "front", False, False,
-                              False, 2)  # fmt: skip
+    job = render_job.RenderJob(runs=((None, run_dir),), out=out, fps=FPS, size=SIZE, speed=1.0,
+                               workers=2)  # fmt: skip
     ps = render_job.check_job(job)
     plan = render_job.frame_plan(job, ps)
     env = dict(os.environ, MUJOCO_GL="no-such-backend")  # mujoco refuses to import
