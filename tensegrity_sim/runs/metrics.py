@@ -1,7 +1,14 @@
-"""Metrics of a run: RCM errors, saturation, tensions, spring ranges (vectorised, from logs)."""
+"""Metrics of a run: RCM errors, saturation, tensions, spring ranges (vectorised, from logs).
+
+Every metric of ``summary_metrics`` declares in ``COMBINE`` how the metrics of consecutive
+chunks of a run combine into the whole run's (``combine_metrics``: a run is written in chunks,
+``runs.runwriter``); a new metric needs its rule there.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -16,7 +23,21 @@ if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
     from tensegrity_sim.plant.runlog import RunLog
 
-__all__ = ["RcmErrors", "log_metrics", "rcm_errors", "summary_metrics"]
+__all__ = [
+    "COMBINE",
+    "INTEGRAL",
+    "MAX",
+    "MEAN",
+    "MIN",
+    "SPAN",
+    "Combine",
+    "RcmErrors",
+    "at_min",
+    "combine_metrics",
+    "log_metrics",
+    "rcm_errors",
+    "summary_metrics",
+]
 
 ACT = ("b1", "b2", "c1", "c2")
 
@@ -70,6 +91,8 @@ def summary_metrics(
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
+    Each key has its rule in ``COMBINE`` (how chunks of a run combine into the whole run's).
+
     Args:
         x: True poses, shape (n, 3).
         R0_ref: Reference R0 [m], shape (n,).
@@ -116,34 +139,149 @@ def summary_metrics(
     }
     if t is not None:
         t = np.asarray(t, dtype=float)
-        any_sat = np.any(saturated, axis=1)
-        start = t[0] if t_start is None else t_start
-        late = t >= start + 1.0  # after the first second (the start from rest)
-        out["min_cable_tension_after_1s_N"] = (
-            float(np.min(cable_tension[late])) if late.any() else None
-        )
-        out["saturation_t_range_s"] = (
-            [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
-        )
+        out |= _timed(t, t[0] if t_start is None else t_start, saturated, cable_tension)
     if q is not None:
-        margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
-        ha = JointLimitCost(params).value(q)
-        U = statics.potential_energy(q, params)
-        # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
-        dev = np.asarray(x, dtype=float) - kinematics.forward(q, params)
-        dxy = np.hypot(dev[:, 0], dev[:, 1])
-        out["mean_dynamic_deviation_mm"] = float(np.mean(dxy) * 1e3)
-        out["max_dynamic_deviation_mm"] = float(np.max(dxy) * 1e3)
-        out["mean_dynamic_deviation_deg"] = float(np.degrees(np.mean(np.abs(dev[:, 2]))))
-        out["min_joint_margin_mm"] = float(np.min(margin) * 1e3)
-        out["mean_h_a"] = float(np.mean(ha))
-        out["mean_spring_energy_J"] = float(np.mean(U))
-        if t is not None:
-            w = trapezoid_weights(t)
-            out["t_min_joint_margin_s"] = float(t[int(np.argmin(margin))])
-            out["h_a_integral_s"] = float(np.sum(w * ha))
-            out["spring_energy_integral_Js"] = float(np.sum(w * U))
+        out |= _of_configuration(np.asarray(x, dtype=float), q, params, t)
     return out
+
+
+def _timed(t: np.ndarray, start: float, saturated: np.ndarray,
+           cable_tension: np.ndarray) -> dict[str, Any]:  # fmt: skip
+    """The metrics of the sample times ``t`` [s] of a run that began at ``start`` [s]."""
+    any_sat = np.any(saturated, axis=1)
+    late = t >= start + 1.0  # after the first second (the start from rest)
+    return {
+        "min_cable_tension_after_1s_N": (
+            float(np.min(cable_tension[late])) if late.any() else None
+        ),
+        "saturation_t_range_s": (
+            [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
+        ),
+    }  # fmt: skip
+
+
+def _of_configuration(x: np.ndarray, q: np.ndarray, params: Params,
+                      t: np.ndarray | None) -> dict[str, Any]:  # fmt: skip
+    """The metrics of the measured actuator lengths q [m] (and of the times t [s], if any)."""
+    margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
+    ha = JointLimitCost(params).value(q)
+    U = statics.potential_energy(q, params)
+    # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
+    dev = x - kinematics.forward(q, params)
+    dxy = np.hypot(dev[:, 0], dev[:, 1])
+    out = {
+        "mean_dynamic_deviation_mm": float(np.mean(dxy) * 1e3),
+        "max_dynamic_deviation_mm": float(np.max(dxy) * 1e3),
+        "mean_dynamic_deviation_deg": float(np.degrees(np.mean(np.abs(dev[:, 2])))),
+        "min_joint_margin_mm": float(np.min(margin) * 1e3),
+        "mean_h_a": float(np.mean(ha)),
+        "mean_spring_energy_J": float(np.mean(U)),
+    }
+    if t is not None:
+        w = trapezoid_weights(t)
+        out["t_min_joint_margin_s"] = float(t[int(np.argmin(margin))])
+        out["h_a_integral_s"] = float(np.sum(w * ha))
+        out["spring_energy_integral_Js"] = float(np.sum(w * U))
+    return out
+
+
+class Combine(NamedTuple):
+    """How one metric of consecutive chunks of a run combines into the whole run's.
+
+    Attributes:
+        how: ``"mean"`` (``MEAN``: weighted by the chunks' rows, element by element in lists
+            and tables), ``"min"`` or ``"max"`` (``MIN``, ``MAX``: element by element, over the
+            chunks that have a value; None where a chunk had no such sample), ``"span"``
+            (``SPAN``: [first, last] time ranges joined, None if no chunk has one),
+            ``"integral"`` (``INTEGRAL``: the chunks' time integrals summed, plus the trapezoid
+            across each seam), ``"at_min"`` (``at_min(of)``: the value of the chunk where
+            metric ``of`` is smallest).
+        of: The metric an ``"at_min"`` rule follows.
+    """
+
+    how: str
+    of: str | None = None
+
+
+MEAN, MIN, MAX, SPAN, INTEGRAL = (Combine(h) for h in ("mean", "min", "max", "span", "integral"))
+
+
+def at_min(of: str) -> Combine:
+    """The rule of a metric taken from the chunk where metric ``of`` is smallest."""
+    return Combine("at_min", of)
+
+
+COMBINE: Mapping[str, Combine] = MappingProxyType({
+    "mean_radius_error_mm": MEAN,
+    "max_radius_error_mm": MAX,
+    "mean_angle_error_deg": MEAN,
+    "max_angle_error_deg": MAX,
+    "mean_axis_error_deg": MEAN,
+    "max_axis_error_deg": MAX,
+    "saturation_fraction": MEAN,
+    "saturation_any_fraction": MEAN,
+    "min_cable_tension_N": MIN,
+    "spring_range_violations": MEAN,
+    "min_cable_tension_after_1s_N": MIN,
+    "saturation_t_range_s": SPAN,
+    "mean_dynamic_deviation_mm": MEAN,
+    "max_dynamic_deviation_mm": MAX,
+    "mean_dynamic_deviation_deg": MEAN,
+    "min_joint_margin_mm": MIN,
+    "mean_h_a": MEAN,
+    "mean_spring_energy_J": MEAN,
+    "t_min_joint_margin_s": at_min("min_joint_margin_mm"),
+    "h_a_integral_s": INTEGRAL,
+    "spring_energy_integral_Js": INTEGRAL,
+})  # fmt: skip
+"""The rule of every key of ``summary_metrics`` (with q and t), in its order."""
+
+
+def combine_metrics(parts: Sequence[tuple[int, Mapping[str, Any]]],
+                    seams: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:  # fmt: skip
+    """The summary metrics of a whole run from those of its consecutive chunks (``COMBINE``).
+
+    Args:
+        parts: (rows, ``summary_metrics`` of the chunk) per chunk, in time order.
+        seams: The metrics of each pair of rows across a seam (len(parts) - 1 of them): the
+            trapezoids between chunks of the time integrals.
+
+    Raises:
+        ValueError: for a metric without a rule in ``COMBINE`` (a new metric needs one).
+    """
+    if len(parts) == 1:
+        return dict(parts[0][1])
+    weights = np.array([n for n, _ in parts], dtype=float)
+    out: dict[str, Any] = {}
+    for key in parts[0][1]:
+        rule = COMBINE.get(key)
+        if rule is None:
+            raise ValueError(f"metric {key!r}: no rule to combine it over chunks (metrics.COMBINE)")
+        values = [m[key] for _, m in parts]
+        match rule.how:
+            case "at_min":
+                out[key] = values[int(np.argmin([m[rule.of] for _, m in parts]))]
+            case "span":
+                spans = [v for v in values if v is not None]
+                out[key] = [min(s[0] for s in spans), max(s[1] for s in spans)] if spans else None
+            case "integral":
+                out[key] = float(sum(values) + sum(s[key] for s in seams))
+            case _:
+                out[key] = _elementwise(rule.how, values, weights)
+    return out
+
+
+def _elementwise(how: str, values: list[Any], weights: np.ndarray) -> Any:
+    """The mean (weighted by rows), min or max of the chunks' values, element by element."""
+    first = values[0]
+    if isinstance(first, Mapping):
+        return {k: _elementwise(how, [v[k] for v in values], weights) for k in first}
+    if isinstance(first, list):
+        return [_elementwise(how, list(col), weights) for col in zip(*values, strict=True)]
+    if how == "mean":
+        return float(np.dot(weights, values) / weights.sum())
+    known = [v for v in values if v is not None]  # None: the chunk had no such sample
+    return float((max if how == "max" else min)(known)) if known else None
 
 
 def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -> dict[str, Any]:

@@ -2,7 +2,8 @@
 
 Memory does not grow with the duration: the closed loop hands over every ``loop.CHUNK_ROWS`` ticks
 and the writer appends them to temporary files in the run folder, combining each chunk's
-``metrics.summary_metrics`` into the run's (``combine_metrics``). ``finish`` renames the
+``metrics.summary_metrics`` into the run's (``metrics.combine_metrics``, each metric by its
+declared rule, ``metrics.COMBINE``). ``finish`` renames the
 temporaries into timeseries.csv and states.npy (byte for byte what ``np.savetxt`` and
 ``np.save`` write for the whole run) and writes summary.json last, with the status, the reason
 and the health checks; a run that stops early (failure, Ctrl-C) keeps the rows logged so far.
@@ -29,6 +30,7 @@ import numpy as np
 from controllers.errors import ConfigError
 from tensegrity_sim.plant.runlog import COLUMNS, RunLog, column, group
 from tensegrity_sim.runs.health import count_chunk, health_of_counts, status_with_health
+from tensegrity_sim.runs.metrics import combine_metrics, log_metrics
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -39,7 +41,6 @@ __all__ = [
     "check_budget",
     "check_disk",
     "chunk_metrics",
-    "combine_metrics",
     "estimate_bytes",
     "rows_for",
     "run_budget",
@@ -89,56 +90,6 @@ def _size(n: float) -> str:
             return f"{n:.3g} {unit}"
         n /= 1000
     return f"{n:.3g} PB"
-
-
-# --- combining chunk metrics -----------------------------------------------------------------
-def combine_metrics(parts: Sequence[tuple[int, Mapping[str, Any]]],
-                    seams: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:  # fmt: skip
-    """The summary metrics of a whole run from those of its consecutive chunks.
-
-    Means and fractions are weighted by rows, maxima and minima taken over the chunks, time
-    ranges joined, time integrals summed with the trapezoids across the seams (``seams[i]``: the
-    metrics of the two rows either side of the seam after chunk i).
-
-    Args:
-        parts: (rows, ``summary_metrics`` of the chunk) per chunk, in time order.
-        seams: The metrics of each pair of rows across a seam (len(parts) - 1 of them).
-
-    Raises:
-        ValueError: for a metric without a rule here (a new metric needs one).
-    """
-    if len(parts) == 1:
-        return dict(parts[0][1])
-    weights = np.array([n for n, _ in parts], dtype=float)
-    out: dict[str, Any] = {}
-    for key in parts[0][1]:
-        values = [m[key] for _, m in parts]
-        if key == "t_min_joint_margin_s":
-            i = int(np.argmin([m["min_joint_margin_mm"] for _, m in parts]))
-            out[key] = values[i]
-        elif key.endswith("_t_range_s"):
-            spans = [v for v in values if v is not None]
-            out[key] = [min(s[0] for s in spans), max(s[1] for s in spans)] if spans else None
-        elif "_integral" in key:
-            out[key] = float(sum(values) + sum(s[key] for s in seams))
-        else:
-            out[key] = _combine(key, values, weights)
-    return out
-
-
-def _combine(key: str, values: list[Any], weights: np.ndarray) -> Any:
-    first = values[0]
-    if isinstance(first, Mapping):
-        return {k: _combine(key, [v[k] for v in values], weights) for k in first}
-    if isinstance(first, list):
-        return [_combine(key, list(col), weights) for col in zip(*values, strict=True)]
-    if key.startswith(("max_", "min_")):
-        known = [v for v in values if v is not None]  # None: the chunk had no such sample
-        pick = max if key.startswith("max_") else min
-        return float(pick(known)) if known else None
-    if key.startswith("mean_") or key.endswith("_fraction") or "violations" in key:
-        return float(np.dot(weights, values) / weights.sum())
-    raise ValueError(f"metric {key!r}: no rule to combine it over chunks (runwriter)")
 
 
 # --- the writer --------------------------------------------------------------------------
@@ -389,8 +340,6 @@ class _Rows(NamedTuple):
 
 def chunk_metrics(scenario: Scenario, data: np.ndarray, t_start: float) -> dict[str, Any]:
     """``metrics.log_metrics`` of some consecutive rows of a run that began at ``t_start``."""
-    from tensegrity_sim.runs.metrics import log_metrics
-
     return log_metrics(scenario, _Rows(data), t_start)  # type: ignore[arg-type]
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from tensegrity_sim import cli
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.runs import runwriter
+from tensegrity_sim.runs import metrics, runwriter
 from tensegrity_sim.runs.health import SLACK_N, is_slack, run_health, tracking_band
 from tensegrity_sim.runs.loop import COLUMNS, simulate
 from tensegrity_sim.runs.results import read_summary, write_run
@@ -176,10 +176,31 @@ def test_a_run_written_in_chunks_equals_one_written_whole(short, tmp_path, monke
     assert not list((tmp_path / "chunked").glob(".*"))  # no temporary left
 
 
-def test_combine_metrics_needs_a_rule_for_every_metric():
-    """A metric the combiner does not know is an error, not a silent wrong number."""
+def test_combine_metrics_needs_a_rule_for_every_metric(short):
+    """Every metric of a run declares its rule (in the run's order); a metric without one is
+    an error, not a silent wrong number."""
+    s, log = short
+    assert list(metrics.log_metrics(s, log)) == list(metrics.COMBINE)
     with pytest.raises(ValueError, match="no rule"):
-        runwriter.combine_metrics([(1, {"median_x": 1.0}), (1, {"median_x": 2.0})])
+        metrics.combine_metrics([(1, {"median_x": 1.0}), (1, {"median_x": 2.0})])
+
+
+def test_combine_metrics_by_their_rules():
+    """Means weighted by rows (element by element), extremes without the chunks that have no
+    sample, time ranges joined, integrals with the seams' trapezoids, a time at the minimum."""
+    a = {"mean_h_a": 1.0, "saturation_fraction": [0.0, 1.0], "max_radius_error_mm": 2.0,
+         "min_cable_tension_after_1s_N": None, "saturation_t_range_s": None,
+         "h_a_integral_s": 1.0, "min_joint_margin_mm": 3.0,
+         "t_min_joint_margin_s": 0.5}  # fmt: skip
+    b = {"mean_h_a": 4.0, "saturation_fraction": [1.0, 1.0], "max_radius_error_mm": 1.0,
+         "min_cable_tension_after_1s_N": 2.5, "saturation_t_range_s": [2.0, 3.0],
+         "h_a_integral_s": 2.0, "min_joint_margin_mm": 1.0,
+         "t_min_joint_margin_s": 2.5}  # fmt: skip
+    whole = metrics.combine_metrics([(1, a), (2, b)], [{"h_a_integral_s": 0.25}])
+    assert whole == {"mean_h_a": 3.0, "saturation_fraction": [2 / 3, 1.0],
+                     "max_radius_error_mm": 2.0, "min_cable_tension_after_1s_N": 2.5,
+                     "saturation_t_range_s": [2.0, 3.0], "h_a_integral_s": 3.25,
+                     "min_joint_margin_mm": 1.0, "t_min_joint_margin_s": 2.5}  # fmt: skip
 
 
 def test_a_run_too_long_for_the_disk_is_refused_before_it_starts(tmp_path, capsys,
