@@ -96,14 +96,15 @@ def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -
     import shutil
     from pathlib import Path
 
-    from tensegrity_sim.runs.batch import _args, _local_executor, grid_points, run_point, run_points
+    from tensegrity_sim.runs.batch import grid_points, run_points
+    from tensegrity_sim.runs.workers import local_executor, run_point
 
     out = Path(out_dir)
     shutil.rmtree(out, ignore_errors=True)
     single = grid_points(scenario, {"controller.k": [scenario.controller.k]})
     t0 = time.perf_counter()
-    with _local_executor(1) as ex:  # a fresh spawned process, like a command-line run
-        ex.submit(run_point, *_args(single[0], out / "single_cold")).result()
+    with local_executor(1) as ex:  # a fresh spawned process, like a command-line run
+        ex.submit(run_point, *single[0].worker_args(out / "single_cold")).result()
     t_single = time.perf_counter() - t0
     t0 = time.perf_counter()
     run_points(single, out / "single_warm", jobs=1)

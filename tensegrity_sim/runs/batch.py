@@ -1,17 +1,15 @@
 """Batches of runs: ``compare`` (a scenario's variants) and ``sweep`` (a grid of overrides).
 
 Each point is one scenario run into its own folder exactly as ``run`` does. Points run in
-worker processes (local process pool, or a Dask distributed cluster); a point whose folder
-already holds an ``ok`` summary with the same scenario hash is not run again, so an interrupted
-batch (Ctrl-C, a killed worker) resumes where it stopped. Workers receive the resolved scenario
-as plain data and rebuild it, so nothing but data crosses process boundaries.
+worker processes (local process pool, or a Dask distributed cluster; ``runs.workers``); a point
+whose folder already holds an ``ok`` summary with the same scenario hash is not run again, so an
+interrupted batch (Ctrl-C, a killed worker) resumes where it stopped. Workers receive the
+resolved scenario as plain data and rebuild it, so nothing but data crosses process boundaries.
 
-Workers never outlive the batch's process: a local worker asks the kernel for SIGTERM when its
-parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and also watches its parent's pid (every
-platform, and Dask's local workers); on SIGTERM it stops the point it runs (its folder is
-written, status ``interrupted``) and exits. Ctrl-C, SIGTERM or SIGHUP to the batch's process
-(alone or with its group) stops the workers the same way; every point whose folder holds a
-finished summary is then recorded as done, the others as missing, and a rerun does only those.
+Workers never outlive the batch's process (``runs.workers``). Ctrl-C, SIGTERM or SIGHUP to the
+batch's process (alone or with its group) stops the workers (``workers.stop_workers``); every
+point whose folder holds a finished summary is then recorded as done, the others as missing,
+and a rerun does only those.
 """
 
 from __future__ import annotations
@@ -20,36 +18,34 @@ import concurrent.futures as cf
 import contextlib
 import itertools
 import math
-import multiprocessing as mp
 import os
 import re
 import signal
 import socket
-import sys
-import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from controllers.errors import ConfigError, TensegrityError
-from tensegrity_sim.config.scenario import Scenario, parse_override, scenario_from_dict
+from tensegrity_sim.config.scenario import Scenario, parse_override
 from tensegrity_sim.io.store import atomic_write_json, remove_stale_temps
 from tensegrity_sim.runs.health import finished
 from tensegrity_sim.runs.results import read_summary
+from tensegrity_sim.runs.workers import dask_worker_guard, local_executor, run_point, stop_workers
 
 __all__ = [
     "BACKENDS",
     "MAX_POINTS",
     "BatchResult",
+    "Outcome",
     "Point",
     "check_scheduler",
     "grid_points",
     "parse_grid",
-    "run_point",
     "run_points",
     "variant_points",
     "write_batch_index",
@@ -58,11 +54,6 @@ __all__ = [
 BACKENDS = ("local", "dask")
 MAX_POINTS = 10_000
 """Most points one batch may have (a grid's product of value counts)."""
-# Test hook: a worker asked to run the point of this folder name exits at once (a killed worker).
-KILL_HOOK = "TENSEGRITY_SIM_KILL_POINT"
-STOP_GRACE = 20.0
-"""Time a stopped worker gets to write its interrupted point before it is killed [s]."""
-_WATCH_PERIOD = 0.5  # how often a worker checks that its parent is alive [s]
 
 
 @dataclass(frozen=True)
@@ -78,6 +69,27 @@ class Point:
     name: str
     scenario: Scenario
     overrides: Mapping[str, Any]
+
+    def worker_args(self, out_dir: Path) -> tuple[dict[str, Any], str, str]:
+        """``workers.run_point``'s arguments: the scenario as plain data, its source file and
+        the point's folder in the batch folder ``out_dir``."""
+        return self.scenario.to_dict(), self.scenario.source, str(out_dir / self.name)
+
+
+class Outcome(NamedTuple):
+    """What became of one point that was run.
+
+    Attributes:
+        name: The point's name.
+        summary: Its summary (a run that finished, ok or failed), or None when it raised.
+        error: Why it raised (``"TypeError: ..."``), or None.
+        traceback: The traceback of that exception ("" without one).
+    """
+
+    name: str
+    summary: dict[str, Any] | None
+    error: str | None = None
+    traceback: str = ""
 
 
 @dataclass(frozen=True)
@@ -107,105 +119,6 @@ class BatchResult:
         return not self.missing and not self.errors
 
 
-def run_point(data: Mapping[str, Any], source: str, out_dir: str) -> dict[str, Any]:
-    """Worker entry: rebuild the scenario from plain data, run it, write its folder.
-
-    Returns:
-        The summary written to ``out_dir/summary.json``.
-    """
-    from tensegrity_sim.runs.runwriter import run_to_folder
-
-    if _WORKER.stop:  # this worker was told to stop: start nothing new
-        raise KeyboardInterrupt
-    if os.environ.get(KILL_HOOK) == Path(out_dir).name:
-        os._exit(9)  # fault injection for tests: this worker dies as if killed by the OS
-    remove_stale_temps(out_dir)  # left by a process killed while it wrote this point
-    scenario = scenario_from_dict(data, source)
-    _WORKER.phase = "simulating"
-    try:
-        summary = run_to_folder(scenario, out_dir, progress=False, on_simulated=_now_writing)
-    finally:
-        _WORKER.phase = "idle"
-        if _WORKER.stop:  # stopped (SIGTERM, or the parent died) during the point: what could be
-            os._exit(0)  # written is; the parent reads the folder back; nothing left to do
-    if summary["status"] == "interrupted":  # Ctrl-C: the partial run is kept, the batch stops
-        raise KeyboardInterrupt
-    return summary
-
-
-class _WorkerState:
-    """What a worker process knows about itself (one per process; a plain stateful class)."""
-
-    def __init__(self) -> None:
-        self.parent: int | None = None  # pid of the batch's process, once guarded
-        self.stop = False
-        self.phase = "idle"  # or "simulating", "writing"
-
-
-_WORKER = _WorkerState()
-
-
-def _now_writing() -> None:
-    _WORKER.phase = "writing"  # a stop now waits for the folder to be complete
-
-
-def _on_stop(signum: int, _frame: object) -> None:
-    """SIGTERM in a local worker: stop the running point (it is written) or exit if idle."""
-    if _WORKER.phase == "idle":
-        os._exit(0)
-    first, _WORKER.stop = not _WORKER.stop, True
-    if first and _WORKER.phase == "simulating":
-        raise KeyboardInterrupt  # the loop ends the run as interrupted; its rows are written
-
-
-def _set_parent_death_signal(sig: int) -> None:
-    """Linux: ask the kernel to send ``sig`` to this process when its parent dies."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, sig, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-
-
-def _watch_parent(parent: int, on_orphan: Callable[[], None]) -> None:
-    """A daemon thread calling ``on_orphan`` once ``parent`` is no longer this one's parent."""
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(_WATCH_PERIOD)
-        on_orphan()
-
-    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
-
-
-def _local_worker_init(parent: int) -> None:
-    """Initializer of a local pool worker: ends with its parent, SIGTERM stops it cleanly.
-
-    Ctrl-C is ignored here: the parent coordinates it (it stops the workers with SIGTERM), so
-    a Ctrl-C to the whole group does not interrupt a worker twice.
-    """
-    _WORKER.parent = parent
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _on_stop)
-    _set_parent_death_signal(signal.SIGTERM)
-
-    def orphaned() -> None:  # no prctl, or the parent died before it was set
-        os.kill(os.getpid(), signal.SIGTERM)
-        time.sleep(STOP_GRACE)
-        os._exit(1)
-
-    _watch_parent(parent, orphaned)
-
-
-def _dask_worker_guard(parent: int) -> None:
-    """Run on each Dask LocalCluster worker: exit when the batch's process is gone."""
-    if _WORKER.parent is None:
-        _WORKER.parent = parent
-        _watch_parent(parent, lambda: os._exit(1))
-
-
 def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     try:
         s = read_summary(out)
@@ -214,15 +127,6 @@ def _done(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     if finished(s.get("status")) and s.get("scenario_hash") == scenario.hash():
         return s
     return None
-
-
-def _local_executor(jobs: int) -> cf.ProcessPoolExecutor:
-    # spawn: clean workers that inherit no MuJoCo/GL state from the parent; workers are
-    # reused across points (imports once per worker, docs/benchmarks.md: throughput)
-    return cf.ProcessPoolExecutor(
-        jobs, mp_context=mp.get_context("spawn"), initializer=_local_worker_init,
-        initargs=(os.getpid(),),
-    )  # fmt: skip
 
 
 def run_points(
@@ -272,9 +176,17 @@ def run_points(
             emit("skip", p.name, s)
     stopped_by = 0
     if todo:
-        submit_all = _submit_dask if backend == "dask" else _submit_local
+        run = _run_dask if backend == "dask" else _run_local
         try:
-            submit_all(todo, out, jobs, scheduler, summaries, errors, emit)
+            # closing: a Ctrl-C while an outcome is handled here stops the workers too
+            with contextlib.closing(run(todo, out, jobs, scheduler)) as outcomes:
+                for o in outcomes:
+                    if o.summary is not None:
+                        summaries[o.name] = o.summary
+                        emit("done", o.name, o.summary)
+                    else:
+                        errors[o.name] = str(o.error)
+                        emit("error", o.name, {"error": o.error, "traceback": o.traceback})
         except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM (cli.Terminated): keep what finished
             stopped_by = int(getattr(e, "signum", signal.SIGINT))
         # A point can finish without its result reaching us (Ctrl-C, a worker killed after
@@ -289,47 +201,46 @@ def run_points(
     return BatchResult(summaries, errors, missing, skipped, time.perf_counter() - t0, stopped_by)
 
 
-def _args(p: Point, out: Path) -> tuple[dict[str, Any], str, str]:
-    return p.scenario.to_dict(), p.scenario.source, str(out / p.name)
+def _outcome(p: Point, result: Callable[[], dict[str, Any]]) -> Outcome:
+    """The outcome of a point from its result (a call that returns its summary or raises)."""
+    try:
+        return Outcome(p.name, result())
+    except (KeyboardInterrupt, BrokenProcessPool):
+        raise
+    except Exception as e:  # a point that raised is reported; the others go on
+        return Outcome(p.name, None, f"{type(e).__name__}: {e}", traceback.format_exc())
 
 
-def _submit_local(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
+def _run_local(todo: Sequence[Point], out: Path, jobs: int, _scheduler: str | None,
+               ) -> Iterator[Outcome]:  # fmt: skip
+    """Run the points in a local pool of ``jobs`` processes; their outcomes as they finish.
+
+    A worker that dies (killed) ends the batch quietly: the points not finished are missing.
+    Stopped early (Ctrl-C, SIGTERM, or closed by the caller) it stops the workers
+    (``workers.stop_workers``: running points are written as interrupted).
+    """
     if jobs == 1:  # in-process: simplest to debug, and no pool start-up
         for p in todo:
-            _collect(p, lambda p=p: run_point(*_args(p, out)), summaries, errors, emit)
+            yield _outcome(p, lambda p=p: run_point(*p.worker_args(out)))
         return
-    ex = _local_executor(min(jobs, len(todo)))
-    futures: dict[cf.Future, Point] = {}
+    ex = local_executor(min(jobs, len(todo)))
     try:
-        for p in todo:
-            futures[ex.submit(run_point, *_args(p, out))] = p
+        futures = {ex.submit(run_point, *p.worker_args(out)): p for p in todo}
         for f in cf.as_completed(futures):
-            _collect(futures[f], f.result, summaries, errors, emit)
+            yield _outcome(futures[f], f.result)
     except BrokenProcessPool:
         pass  # a worker died: what finished is kept, the rest is reported missing
-    except KeyboardInterrupt:
-        _stop_pool(ex)  # Ctrl-C, SIGTERM: running points are written as interrupted
+    except (KeyboardInterrupt, GeneratorExit):
+        stop_workers(ex)
         raise
     finally:
         ex.shutdown(wait=False, cancel_futures=True)
 
 
-def _stop_pool(ex: cf.ProcessPoolExecutor) -> None:
-    """Cancel what has not started, SIGTERM the workers, wait for them, kill what remains."""
-    procs = list((getattr(ex, "_processes", None) or {}).values())  # shutdown forgets them
-    ex.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        with contextlib.suppress(OSError, ValueError, AttributeError):
-            proc.terminate()
-    deadline = time.monotonic() + STOP_GRACE
-    for proc in procs:
-        with contextlib.suppress(OSError, ValueError, AttributeError):
-            proc.join(max(0.0, deadline - time.monotonic()))
-            if proc.is_alive():
-                proc.kill()
-
-
-def _submit_dask(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
+def _run_dask(todo: Sequence[Point], out: Path, jobs: int, scheduler: str | None,
+              ) -> Iterator[Outcome]:  # fmt: skip
+    """Run the points on a Dask cluster (a LocalCluster of ``jobs`` workers unless
+    ``scheduler`` is given); their outcomes as they finish. Stopped early, it cancels them."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -348,14 +259,15 @@ def _submit_dask(todo, out, jobs, scheduler, summaries, errors, emit) -> None:
         if cluster is not None:
             cluster.close()
         raise ConfigError(f"--scheduler {scheduler}: cannot connect: {e}") from None
+    futures: dict[Any, Point] = {}
     try:
         if cluster is not None:  # our own workers end with this process
-            client.run(_dask_worker_guard, os.getpid())
-        futures = {client.submit(run_point, *_args(p, out), pure=False, retries=0): p
+            client.run(dask_worker_guard, os.getpid())
+        futures = {client.submit(run_point, *p.worker_args(out), pure=False, retries=0): p
                    for p in todo}  # fmt: skip
         for f in as_completed(list(futures)):
-            _collect(futures[f], f.result, summaries, errors, emit)
-    except KeyboardInterrupt:
+            yield _outcome(futures[f], f.result)
+    except (KeyboardInterrupt, GeneratorExit):
         with contextlib.suppress(Exception):
             client.cancel(list(futures))
         raise
@@ -392,19 +304,6 @@ def check_scheduler(address: str, timeout: float = _CONNECT_TIMEOUT) -> None:
             f"--scheduler {address}: no Dask scheduler answers at {host}:{port} ({why}); start "
             "one (`dask scheduler`) or omit --scheduler for a local cluster"
         ) from None
-
-
-def _collect(p: Point, result: Callable[[], dict], summaries, errors, emit) -> None:
-    try:
-        s = result()
-    except (KeyboardInterrupt, BrokenProcessPool):
-        raise
-    except Exception as e:  # a point that raised is reported; the others go on
-        errors[p.name] = f"{type(e).__name__}: {e}"
-        emit("error", p.name, {"error": errors[p.name], "traceback": traceback.format_exc()})
-        return
-    summaries[p.name] = s
-    emit("done", p.name, s)
 
 
 # --- sweep grids -------------------------------------------------------------------------

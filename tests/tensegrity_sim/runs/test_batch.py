@@ -10,7 +10,8 @@ import pytest
 
 from tensegrity_sim.cli import main
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.runs.batch import KILL_HOOK, grid_points, parse_grid, run_points
+from tensegrity_sim.runs.batch import grid_points, parse_grid, run_points
+from tensegrity_sim.runs.workers import KILL_HOOK
 
 PAPER = Path(__file__).resolve().parents[3] / "scenarios" / "paper_fig3.toml"
 SHORT = ["--set", "sim.duration=3.0", "--quiet"]
@@ -162,3 +163,40 @@ def test_ctrl_c_keeps_finished_points_and_reports_the_missing(tmp_path):
     assert index["runs"]["p0000"]["status"] == "ok"
     assert "p0002" in index["missing"] and not index["complete"]
     assert "missing (interrupted; rerun the same command" in stdout
+
+
+@pytest.mark.parametrize("public", [False, True])
+def test_stop_workers_terminates_then_kills_after_the_grace(public: bool) -> None:
+    """SIGTERM first (Python 3.14's terminate_workers when there is one, emulated here), then
+    SIGKILL for a worker that ignores it once the grace is over; the pool is shut down."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    import signal
+    import time
+
+    from tensegrity_sim.runs.workers import stop_workers
+
+    ex = cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
+    ex.submit(signal.signal, signal.SIGTERM, signal.SIG_IGN).result()  # the worker ignores it
+    busy = ex.submit(time.sleep, 60)
+    while not busy.running():  # handed to the worker (else shutdown would just cancel it)
+        time.sleep(0.01)
+    time.sleep(0.3)  # and begun there
+    procs = list(ex._processes.values())
+    called = []
+    if public:
+
+        def terminate_workers() -> None:  # what Python 3.14 does: shutdown, then SIGTERM
+            called.append(True)
+            ex.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.terminate()
+
+        ex.terminate_workers = terminate_workers  # type: ignore[attr-defined]
+    t0 = time.monotonic()
+    stop_workers(ex, grace=1.0)
+    waited = time.monotonic() - t0
+    assert called == ([True] if public else [])
+    assert 1.0 <= waited < 10.0 and not any(p.is_alive() for p in procs)
+    with pytest.raises(RuntimeError):  # shut down: nothing new is accepted
+        ex.submit(time.sleep, 0)
