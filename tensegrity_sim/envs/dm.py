@@ -44,7 +44,8 @@ for _name, _n in OBSERVATION_SPEC.items():
 class TensegrityPhysics(mujoco.Physics):
     """dm_control Physics of the closed loop's plant; one ``step`` is one control tick.
 
-    Made by ``TensegrityPhysics.of(core)``; ``core`` (``RcmTracking``) owns the loop.
+    Made by ``TensegrityPhysics.of(core)``; ``core`` (``RcmTracking``) owns the loop. A copy
+    (``copy.deepcopy``, pickle) is a Physics over the copied core's plant.
     """
 
     core: RcmTracking
@@ -53,11 +54,23 @@ class TensegrityPhysics(mujoco.Physics):
     @classmethod
     def of(cls, core: RcmTracking) -> TensegrityPhysics:
         """The Physics over ``core.loop.plant``'s model and data (shared, not copied)."""
-        physics = cls(wrapper.MjData(core.loop.plant.data))
-        physics.core = core
-        physics.result = None
-        physics._qdot = np.zeros(4)
+        physics = cls.__new__(cls)
+        physics.__setstate__((core, None, np.zeros(4)))
         return physics
+
+    def __getstate__(self) -> tuple[RcmTracking, StepResult | None, np.ndarray]:
+        """For copy and pickle: the core (its plant holds the state), the last step, qdot."""
+        return self.core, self.result, self._qdot
+
+    def __setstate__(self, state: tuple[RcmTracking, StepResult | None, np.ndarray]) -> None:
+        core, result, qdot = state
+        super().__setstate__(wrapper.MjData(core.loop.plant.data))  # shares the plant's data
+        self.core, self.result, self._qdot = core, result, qdot
+
+    def after_reset(self) -> None:
+        """Nothing: the closed loop's plant computes its own state (``Plant.reset``, and each
+        tick's reading); dm_control's ``forward`` here, on making the Physics or a copy of it,
+        would overwrite the constraint solver's warm start that the next step continues from."""
 
     def set_control(self, control) -> None:
         """The actuator velocities qdot [m/s] of the next tick, shape (4,)."""

@@ -179,17 +179,8 @@ class Plant:
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
         self.ids = PlantIds.of(self.model)
-        # The control tick reads ~15 scalars of the data per step: from flat memoryviews of
-        # its fixed buffers, bound once here (indexing one costs a third of ndarray.item(),
-        # and building a view, e.g. warning.number, more than the reading).
-        d, ids = self.data, self.ids
-        self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
-        self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
-        self._m_force, self._m_ctrl = _flat(d.actuator_force), _flat(d.ctrl)
-        self._b_qpos, self._b_ten = memoryview(d.qpos).cast("B"), memoryview(d.ten_length).cast("B")
-        self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
-        self._rec_end = self._rec_split + len(self._b_ten)
-        self._warnings = d.warning.number  # a strided view: read with tolist()
+        self._bind_views()
+        ids = self.ids
         (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
         plat, mid = 9 * ids.platform, ids.mid
         # flat indices: qpos b1, b2; ten c1, c2; O_m x, z; platform xmat [6], [0]
@@ -240,6 +231,34 @@ class Plant:
         mujoco.mj_forward(self.model, self.data)
         self._mid_step = False
         self._warn_base = self._warnings.tolist()
+
+    def _bind_views(self) -> None:
+        """Views into the data's fixed buffers, bound once (and again after a copy).
+
+        The control tick reads ~15 scalars of the data per step: from flat memoryviews (indexing
+        one costs a third of ndarray.item(), and building a view, e.g. warning.number, more
+        than the reading).
+        """
+        d = self.data
+        self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
+        self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
+        self._m_force, self._m_ctrl = _flat(d.actuator_force), _flat(d.ctrl)
+        self._b_qpos, self._b_ten = memoryview(d.qpos).cast("B"), memoryview(d.ten_length).cast("B")
+        self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
+        self._rec_end = self._rec_split + len(self._b_ten)
+        self._warnings = d.warning.number  # a strided view: read with tolist()
+
+    def __getstate__(self) -> dict[str, object]:
+        """For copy and pickle: all but the memoryviews (MjModel and MjData copy themselves)."""
+        return {k: v for k, v in self.__dict__.items() if not isinstance(v, memoryview)}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        # a pickled MjData comes back with a model of its own: copy it into data of ours
+        data = mujoco.MjData(self.model)
+        mujoco.mj_copyData(data, self.model, self.data)
+        self.data = data
+        self._bind_views()
 
     def _is_loaded(self) -> bool:
         ld, m = self.load, self.mass

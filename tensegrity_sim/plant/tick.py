@@ -250,17 +250,30 @@ class TickBuffer:
 
     def __init__(self, n: int, model: mujoco.MjModel) -> None:
         width = N_LOGGED + model.nu  # a row: the LOGGED columns, then the servo forces
-        self._buf = np.zeros((n, width))
+        self._bind(np.zeros((n, width)), np.zeros((n, model.nq + model.ntendon)), model.nq, 0)
+
+    def _bind(self, buf: np.ndarray, geometry: np.ndarray, nq: int, rows: int) -> None:
+        """Hold the two arrays and bind the views into them (again after a copy)."""
+        self._buf, self.geometry, self._nq, self.rows = buf, geometry, nq, rows
         # struct writes a row of Python floats into the buffer at half the cost of numpy's
         # sequence assignment (the same IEEE doubles)
-        self._pack = struct.Struct(f"={width}d").pack_into
-        self._mem = self._buf.data
-        self._row_bytes = width * self._buf.itemsize
-        self._nq = model.nq
-        self.geometry = np.zeros((n, model.nq + model.ntendon))
-        self.geometry_view = memoryview(self.geometry).cast("B")
-        self.geometry_stride = self.geometry.shape[1] * self.geometry.itemsize
-        self.rows = 0
+        self._pack = struct.Struct(f"={buf.shape[1]}d").pack_into
+        self._mem = buf.data
+        self._row_bytes = buf.shape[1] * buf.itemsize
+        self.geometry_view = memoryview(geometry).cast("B")
+        self.geometry_stride = geometry.shape[1] * geometry.itemsize
+
+    def __getstate__(self) -> tuple[int, np.ndarray, np.ndarray, int]:
+        """For copy and pickle: the room, the rows so far, nq (the views are bound anew)."""
+        n = self.rows
+        return self.capacity, self._buf[:n].copy(), self.geometry[:n].copy(), self._nq
+
+    def __setstate__(self, state: tuple[int, np.ndarray, np.ndarray, int]) -> None:
+        room, buf, geometry, nq = state
+        n = len(buf)
+        full = np.zeros((room, buf.shape[1])), np.zeros((room, geometry.shape[1]))
+        full[0][:n], full[1][:n] = buf, geometry
+        self._bind(*full, nq, n)
 
     @property
     def capacity(self) -> int:

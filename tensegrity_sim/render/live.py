@@ -369,6 +369,10 @@ class OffscreenView:
         self.size = (int(size[0]), int(size[1]))
         self._renderer: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """For copy and pickle: the scene (and its trace); a copy opens its own GL renderer."""
+        return dict(self.__dict__, _renderer=None)
+
     def frame(self, loop: ClosedLoop, rec: TickRecord | None) -> np.ndarray:
         """The current state, (height, width, 3) uint8 (overlays once a tick was made)."""
         import mujoco

@@ -7,8 +7,10 @@ conformance mixin pass; seeding, termination, the reward and a vector of environ
 
 from __future__ import annotations
 
+import copy
 import math
 import os
+import pickle
 import unittest
 from pathlib import Path
 
@@ -141,6 +143,46 @@ def test_dm_env_specs_and_episode_end() -> None:
         n += 1
     assert n == env.physics.core.steps and ts.discount == 1.0
     assert env.step(np.zeros(4)).step_type is StepType.FIRST  # a new episode
+
+
+def _copies_step_as_the_original(env, step, state) -> None:
+    """A deep copy and a pickled copy of env each step as env does from where it was copied,
+    and stepping them leaves env as it was (its plant's state, its noise generator)."""
+    actions = np.random.default_rng(7).uniform(-5e-3, 5e-3, (30, 4))
+    before = state(env)
+    runs = []
+    for twin in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
+        runs.append([step(twin, a) for a in actions])
+        assert np.array_equal(state(env), before)  # the original did not move
+    ours = [step(env, a) for a in actions]
+    for theirs in runs:
+        assert all(np.array_equal(x, y) for x, y in zip(ours, theirs, strict=True))
+
+
+def test_environments_deep_copy_and_pickle() -> None:
+    """The Gymnasium env (as learners copy it: ``env.unwrapped``), the dm_env environment and
+    the task under both: copies are independent and step bit for bit as the original (noisy,
+    delayed pose feedback: the generator and the delay line are copied too)."""
+    noisy = {**SHORT, "feedback.kind": "pose", "feedback.noise_position": 1e-4,
+             "feedback.latency": 0.008}  # fmt: skip
+    g = gym.make(envs.ENV_ID, scenario=SCENARIO, overrides=noisy, render_mode="rgb_array",
+                 render_size=(80, 60)).unwrapped  # fmt: skip
+    g.reset()
+    for _ in range(5):
+        g.step(np.zeros(4))
+    g.render()  # a copy opens its own renderer
+    _copies_step_as_the_original(g, lambda e, a: e.step(a)[0],
+                                 lambda e: e.task.loop.plant.get_state())  # fmt: skip
+    assert copy.deepcopy(g).render().shape == (60, 80, 3)
+    g.close()
+    d = envs.make_dm_env(SCENARIO, noisy)
+    d.reset()
+    _copies_step_as_the_original(d, lambda e, a: e.step(a).observation["feedback"],
+                                 lambda e: e.physics.core.loop.plant.get_state())  # fmt: skip
+    core = envs.RcmTracking(load_scenario(SCENARIO, noisy))
+    core.reset()
+    _copies_step_as_the_original(core, lambda e, a: e.step(a).observation,
+                                 lambda e: e.loop.plant.get_state())  # fmt: skip
 
 
 def test_seeding_the_feedback_noise() -> None:
