@@ -18,6 +18,7 @@ flip) and is truncated at the end of the scenario's duration (the path's end, un
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
+from controllers.model.checks import nonnegative
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.runs.health import is_slack
 
@@ -74,10 +76,9 @@ class RewardWeights:
     failure: float = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("radius", "angle", "saturation", "slack", "failure"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"reward weight {name} = {v!r}: allowed a finite number >= 0")
+        """Every weight is a finite number >= 0 (each term is a cost, never a bonus)."""
+        for f in dataclasses.fields(self):
+            nonnegative(getattr(self, f.name), f"weights.{f.name}")
 
 
 class StepResult(NamedTuple):
@@ -197,33 +198,17 @@ class RcmTracking:
         if self._done:
             raise ConfigError("step() after the episode ended: call reset() first")
         if type(action) is np.ndarray and action.shape == (4,):
-            a0, a1, a2, a3 = action.tolist()  # the usual case, fast
+            a = action.tolist()  # the usual case, fast
         else:
-            a = np.asarray(action, dtype=float).reshape(-1)
-            if a.shape != (4,):
+            arr = np.asarray(action, dtype=float).reshape(-1)
+            if arr.shape != (4,):
                 raise ConfigError(
-                    f"action: expected 4 actuator velocities [m/s], got shape {a.shape}"
+                    f"action: expected 4 actuator velocities [m/s], got shape {arr.shape}"
                 )
-            a0, a1, a2, a3 = a.tolist()
-        # Clip to the action box, unrolled (a NaN stays NaN: the tick then fails on it).
-        h0, h1, h2, h3 = self._hi
-        if a0 > h0:
-            a0 = h0
-        elif a0 < -h0:
-            a0 = -h0
-        if a1 > h1:
-            a1 = h1
-        elif a1 < -h1:
-            a1 = -h1
-        if a2 > h2:
-            a2 = h2
-        elif a2 < -h2:
-            a2 = -h2
-        if a3 > h3:
-            a3 = h3
-        elif a3 < -h3:
-            a3 = -h3
-        rec = self.last_record = self.loop.step([a0, a1, a2, a3])  # logs it when recording
+            a = arr.tolist()
+        # Clip to the action box (a NaN stays NaN: the tick then fails on it).
+        qdot = [h if v > h else (-h if v < -h else v) for v, h in zip(a, self._hi, strict=True)]
+        rec = self.last_record = self.loop.step(qdot)  # logs it when recording
         self._count += 1
         f, (c1, c2) = rec.actuator_force, self._cables
         slack = is_slack(-f[c1]) + is_slack(-f[c2])  # servo forces: minus the pulls
