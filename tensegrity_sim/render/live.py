@@ -378,11 +378,9 @@ class OffscreenView:
         import mujoco
 
         if self._renderer is None:
-            w, h = self.size
-            self._renderer = mujoco.Renderer(self.scene.model, h, w)
-            flags = self._renderer.scene.flags
-            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # as the videos: ~4x faster
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            self._renderer = mujoco.Renderer(self.scene.model, self.size[1], self.size[0])
+            rnd = mujoco.mjtRndFlag  # as the videos: no shadows, no reflections (~4x faster)
+            self._renderer.scene.flags[[int(rnd.mjRND_SHADOW), int(rnd.mjRND_REFLECTION)]] = False
         sc = self.scene
         if rec is not None:
             sc.update(loop, rec)
