@@ -11,8 +11,8 @@ to the renderer's scene after ``update_scene``:
 * the tool axis from O_m along ``tool_axis(phi, convention)`` up to R0* + 4 cm, through the RCM
   (the model's own tool stub lies along the platform normal, which is the tool only in the
   ``normal`` convention, so it is hidden);
-* the RCM (the scene's red site, plus a crosshair); slack cables (logged pull <= 1e-6 N) drawn
-  thin and grey instead of dark blue;
+* the RCM (the scene's red site, plus a crosshair); slack cables (logged pull < 1e-6 N,
+  ``runs.health.SLACK_N``) drawn thin and grey instead of dark blue;
 * a caption (name, time [s], control law, k in the scenario's units, radius error [mm], angle
   error [deg]) and a legend, drawn on the image with Pillow.
 
@@ -25,8 +25,9 @@ functions below).
 Defaults: the whole run in about 20 s of video (``auto_speed``), 30 frames/s, 1280x720 (a
 comparison 960x720 per panel), rendered by one process per core (``parallel``).
 
-OpenGL: ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU without a GPU).
-The backend is fixed when ``mujoco`` is first imported, so when the renderer cannot be created
+OpenGL: without a display ``MUJOCO_GL`` defaults to ``egl`` (headless; Mesa renders on the CPU
+without a GPU), with one MuJoCo's own default (GLFW); see ``tensegrity_sim``. The backend is
+fixed when ``mujoco`` is first imported, so when the renderer cannot be created
 in this process, the other backends are probed in a subprocess and the rendering runs in a
 subprocess with the first that works (``python -m tensegrity_sim.render --worker JOB``); when
 none works, ``RenderError`` says what to install.
@@ -34,13 +35,7 @@ none works, ``RenderError`` says what to install.
 
 from __future__ import annotations
 
-import os
-
-# Must precede the first `import mujoco` of the process (the backend is chosen at import).
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from tensegrity_sim.render.api import render_compare, render_run, render_scenario
-from tensegrity_sim.render.overlays import SLACK_TENSION
 from tensegrity_sim.render.panels import FIT
 from tensegrity_sim.render.replay import (
     COMPARE_SIZE,
@@ -66,7 +61,6 @@ __all__ = [
     "GIF_FPS",
     "GIF_SIZE",
     "MAX_SIZE",
-    "SLACK_TENSION",
     "VIDEO_SECONDS",
     "RenderError",
     "auto_speed",

@@ -29,7 +29,6 @@ from tensegrity_sim.render.overlays import (
     SHIFT_REF,
     SHIFT_TRACE,
     SLACK_RGBA,
-    SLACK_TENSION,
     Marks,
     Ribbons,
     draw_overlays,
@@ -38,6 +37,7 @@ from tensegrity_sim.render.overlays import (
     xz,
 )
 from tensegrity_sim.render.replay import RenderError
+from tensegrity_sim.runs.health import is_slack
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -189,7 +189,7 @@ class LiveScene:
         mujoco.mj_forward(self.model, self.data)
         pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
         for k, tid in enumerate(self._cables):
-            slack = pull[k] <= SLACK_TENSION
+            slack = is_slack(pull[k])
             self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]
             w = self._cable_width[k]
             self.model.tendon_width[tid] = 0.5 * w if slack else w
@@ -369,16 +369,18 @@ class OffscreenView:
         self.size = (int(size[0]), int(size[1]))
         self._renderer: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """For copy and pickle: the scene (and its trace); a copy opens its own GL renderer."""
+        return dict(self.__dict__, _renderer=None)
+
     def frame(self, loop: ClosedLoop, rec: TickRecord | None) -> np.ndarray:
         """The current state, (height, width, 3) uint8 (overlays once a tick was made)."""
         import mujoco
 
         if self._renderer is None:
-            w, h = self.size
-            self._renderer = mujoco.Renderer(self.scene.model, h, w)
-            flags = self._renderer.scene.flags
-            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # as the videos: ~4x faster
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            self._renderer = mujoco.Renderer(self.scene.model, self.size[1], self.size[0])
+            rnd = mujoco.mjtRndFlag  # as the videos: no shadows, no reflections (~4x faster)
+            self._renderer.scene.flags[[int(rnd.mjRND_SHADOW), int(rnd.mjRND_REFLECTION)]] = False
         sc = self.scene
         if rec is not None:
             sc.update(loop, rec)

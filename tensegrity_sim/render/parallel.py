@@ -15,22 +15,25 @@ in one process (``worker_count``).
 from __future__ import annotations
 
 import contextlib
-import json
+import dataclasses
 import math
 import os
 import queue
 import subprocess
-import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tensegrity_sim.render.encode import GifWriter, Mp4Writer
-from tensegrity_sim.render.job import FramePlan, frame_shape
+from tensegrity_sim.render.job import (
+    FramePlan,
+    RenderJob,
+    frame_shape,
+    video_writer,
+    worker_command,
+)
 from tensegrity_sim.render.replay import RenderError
 
 if TYPE_CHECKING:
@@ -75,7 +78,7 @@ def _read_frames(fd: int, nbytes: int, q: queue.Queue) -> None:
 
 
 def render_parallel(
-    job: dict[str, Any],
+    job: RenderJob,
     panels: list[Panel],
     plan: FramePlan,
     workers: int,
@@ -84,7 +87,7 @@ def render_parallel(
     """Render the job's video with ``workers`` processes and encode it here.
 
     Args:
-        job: The job (``job.make_job``), checked.
+        job: The job, checked (``job.check_job``).
         panels: Its panels (not opened: only their count and size are used here).
         plan: Its frames (``job.frame_plan``).
         workers: Rendering processes, >= 1.
@@ -96,13 +99,11 @@ def render_parallel(
     Raises:
         RenderError: when a worker fails (its message).
     """
-    out = Path(job["out"])
+    out = job.out
     shape = frame_shape(len(panels), panels[0].size)
     nbytes = math.prod(shape)
     n = len(plan.times)
-    writer: Mp4Writer | GifWriter = (
-        GifWriter(out, plan.fps) if job["gif"] else Mp4Writer(out, plan.fps)
-    )
+    writer = video_writer(out, plan.fps, job.gif)
     procs: list[subprocess.Popen] = []
     queues: list[queue.Queue] = []
     errors: list[Path] = []
@@ -112,11 +113,10 @@ def render_parallel(
             os.close(fd)
             errors.append(Path(err))
             r, w = os.pipe()
-            wjob = dict(job, speed=plan.speed, stride=[i, workers], frame_fd=w, error_file=err,
-                        progress=False)  # fmt: skip
-            cmd = [sys.executable, "-m", "tensegrity_sim.render", "--worker", json.dumps(wjob)]
+            wjob = dataclasses.replace(job, speed=plan.speed, stride=(i, workers), frame_fd=w,
+                                       error_file=Path(err), progress=False)  # fmt: skip
             try:
-                procs.append(subprocess.Popen(cmd, env=env, pass_fds=(w,)))
+                procs.append(subprocess.Popen(worker_command(wjob), env=env, pass_fds=(w,)))
             finally:
                 os.close(w)  # the worker holds the write end; EOF when it exits
             q: queue.Queue = queue.Queue(maxsize=_AHEAD)
@@ -125,15 +125,13 @@ def render_parallel(
         from tensegrity_sim.io.progress import Progress
 
         label = f"render {out.name} (x{plan.speed:g}, {workers} processes)"
-        t0 = time.perf_counter()
-        with Progress(n, label, enabled=job.get("progress")) as bar:
+        with Progress(n, label, unit="frame", enabled=job.progress) as bar:
             for k in range(n):
                 buf = queues[k % workers].get()
                 if buf is None:
                     _raise_worker_error(procs[k % workers], errors[k % workers], k)
                 writer.append(np.frombuffer(buf, dtype=np.uint8).reshape(shape))
-                rate = (k + 1) / max(time.perf_counter() - t0, 1e-9)
-                bar.update(k + 1, f"frame {k + 1}/{n}  {rate:5.1f} frames/s", force=k + 1 == n)
+                bar.update(k + 1)
         for p, err in zip(procs, errors, strict=True):
             if p.wait() != 0:
                 _raise_worker_error(p, err, n)

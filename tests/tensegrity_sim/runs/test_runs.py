@@ -9,6 +9,7 @@ a run too long for the disk is refused before it starts.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +17,8 @@ import pytest
 
 from tensegrity_sim import cli
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.runs import runwriter
-from tensegrity_sim.runs.health import SLACK_N, run_health, tracking_band
+from tensegrity_sim.runs import metrics, runwriter
+from tensegrity_sim.runs.health import SLACK_N, is_slack, run_health, tracking_band
 from tensegrity_sim.runs.loop import COLUMNS, simulate
 from tensegrity_sim.runs.results import read_summary, write_run
 from tensegrity_sim.runs.tables import summary_markdown
@@ -99,6 +100,16 @@ def test_health_counts_nan_pulls_as_slack(short):
     assert h.slack_ticks == 1 and h.warnings
 
 
+def test_one_slack_rule_for_numbers_and_arrays():
+    """Below SLACK_N (or NaN) is slack, SLACK_N itself is taut: health, rewards, videos."""
+    for pull in (0.0, -0.0, SLACK_N / 2, math.nan):
+        assert is_slack(pull) is True
+    for pull in (SLACK_N, 1.0, np.float64(2.4)):
+        assert is_slack(pull) is False
+    a = np.array([[0.0, 2.0], [np.nan, SLACK_N]])
+    assert is_slack(a).tolist() == [[True, False], [True, False]]
+
+
 def test_non_finite_metrics_make_a_failed_run_with_its_summary(tmp_path, capsys):
     """robot.K = 1e308: the physics fails at once and the spring energy overflows; the run's
     folder is still written, status failed, the reason, the metrics that were not finite
@@ -165,10 +176,31 @@ def test_a_run_written_in_chunks_equals_one_written_whole(short, tmp_path, monke
     assert not list((tmp_path / "chunked").glob(".*"))  # no temporary left
 
 
-def test_combine_metrics_needs_a_rule_for_every_metric():
-    """A metric the combiner does not know is an error, not a silent wrong number."""
+def test_combine_metrics_needs_a_rule_for_every_metric(short):
+    """Every metric of a run declares its rule (in the run's order); a metric without one is
+    an error, not a silent wrong number."""
+    s, log = short
+    assert list(metrics.log_metrics(s, log)) == list(metrics.COMBINE)
     with pytest.raises(ValueError, match="no rule"):
-        runwriter.combine_metrics([(1, {"median_x": 1.0}), (1, {"median_x": 2.0})])
+        metrics.combine_metrics([(1, {"median_x": 1.0}), (1, {"median_x": 2.0})])
+
+
+def test_combine_metrics_by_their_rules():
+    """Means weighted by rows (element by element), extremes without the chunks that have no
+    sample, time ranges joined, integrals with the seams' trapezoids, a time at the minimum."""
+    a = {"mean_h_a": 1.0, "saturation_fraction": [0.0, 1.0], "max_radius_error_mm": 2.0,
+         "min_cable_tension_after_1s_N": None, "saturation_t_range_s": None,
+         "h_a_integral_s": 1.0, "min_joint_margin_mm": 3.0,
+         "t_min_joint_margin_s": 0.5}  # fmt: skip
+    b = {"mean_h_a": 4.0, "saturation_fraction": [1.0, 1.0], "max_radius_error_mm": 1.0,
+         "min_cable_tension_after_1s_N": 2.5, "saturation_t_range_s": [2.0, 3.0],
+         "h_a_integral_s": 2.0, "min_joint_margin_mm": 1.0,
+         "t_min_joint_margin_s": 2.5}  # fmt: skip
+    whole = metrics.combine_metrics([(1, a), (2, b)], [{"h_a_integral_s": 0.25}])
+    assert whole == {"mean_h_a": 3.0, "saturation_fraction": [2 / 3, 1.0],
+                     "max_radius_error_mm": 2.0, "min_cable_tension_after_1s_N": 2.5,
+                     "saturation_t_range_s": [2.0, 3.0], "h_a_integral_s": 3.25,
+                     "min_joint_margin_mm": 1.0, "t_min_joint_margin_s": 2.5}  # fmt: skip
 
 
 def test_a_run_too_long_for_the_disk_is_refused_before_it_starts(tmp_path, capsys,
