@@ -18,7 +18,6 @@ settings. q = [rho_b1, rho_b2, rho_c1, rho_c2] [m] throughout.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import ClassVar, Protocol, runtime_checkable
 
@@ -26,7 +25,7 @@ import numpy as np
 
 from controllers.laws.registry import COSTS, make_cost, register_cost
 from controllers.laws.settings import CostSettings, Setting, setting
-from controllers.model import statics
+from controllers.model import kinematics, statics
 from controllers.model.kinematics import _as_q
 from controllers.model.params import Params
 
@@ -219,8 +218,8 @@ class SpringEnergyCost:
         """
         p = self.params
         rb1, rb2, rc1, rc2 = q
-        s = 0.5 * math.sqrt(rb1 * rb1 + rb2 * rb2)
-        a = math.sqrt(p.L * p.L - rc1 * rc2)
+        s = kinematics.bar_cross_side(rb1, rb2)
+        a = kinematics.cable_cross_spring(rc1, rc2, p.L)
         tb = p.K * (s - p.l0b) / s
         tc = -p.K * (a - p.l0c) / a
         return [tb * rb1, tb * rb2, tc * rc2, tc * rc1]

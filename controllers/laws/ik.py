@@ -132,13 +132,13 @@ def _violation(q: Sequence[float], p: Params) -> tuple[float, list[float]]:
             v, g[i] = v + lo - a, g[i] - 1.0
         elif a > hi:
             v, g[i] = v + a - hi, g[i] + 1.0
-    s = 0.5 * math.hypot(rb1, rb2)
+    s = kinematics.bar_cross_side(rb1, rb2)
     sign = -1.0 if s < p.l0b else (1.0 if s > p.l0b + p.delta_eb else 0.0)
     if sign:
         v += p.l0b - s if sign < 0 else s - p.l0b - p.delta_eb
         g[0] += sign * rb1 / (4.0 * s)  # ds/drho_b1
         g[1] += sign * rb2 / (4.0 * s)
-    a2 = p.L * p.L - rc1 * rc2
+    a2 = kinematics.cable_cross_spring_squared(rc1, rc2, p.L)
     if a2 <= 0.0:
         return math.inf, g
     a = math.sqrt(a2)

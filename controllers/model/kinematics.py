@@ -21,6 +21,10 @@ from controllers.model.params import Params
 __all__ = [
     "Nodes",
     "admissibility",
+    "bar_cross_side",
+    "cable_cross_spring",
+    "cable_cross_spring_squared",
+    "cross_sides",
     "forward",
     "forward_terms",
     "inverse",
@@ -43,6 +47,61 @@ def _as_q(q: np.ndarray) -> np.ndarray:
     return q
 
 
+def bar_cross_side(rb1, rb2, sqrt=math.sqrt):
+    """Eq. 1: the side s = L_A1B1 = 1/2 sqrt(rho_b1^2 + rho_b2^2) of the bar cross's rhombus [m].
+
+    The one definition of Eq. 1 (the model, the costs, the laws and the plant's assembly all
+    call it), computed as ``0.5 * sqrt(rb1 * rb1 + rb2 * rb2)``: the same float operations
+    everywhere, so every caller gets the same last bit.
+
+    Args:
+        rb1, rb2: Bar lengths rho_b1, rho_b2 [m], floats or arrays of one shape.
+        sqrt: ``math.sqrt`` for floats (the control tick's), ``np.sqrt`` for arrays.
+    """
+    return 0.5 * sqrt(rb1 * rb1 + rb2 * rb2)
+
+
+def cable_cross_spring_squared(rc1, rc2, L):
+    """Eq. 2 squared: a^2 = L_A3B3^2 = L^2 - rho_c1 rho_c2 [m^2] (<= 0: the cross cannot close).
+
+    Args:
+        rc1, rc2: Cable lengths rho_c1, rho_c2 [m], floats or arrays of one shape.
+        L: Length of the cable cross's fixed bars [m].
+    """
+    return L * L - rc1 * rc2
+
+
+def cable_cross_spring(rc1, rc2, L, sqrt=math.sqrt):
+    """Eq. 2: the length a = L_A3B3 = L_A4B4 = sqrt(L^2 - rho_c1 rho_c2) of the cable cross's
+    two springs [m] (the isosceles trapezoid's parallel sides).
+
+    The one definition of Eq. 2 (``sqrt`` of ``cable_cross_spring_squared``).
+
+    Args:
+        rc1, rc2: Cable lengths rho_c1, rho_c2 [m], floats or arrays of one shape.
+        L: Length of the cable cross's fixed bars [m].
+        sqrt: ``math.sqrt`` for floats (raises ValueError where the cross cannot close),
+            ``np.sqrt`` for arrays (NaN there).
+    """
+    return sqrt(cable_cross_spring_squared(rc1, rc2, L))
+
+
+def cross_sides(q: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """The bar cross's side s (Eq. 1) and the cable cross's spring length a (Eq. 2) of q [m].
+
+    Args:
+        q: Actuator lengths [m], shape (4,) or (n, 4) (NaN a where the cross cannot close).
+        params: Robot parameters.
+
+    Returns:
+        (s, a), each shape () or (n,).
+    """
+    return (
+        bar_cross_side(q[..., 0], q[..., 1], np.sqrt),
+        cable_cross_spring(q[..., 2], q[..., 3], params.L, np.sqrt),
+    )
+
+
 def forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
     """Eqs. 1, 2, 5-7 on separate lengths: the core of ``forward``, and the closed loop's joint
     feedback on Python floats (no array per control tick).
@@ -57,11 +116,10 @@ def forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
         (x, y, phi) ([m], [m], [rad]).
     """
     sqrt = xp.sqrt
-    sq1, sq2 = rb1 * rb1, rb2 * rb2  # each used twice (the tick's joint feedback runs this)
-    s = 0.5 * sqrt(sq1 + sq2)  # Eq. 1
-    xb = (sq1 - sq2) / (4.0 * s)  # Eq. 6
+    s = bar_cross_side(rb1, rb2, sqrt)  # Eq. 1
+    xb = (rb1 * rb1 - rb2 * rb2) / (4.0 * s)  # Eq. 6
     yb = rb1 * rb2 / (2.0 * s)
-    a = sqrt(L * L - rc1 * rc2)  # Eq. 2
+    a = cable_cross_spring(rc1, rc2, L, sqrt)  # Eq. 2
     c = (rc1 - rc2) / (2.0 * a)  # cos(beta), cable direction
     sb = sqrt(1.0 - c * c)
     xc = (rc1 * rc1 - rc2 * rc2) / (4.0 * a)  # Eq. 6
@@ -106,7 +164,7 @@ def _jacobian_terms(rb1, rb2, rc1, rc2, L, sqrt):
     j01 = -k_b * rb2 * (3.0 * rb1 * rb1 + rb2 * rb2) / 2.0
     j10 = k_b * rb2 * rb2 * rb2
     j11 = k_b * rb1 * rb1 * rb1
-    a2 = L * L - rc1 * rc2
+    a2 = cable_cross_spring_squared(rc1, rc2, L)  # Eq. 2
     a = sqrt(a2)
     k_c = 1.0 / (8.0 * a2 * a)
     L2 = L * L
@@ -226,8 +284,7 @@ def nodes(q: np.ndarray, params: Params) -> Nodes:
     """
     q = _as_q(q)
     rb1, rb2, rc1, rc2 = (q[..., i] for i in range(4))
-    s = 0.5 * np.sqrt(rb1**2 + rb2**2)
-    a = np.sqrt(params.L**2 - rc1 * rc2)
+    s, a = cross_sides(q, params)
     cth = (rb1**2 - rb2**2) / (4 * s**2)
     sth = rb1 * rb2 / (2 * s**2)
     cb = (rc1 - rc2) / (2 * a)
@@ -256,9 +313,7 @@ def spring_lengths(q: np.ndarray, params: Params) -> np.ndarray:
     Order: bar cross bottom A1B1, top A2B2, left A1A2, right B1B2 (all s), cable cross bottom
     A3B3 and top A4B4 (both a). Shape (6,) or (n, 6).
     """
-    q = _as_q(q)
-    s = 0.5 * np.sqrt(q[..., 0] ** 2 + q[..., 1] ** 2)
-    a = np.sqrt(params.L**2 - q[..., 2] * q[..., 3])
+    s, a = cross_sides(_as_q(q), params)
     return np.stack([s, s, s, s, a, a], axis=-1)
 
 
@@ -290,10 +345,11 @@ def admissibility(q: np.ndarray, params: Params, tol: float = 0.0) -> list[str]:
             out.append(
                 f"{n} = {v * 1e3:.3f} mm outside joint limits [{lo * 1e3:g}, {hi * 1e3:g}] mm"
             )
-    if q[2] * q[3] >= params.L**2:
+    a2 = cable_cross_spring_squared(q[2], q[3], params.L)
+    if a2 <= 0.0:
         out.append("cable cross cannot close: rho_c1 * rho_c2 >= L^2")
         return out
-    a = math.sqrt(params.L**2 - q[2] * q[3])
+    a = math.sqrt(a2)
     if abs(q[2] - q[3]) >= 2 * a:
         out.append("cable cross cannot close: |rho_c1 - rho_c2| >= 2 L_A3B3")
     lengths = spring_lengths(q, params)
@@ -344,10 +400,9 @@ def is_admissible(q: np.ndarray, params: Params, tol: float = 0.0) -> bool | np.
     lo = np.asarray(params.q_min) - tol
     hi = np.asarray(params.q_max) + tol
     ok = np.all((q >= lo) & (q <= hi), axis=-1)
-    prod = q[..., 2] * q[..., 3]
+    a2 = cable_cross_spring_squared(q[..., 2], q[..., 3], params.L)
     with np.errstate(invalid="ignore"):
-        a = np.sqrt(params.L**2 - prod)
-        ok &= (prod < params.L**2) & (np.abs(q[..., 2] - q[..., 3]) < 2 * a)
+        ok &= (a2 > 0.0) & (np.abs(q[..., 2] - q[..., 3]) < 2 * np.sqrt(a2))
         ell = spring_lengths(q, params)
     r = spring_ranges(params)
     ok &= np.all((ell >= r[:, 0] - tol) & (ell <= r[:, 1] + tol), axis=-1)

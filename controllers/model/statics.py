@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers.model.kinematics import _as_q
+from controllers.model.kinematics import _as_q, cross_sides
 from controllers.model.params import Params
 
 __all__ = [
@@ -79,8 +79,7 @@ def energy_cable_cross(q2: np.ndarray, qu2: np.ndarray, params: Params) -> np.nd
 def analytic_unconstrained(q: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
     """The paper's equilibrium values of q_u1 (Eq. 1: all sides s) and q_u2 (Eq. 2: a) [m]."""
     q = _as_q(q)
-    s = 0.5 * np.hypot(q[0], q[1])
-    a = np.sqrt(params.L**2 - q[2] * q[3])
+    s, a = cross_sides(q, params)
     return np.array([s, s, s]), np.array([a])
 
 
@@ -125,8 +124,7 @@ def potential_energy(q: np.ndarray, params: Params) -> float | np.ndarray:
         params: Robot parameters.
     """
     q = _as_q(q)
-    s = 0.5 * np.sqrt(q[..., 0] ** 2 + q[..., 1] ** 2)
-    a = np.sqrt(params.L**2 - q[..., 2] * q[..., 3])
+    s, a = cross_sides(q, params)
     return 2 * params.K * (s - params.l0b) ** 2 + params.K * (a - params.l0c) ** 2
 
 
@@ -136,8 +134,7 @@ def potential_energy_gradient(q: np.ndarray, params: Params) -> np.ndarray:
     dU/drho_bi = K (s - l0b) rho_bi / s;  dU/drho_c1 = -K (a - l0c) rho_c2 / a (and 1 <-> 2).
     """
     q = _as_q(q)
-    s = 0.5 * np.sqrt(q[..., 0] ** 2 + q[..., 1] ** 2)
-    a = np.sqrt(params.L**2 - q[..., 2] * q[..., 3])
+    s, a = cross_sides(q, params)
     tb = params.K * (s - params.l0b) / s
     tc = -params.K * (a - params.l0c) / a
     return np.stack([tb * q[..., 0], tb * q[..., 1], tc * q[..., 3], tc * q[..., 2]], axis=-1)
@@ -170,8 +167,7 @@ def tensions(q: np.ndarray, params: Params) -> Tensions:
         params: Robot parameters.
     """
     q = _as_q(q)
-    s = 0.5 * np.sqrt(q[..., 0] ** 2 + q[..., 1] ** 2)
-    a = np.sqrt(params.L**2 - q[..., 2] * q[..., 3])
+    s, a = cross_sides(q, params)
     T = params.K * (s - params.l0b)
     Tc = params.K * (a - params.l0c)
     springs = np.stack([T, T, T, T, Tc, Tc], axis=-1)

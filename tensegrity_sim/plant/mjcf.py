@@ -152,8 +152,8 @@ def build_robot(
     if not kinematics.is_admissible(q_ref, p):
         raise ValueError(f"assembly configuration {q_ref} is not admissible")
     n = kinematics.nodes(q_ref, p)
-    s = 0.5 * math.hypot(q_ref[0], q_ref[1])
-    a = math.sqrt(p.L**2 - q_ref[2] * q_ref[3])
+    s = kinematics.bar_cross_side(q_ref[0], q_ref[1])
+    a = kinematics.cable_cross_spring(q_ref[2], q_ref[3], p.L)
 
     root = mjcf.RootElement(model="tensegrity")
     root.compiler.angle = "radian"

@@ -307,8 +307,8 @@ class Plant:
     def _assembly(self, q: np.ndarray) -> dict[str, float]:
         """Joint values that place every body at the analytic equilibrium of q."""
         n = kinematics.nodes(q, self.params)
-        s = 0.5 * math.hypot(q[0], q[1])
-        a = math.sqrt(self.params.L**2 - q[2] * q[3])
+        s = kinematics.bar_cross_side(q[0], q[1])
+        a = kinematics.cable_cross_spring(q[2], q[3], self.params.L)
 
         def ang(v):
             return math.atan2(float(v[1]), float(v[0]))

@@ -365,6 +365,35 @@ def test_spring_lengths_match_node_distances(any_params, sample_q, build_nodes):
         np.testing.assert_allclose(batch[i], ref, atol=1e-14)
 
 
+def test_eq1_eq2_float_and_array_paths_are_bit_equal(any_params, sample_q):
+    """bar_cross_side and cable_cross_spring give the same bits on floats (math.sqrt, the
+    control tick's path) as on arrays (np.sqrt), and the sides of the construction."""
+    p = any_params
+    qs = sample_q(p, 200)
+    s_arr = kinematics.bar_cross_side(qs[:, 0], qs[:, 1], np.sqrt)
+    a_arr = kinematics.cable_cross_spring(qs[:, 2], qs[:, 3], p.L, np.sqrt)
+    for q, s, a in zip(qs.tolist(), s_arr.tolist(), a_arr.tolist(), strict=True):
+        assert kinematics.bar_cross_side(q[0], q[1]) == s
+        assert kinematics.cable_cross_spring(q[2], q[3], p.L) == a
+        assert kinematics.cable_cross_spring_squared(q[2], q[3], p.L) == pytest.approx(a * a)
+    np.testing.assert_array_equal(
+        np.stack(kinematics.cross_sides(qs, p), axis=-1), np.c_[s_arr, a_arr]
+    )
+    n = kinematics.nodes(qs, p)
+    np.testing.assert_allclose(s_arr, np.linalg.norm(n.B1 - n.A1, axis=-1), rtol=1e-14)
+    np.testing.assert_allclose(a_arr, np.linalg.norm(n.B4 - n.A4, axis=-1), rtol=1e-14)
+
+
+def test_eq2_where_the_cable_cross_cannot_close(params):
+    """a^2 <= 0 past rho_c1 rho_c2 = L^2: math.sqrt raises, np.sqrt gives NaN."""
+    rc = params.L * 1.01
+    assert kinematics.cable_cross_spring_squared(rc, rc, params.L) < 0
+    with pytest.raises(ValueError):
+        kinematics.cable_cross_spring(rc, rc, params.L)
+    with np.errstate(invalid="ignore"):
+        assert np.isnan(kinematics.cable_cross_spring(np.array([rc]), rc, params.L, np.sqrt)[0])
+
+
 def test_spring_ranges(any_params):
     """spring_ranges is [l0b, l0b + delta_eb] x4 then [l0c, l0c + delta_ec] x2."""
     p = any_params
