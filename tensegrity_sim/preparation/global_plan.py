@@ -38,6 +38,7 @@ from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws import costs
 from controllers.model import checks, kinematics
 from controllers.model.params import Params
+from controllers.model.quadrature import trapezoid_weights
 from tensegrity_sim.config.path import RcmPath
 from tensegrity_sim.config.reachability import joint_margin
 from tensegrity_sim.preparation.registry import register_preparation
@@ -51,7 +52,6 @@ __all__ = [
     "plan_path",
     "plan_scenario",
     "planned_controller_settings",
-    "trapezoid_weights",
 ]
 
 
@@ -125,25 +125,6 @@ class Plan(NamedTuple):
     def initial_q(self) -> np.ndarray:
         """A planned run starts on its plan: q*(t_0) [m], shape (4,)."""
         return np.asarray(self.q[0], dtype=float)
-
-
-def trapezoid_weights(t: np.ndarray) -> np.ndarray:
-    """w_k with sum_k w_k f_k = the trapezoidal integral of f over t (the plan's objective and
-    the run metrics' time integrals use the same weights).
-
-    Args:
-        t: Sample times [s], shape (n,).
-
-    Returns:
-        Weights [s], shape (n,).
-    """
-    t = np.asarray(t, dtype=float)
-    w = np.zeros(len(t))
-    if len(t) > 1:
-        d = np.diff(t)
-        w[:-1] += 0.5 * d
-        w[1:] += 0.5 * d
-    return w
 
 
 def cost_integral(t: np.ndarray, q: np.ndarray, cost: costs.Cost) -> float:

@@ -9,8 +9,8 @@ import numpy as np
 from controllers.laws.costs import JointLimitCost
 from controllers.model import kinematics, statics
 from controllers.model.params import Params
+from controllers.model.quadrature import trapezoid_weights
 from tensegrity_sim.config.path import rcm_from_pose, tool_axis
-from tensegrity_sim.preparation.global_plan import trapezoid_weights
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
