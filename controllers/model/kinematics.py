@@ -50,9 +50,8 @@ def _as_q(q: np.ndarray) -> np.ndarray:
 def bar_cross_side(rb1, rb2, sqrt=math.sqrt):
     """Eq. 1: the side s = L_A1B1 = 1/2 sqrt(rho_b1^2 + rho_b2^2) of the bar cross's rhombus [m].
 
-    The one definition of Eq. 1 (the model, the costs, the laws and the plant's assembly all
-    call it), computed as ``0.5 * sqrt(rb1 * rb1 + rb2 * rb2)``: the same float operations
-    everywhere, so every caller gets the same last bit.
+    The one definition of Eq. 1, so that every caller (the model, the costs, the laws, the
+    plant's assembly) gets the same float operations, to the last bit.
 
     Args:
         rb1, rb2: Bar lengths rho_b1, rho_b2 [m], floats or arrays of one shape.
@@ -62,40 +61,29 @@ def bar_cross_side(rb1, rb2, sqrt=math.sqrt):
 
 
 def cable_cross_spring_squared(rc1, rc2, L):
-    """Eq. 2 squared: a^2 = L_A3B3^2 = L^2 - rho_c1 rho_c2 [m^2] (<= 0: the cross cannot close).
+    """Eq. 2 squared: a^2 = L^2 - rho_c1 rho_c2 [m^2], <= 0 where the cable cross cannot close.
 
     Args:
-        rc1, rc2: Cable lengths rho_c1, rho_c2 [m], floats or arrays of one shape.
-        L: Length of the cable cross's fixed bars [m].
+        rc1, rc2, L: Cable lengths and fixed-bar length [m], as ``cable_cross_spring``'s.
     """
     return L * L - rc1 * rc2
 
 
 def cable_cross_spring(rc1, rc2, L, sqrt=math.sqrt):
     """Eq. 2: the length a = L_A3B3 = L_A4B4 = sqrt(L^2 - rho_c1 rho_c2) of the cable cross's
-    two springs [m] (the isosceles trapezoid's parallel sides).
-
-    The one definition of Eq. 2 (``sqrt`` of ``cable_cross_spring_squared``).
+    two springs [m], the one definition (as Eq. 1's).
 
     Args:
         rc1, rc2: Cable lengths rho_c1, rho_c2 [m], floats or arrays of one shape.
         L: Length of the cable cross's fixed bars [m].
-        sqrt: ``math.sqrt`` for floats (raises ValueError where the cross cannot close),
+        sqrt: ``math.sqrt`` for floats (ValueError where the cross cannot close) or
             ``np.sqrt`` for arrays (NaN there).
     """
     return sqrt(cable_cross_spring_squared(rc1, rc2, L))
 
 
 def cross_sides(q: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
-    """The bar cross's side s (Eq. 1) and the cable cross's spring length a (Eq. 2) of q [m].
-
-    Args:
-        q: Actuator lengths [m], shape (4,) or (n, 4) (NaN a where the cross cannot close).
-        params: Robot parameters.
-
-    Returns:
-        (s, a), each shape () or (n,).
-    """
+    """(s, a) of Eqs. 1-2 [m] for q of shape (4,) or (n, 4): each shape () or (n,)."""
     return (
         bar_cross_side(q[..., 0], q[..., 1], np.sqrt),
         cable_cross_spring(q[..., 2], q[..., 3], params.L, np.sqrt),

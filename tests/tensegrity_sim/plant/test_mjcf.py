@@ -10,7 +10,14 @@ import pytest
 
 from controllers.model.inertia import MassModel
 from tensegrity_sim import Params
-from tensegrity_sim.plant.mjcf import ModelOptions, robot_xml, scene_xml, write_models
+from tensegrity_sim.plant.mjcf import (
+    ModelOptions,
+    build_robot,
+    reference_q,
+    robot_xml,
+    scene_xml,
+    write_models,
+)
 
 MODELS = Path(__file__).resolve().parents[3] / "models"
 
@@ -104,3 +111,43 @@ def test_generator_accepts_other_params(changes):
     mujoco.mj_forward(m, d)
     for a, b in (("a2", "a2_tip"), ("a4", "a4_tip")):
         assert np.linalg.norm(d.site(a).xpos - d.site(b).xpos) < 1e-9
+
+
+def test_each_subassembly_builder_adds_its_own_bodies_and_sites():
+    """The builders compose bottom-up; each adds the bodies and sites of its part only."""
+    from dm_control import mjcf as dm_mjcf
+
+    from tensegrity_sim.plant import subassemblies as parts
+
+    p = Params()
+    asm = parts.assembly(p, MassModel(), reference_q(p))
+    root = dm_mjcf.RootElement(model="parts")
+    parts.add_defaults(root, MassModel())
+
+    def bodies():
+        return {b.name for b in root.worldbody.find_all("body")}
+
+    base = parts.add_base(root, asm)
+    assert bodies() == set() and set(asm.sites) == {"o0"}
+    rod1, th1 = parts.add_bar_cross(asm, base)
+    assert bodies() == {"node_a1", "node_b1", "bar_b1_sleeve", "bar_b1_rod", "bar_b2_sleeve",
+                        "bar_b2_rod"}  # fmt: skip
+    assert set(asm.sites) == {"o0", "a1", "b1", "b2", "a2_tip"}
+    before = bodies()
+    mid = parts.add_intermediate(asm, rod1, th1)
+    assert bodies() - before == {"intermediate", "node_a2"}
+    before = bodies()
+    bar_c1, g1 = parts.add_cable_cross(asm, mid)
+    assert bodies() - before == {"node_a3", "node_b3", "bar_c1", "bar_c2"}
+    before = bodies()
+    parts.add_platform(asm, bar_c1, g1)
+    assert bodies() - before == {"platform", "node_a4"}
+    parts.add_springs(root, asm)
+    parts.add_cables(root, asm)
+    assert len(root.tendon.spatial) == 12  # 8 half springs, 2 side springs, 2 cables
+
+
+def test_an_inadmissible_assembly_configuration_is_refused():
+    """The crosses cannot be assembled where they do not close."""
+    with pytest.raises(ValueError, match="not admissible"):
+        build_robot(q_ref=np.array([0.3, 0.3, 0.3, 0.3]))
