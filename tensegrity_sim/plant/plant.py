@@ -1,7 +1,8 @@
 """The MuJoCo plant: the generated model with a small interface that scripts drive.
 
-The plant uses the analytic geometry only to assemble the mechanism at rest in ``reset``; its
-equilibria and dynamics come from MuJoCo alone.
+The plant uses the analytic geometry only to assemble the mechanism at rest in ``reset`` (the
+joint values of ``tensegrity_sim.plant.placement``); its equilibria and dynamics come from
+MuJoCo alone. What it reads, and where in MuJoCo's arrays, is ``tensegrity_sim.plant.readings``.
 """
 
 from __future__ import annotations
@@ -9,23 +10,22 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from controllers.errors import ConfigError, InadmissibleError, SimulationError
-from controllers.model import dynamics, kinematics, statics
+from controllers.model import kinematics, statics
 from controllers.model.equilibrium import equilibrium_loaded
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q, robot_xml
+from tensegrity_sim.plant.placement import joints_at, joints_at_z
+from tensegrity_sim.plant.readings import PlantIds, PlantTensions, Reading
 
 __all__ = ["Plant", "PlantIds", "PlantTensions", "Reading"]
 
-_ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
-_HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
 _WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
 # State saved for replay and restarts: time, positions, velocities, controls, warm start.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -39,108 +39,6 @@ _new = tuple.__new__
 def _flat(a: np.ndarray) -> memoryview:
     """A flat memoryview of a C-contiguous array (indexing it gives Python scalars)."""
     return memoryview(a).cast("B").cast(a.dtype.char)
-
-
-class Reading(NamedTuple):
-    """The plant's state at time t, as a control tick measures it (``Plant.read``).
-
-    Attributes:
-        t: Simulated time [s].
-        q: Measured actuator lengths (rho_b1, rho_b2, rho_c1, rho_c2) [m], 4 floats.
-        pose: True end-effector pose (x [m], y [m], phi [rad]) in the frame of ``forward``,
-            3 floats.
-    """
-
-    t: float
-    q: tuple[float, float, float, float]
-    pose: tuple[float, float, float]
-
-
-class PlantTensions(NamedTuple):
-    """Axial forces read from the simulation [N], tension positive.
-
-    Attributes:
-        springs: Elastic force of the six equivalent springs, order of
-            ``kinematics.spring_lengths`` (b_bottom, b_top, b_left, b_right, c_bottom, c_top).
-        cables: Pulling force of cables c1, c2 (0 when slack).
-        bars: Force of the bar servos b1, b2 (negative: the bars are in compression).
-    """
-
-    springs: np.ndarray
-    cables: np.ndarray
-    bars: np.ndarray
-
-
-class PlantIds(NamedTuple):
-    """Indices into the model's arrays (the plant's readings; log columns computed from them).
-
-    Attributes:
-        qpos: qpos address of every joint, by name.
-        bar_qpos: qpos addresses of the bar slides b1, b2 (qpos = bar length [m]).
-        cable_tendon: Tendon ids of cables c1, c2 (ten_length = cable length [m]).
-        actuator: Actuator ids b1, b2, c1, c2.
-        om: Site id of O_m; oc: site id of O_c.
-        platform: Body id of the platform; mid: body id of the intermediate component.
-        half_springs: Tendon id pairs (left, right) of the split springs b_bottom, b_top,
-            c_bottom, c_top.
-        side_springs: Tendon ids of spring_b_left, spring_b_right.
-    """
-
-    qpos: dict[str, int]
-    bar_qpos: tuple[int, int]
-    cable_tendon: tuple[int, int]
-    actuator: tuple[int, int, int, int]
-    om: int
-    oc: int
-    platform: int
-    mid: int
-    half_springs: tuple[tuple[int, int], ...]
-    side_springs: tuple[int, int]
-
-    @classmethod
-    def of(cls, m: mujoco.MjModel) -> PlantIds:
-        """Look the indices up by name."""
-        qpos = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)}
-        t = {m.tendon(i).name: i for i in range(m.ntendon)}
-        return cls(
-            qpos=qpos,
-            bar_qpos=(qpos["bar_b1"], qpos["bar_b2"]),
-            cable_tendon=(t["cable_c1"], t["cable_c2"]),
-            actuator=tuple(m.actuator(a).id for a in _ACTUATORS),
-            om=m.site("om").id,
-            oc=m.site("oc").id,
-            platform=m.body("platform").id,
-            mid=m.body("intermediate").id,
-            half_springs=tuple(
-                (t[f"spring_{n}_left"], t[f"spring_{n}_right"]) for n in _HALF_SPRINGS
-            ),
-            side_springs=(t["spring_b_left"], t["spring_b_right"]),
-        )
-
-    def spring_lengths(self, ten_length: np.ndarray) -> np.ndarray:
-        """Equivalent spring lengths [m] from tendon lengths, shape (..., 6).
-
-        Args:
-            ten_length: ``data.ten_length`` [m], shape (ntendon,) or (n, ntendon).
-        """
-        L = np.asarray(ten_length)
-        h, s = self.half_springs, self.side_springs
-        return np.stack(
-            [L[..., h[0][0]] + L[..., h[0][1]], L[..., h[1][0]] + L[..., h[1][1]],
-             L[..., s[0]], L[..., s[1]],
-             L[..., h[2][0]] + L[..., h[2][1]], L[..., h[3][0]] + L[..., h[3][1]]],
-            axis=-1,
-        )  # fmt: skip
-
-    def axial_forces(self, actuator_force: np.ndarray) -> np.ndarray:
-        """[cable c1, cable c2, bar b1, bar b2] tensions [N] from actuator forces, shape (..., 4).
-
-        A cable servo pulls with a negative force; a bar servo pushes (compression) with a
-        positive one; both become tension-positive.
-        """
-        f = np.asarray(actuator_force)
-        a = self.actuator
-        return -np.stack([f[..., a[2]], f[..., a[3]], f[..., a[0]], f[..., a[1]]], axis=-1)
 
 
 class Plant:
@@ -227,11 +125,11 @@ class Plant:
             raise InadmissibleError("reset(q): " + "; ".join(problems))
         if loaded and self._is_loaded():
             eq = equilibrium_loaded(q, self.params, self.load or Load(), self.mass)
-            joints = self._assembly_from_z(eq.z)
+            joints = joints_at_z(eq.z, self.params)
             kp = self.model.actuator_gainprm[self.ids.actuator, 0]
             ctrl = q - eq.actuator_tensions / kp  # the servos carry the loaded forces
         else:
-            joints = self._assembly(q)
+            joints = joints_at(q, self.params)
             ctrl = self.preloaded_command(q)
         for name, value in joints.items():
             self.data.qpos[self.ids.qpos[name]] = value
@@ -244,34 +142,6 @@ class Plant:
     def _is_loaded(self) -> bool:
         ld, m = self.load, self.mass
         return (ld is not None and not ld.is_none()) or (m is not None and m.payload > 0)
-
-    def _assembly_from_z(self, z: np.ndarray) -> dict[str, float]:
-        """Joint values placing every body as the coordinates z (``controllers.model.dynamics``)."""
-        fr = dynamics.body_frames(z, self.params)
-        pts = {k: fr[b][0] for k, b in (("A1", "node_a1"), ("B1", "node_b1"),
-               ("A2", "node_a2"), ("B2", "bar_b1_rod"), ("A3", "node_a3"), ("B3", "node_b3"),
-               ("A4", "node_a4"), ("B4", "platform"), ("Ob", "intermediate"),
-               ("Om", "platform"))}  # fmt: skip
-        um, up = fr["intermediate"][1], fr["platform"][1]
-        B4 = fr["bar_c1"][0] + self.params.L * fr["bar_c1"][1]
-        Oc = fr["intermediate"][0] + 2 * self.params.lp * np.array([-um[1], um[0]])
-
-        def ang(v):
-            return math.atan2(float(v[1]), float(v[0]))
-
-        th1, th2 = ang(pts["B2"] - pts["A1"]), ang(pts["A2"] - pts["B1"])
-        mid = ang(um)
-        g1, g2 = ang(B4 - pts["A3"]), ang(pts["A4"] - pts["B3"])
-        return {
-            "rail_a1": float(pts["A1"][0]), "rail_b1": float(pts["B1"][0]),
-            "hinge_b1": th1, "hinge_b2": th2, "bar_b1": float(z[0]), "bar_b2": float(z[1]),
-            "hinge_mid": mid - th1, "rail_b2": float((pts["B2"] - pts["Ob"]) @ um),
-            "rail_a2": float((pts["A2"] - pts["Ob"]) @ um),
-            "rail_a3": float((pts["A3"] - Oc) @ um), "rail_b3": float((pts["B3"] - Oc) @ um),
-            "hinge_bar_c1": g1 - mid, "hinge_bar_c2": g2 - mid,
-            "hinge_platform": ang(up) - g1, "rail_b4": float((B4 - pts["Om"]) @ up),
-            "rail_a4": float((pts["A4"] - pts["Om"]) @ up),
-        }  # fmt: skip
 
     def _apply_load(self) -> None:
         """The load's constant force and torque on the payload body (at O_m), world axes, and
@@ -303,27 +173,6 @@ class Plant:
         kp = self.model.actuator_gainprm[self.ids.actuator, 0]
         loads = np.array([-t.bars[0], -t.bars[1], -t.cables[0], -t.cables[1]])
         return np.asarray(q, dtype=float) + loads / kp
-
-    def _assembly(self, q: np.ndarray) -> dict[str, float]:
-        """Joint values that place every body at the analytic equilibrium of q."""
-        n = kinematics.nodes(q, self.params)
-        s = kinematics.bar_cross_side(q[0], q[1])
-        a = kinematics.cable_cross_spring(q[2], q[3], self.params.L)
-
-        def ang(v):
-            return math.atan2(float(v[1]), float(v[0]))
-
-        th1, th2 = ang(n.B2 - n.A1), ang(n.A2 - n.B1)
-        g1, g2 = ang(n.B4 - n.A3), ang(n.A4 - n.B3)
-        phi = ang(n.B4 - n.A4)
-        return {
-            "rail_a1": -s / 2, "rail_b1": s / 2,
-            "hinge_b1": th1, "hinge_b2": th2, "bar_b1": q[0], "bar_b2": q[1],
-            "hinge_mid": -th1, "rail_b2": s / 2, "rail_a2": -s / 2,
-            "rail_a3": -a / 2, "rail_b3": a / 2,
-            "hinge_bar_c1": g1, "hinge_bar_c2": g2,
-            "hinge_platform": phi - g1, "rail_b4": a / 2, "rail_a4": -a / 2,
-        }  # fmt: skip
 
     # --- driving ------------------------------------------------------------------------
     # A control tick is read() -> command() -> advance(n): the readings belong to the state

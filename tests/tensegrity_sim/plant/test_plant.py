@@ -8,9 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.model import kinematics, statics
+from controllers.model import dynamics, kinematics, statics
 from tensegrity_sim import InadmissibleError, Params, Plant, SimulationError
 from tensegrity_sim.analyses.validate import ramp_and_settle, sample_admissible, validate
+from tensegrity_sim.plant import placement
 from tensegrity_sim.plant.mjcf import ModelOptions
 
 SITE_NODE = {"a1": "A1", "b1": "B1", "a2": "A2", "a2_tip": "A2", "b2": "B2", "a3": "A3",
@@ -38,6 +39,16 @@ def test_reset_places_every_node_at_the_analytic_equilibrium(plant):
         np.testing.assert_allclose(plant.pose(), kinematics.forward(q, p), atol=1e-11)
         np.testing.assert_allclose(plant.spring_lengths(), kinematics.spring_lengths(q, p),
                                    atol=1e-11)  # fmt: skip
+
+
+def test_both_placements_agree_at_the_gravity_free_equilibrium(any_params, sample_q):
+    """joints_at(q) (Eqs. 1-2) and joints_at_z(z0) (the dynamics coordinates) are the same."""
+    p = any_params
+    for q in sample_q(p, 10):
+        z0, _ = dynamics.equilibrium(q, p)
+        a, b = placement.joints_at(q, p), placement.joints_at_z(z0, p)
+        assert a.keys() == b.keys()
+        np.testing.assert_allclose([b[k] for k in a], [a[k] for k in a], atol=1e-12)
 
 
 def test_reset_rejects_inadmissible_q(plant):

@@ -1,0 +1,66 @@
+"""Joint values that place every body of the generated model at an equilibrium.
+
+The model's joints (``tensegrity_sim.plant.mjcf``) are set from the analytic geometry: at the
+gravity-free equilibrium of q (Eqs. 1-2, ``kinematics.nodes``) or at any coordinates z of
+``controllers.model.dynamics`` (e.g. the loaded equilibrium). ``Plant.reset`` writes them to
+qpos. Numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.model import dynamics, kinematics
+from controllers.model.params import Params
+
+__all__ = ["joints_at", "joints_at_z"]
+
+
+def _angle(v) -> float:
+    return math.atan2(float(v[1]), float(v[0]))
+
+
+def joints_at(q: np.ndarray, params: Params) -> dict[str, float]:
+    """Joint values [m, rad] placing every body at the analytic equilibrium of q [m], (4,)."""
+    n = kinematics.nodes(q, params)
+    s = kinematics.bar_cross_side(q[0], q[1])
+    a = kinematics.cable_cross_spring(q[2], q[3], params.L)
+    th1, th2 = _angle(n.B2 - n.A1), _angle(n.A2 - n.B1)
+    g1, g2 = _angle(n.B4 - n.A3), _angle(n.A4 - n.B3)
+    phi = _angle(n.B4 - n.A4)
+    return {
+        "rail_a1": -s / 2, "rail_b1": s / 2,
+        "hinge_b1": th1, "hinge_b2": th2, "bar_b1": q[0], "bar_b2": q[1],
+        "hinge_mid": -th1, "rail_b2": s / 2, "rail_a2": -s / 2,
+        "rail_a3": -a / 2, "rail_b3": a / 2,
+        "hinge_bar_c1": g1, "hinge_bar_c2": g2,
+        "hinge_platform": phi - g1, "rail_b4": a / 2, "rail_a4": -a / 2,
+    }  # fmt: skip
+
+
+def joints_at_z(z: np.ndarray, params: Params) -> dict[str, float]:
+    """Joint values [m, rad] placing every body as the coordinates z [m], shape (12,)
+    (``controllers.model.dynamics.COORDINATES``)."""
+    fr = dynamics.body_frames(z, params)
+    pts = {k: fr[b][0] for k, b in (("A1", "node_a1"), ("B1", "node_b1"),
+           ("A2", "node_a2"), ("B2", "bar_b1_rod"), ("A3", "node_a3"), ("B3", "node_b3"),
+           ("A4", "node_a4"), ("B4", "platform"), ("Ob", "intermediate"),
+           ("Om", "platform"))}  # fmt: skip
+    um, up = fr["intermediate"][1], fr["platform"][1]
+    B4 = fr["bar_c1"][0] + params.L * fr["bar_c1"][1]
+    Oc = fr["intermediate"][0] + 2 * params.lp * np.array([-um[1], um[0]])
+    th1, th2 = _angle(pts["B2"] - pts["A1"]), _angle(pts["A2"] - pts["B1"])
+    mid = _angle(um)
+    g1, g2 = _angle(B4 - pts["A3"]), _angle(pts["A4"] - pts["B3"])
+    return {
+        "rail_a1": float(pts["A1"][0]), "rail_b1": float(pts["B1"][0]),
+        "hinge_b1": th1, "hinge_b2": th2, "bar_b1": float(z[0]), "bar_b2": float(z[1]),
+        "hinge_mid": mid - th1, "rail_b2": float((pts["B2"] - pts["Ob"]) @ um),
+        "rail_a2": float((pts["A2"] - pts["Ob"]) @ um),
+        "rail_a3": float((pts["A3"] - Oc) @ um), "rail_b3": float((pts["B3"] - Oc) @ um),
+        "hinge_bar_c1": g1 - mid, "hinge_bar_c2": g2 - mid,
+        "hinge_platform": _angle(up) - g1, "rail_b4": float((B4 - pts["Om"]) @ up),
+        "rail_a4": float((pts["A4"] - pts["Om"]) @ up),
+    }  # fmt: skip
