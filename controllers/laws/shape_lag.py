@@ -64,7 +64,7 @@ from controllers.laws.registry import register_law
 from controllers.laws.settings import Setting, setting
 from controllers.laws.task import NullSpaceSettings, TaskController
 from controllers.laws.units import PAPER_GAINS_SI
-from controllers.model import checks, dynamics, kinematics
+from controllers.model import checks, dynamics, kinematics, linear
 from controllers.model.linalg import null_vector, pinv_3x4
 from controllers.model.params import Params
 
@@ -104,7 +104,7 @@ class _LagModel:
             aug = np.zeros((20, 20))
             aug[:16, :16] = self.A * dt
             aug[:16, 16:] = self.B * dt
-            E = dynamics._expm(aug)
+            E = linear.expm(aug)
             self._Ad, self._Bd, self._dt = E[:16, :16], E[:16, 16:], dt
         return self._Ad @ s + self._Bd @ u
 

@@ -6,12 +6,10 @@ minimum, at fixed actuated lengths q, of
 
     V(z) = U_springs(z) + U_gravity(z) - W_load(z)
 
-over the eight passive coordinates of ``controllers.model.dynamics`` (Eq. 4's free sides q_u1, q_u2
-and the four rail shifts; z[:4] = q): U_springs is ``dynamics.potential`` (Eq. 4's U1 + U2
-plus the half springs' rail terms), U_gravity = -sum_b m_b g . c_b(z) over the bodies of
-``controllers.model.inertia.mass_distribution`` (the payload included), and
-W_load = F . O_m + tau phi - k_t/2 d^2 (``controllers.model.loads.Load``). Newton's method on the
-gradient (complex step, exact) and Hessian (central differences of it) starts from Eqs. 1-2.
+(``controllers.model.potential``) over the eight passive coordinates of
+``controllers.model.coordinates`` (Eq. 4's free sides q_u1, q_u2 and the four rail shifts;
+z[:4] = q). Newton's method on the gradient (complex step, exact) and Hessian (central
+differences of it) starts from Eqs. 1-2.
 The equilibrium is stable when H_zz = d2V/dz_passive2 is positive definite; the actuator
 forces are -dV/dq there.
 
@@ -33,9 +31,18 @@ import numpy as np
 
 from controllers.errors import InadmissibleError, TensegrityError
 from controllers.model import dynamics, kinematics, statics
-from controllers.model.inertia import MassModel, mass_distribution
+from controllers.model.coordinates import (
+    N_Z,
+    TENDONS,
+    body_frames,
+    pose,
+    pose_jacobian,
+    tendon_lengths,
+)
+from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
+from controllers.model.potential import LoadedPotential
 
 __all__ = [
     "Compliance",
@@ -46,14 +53,10 @@ __all__ = [
     "forward_loaded",
     "jacobian_from",
     "jacobian_loaded",
-    "loaded_potential",
     "project_to_pose_loaded",
 ]
 
-N_Z = dynamics.N_Z
 PASSIVE = slice(4, N_Z)
-_H_CS = 1e-30  # complex step
-_H_FD = 1e-6  # central differences of the gradient [m]
 _GRAD_TOL = 1e-9  # |dV/dz_passive| at convergence [N]
 
 
@@ -65,14 +68,14 @@ class LoadedEquilibrium(NamedTuple):
     """The loaded equilibrium at fixed actuated lengths.
 
     Attributes:
-        z: Coordinates (``dynamics.COORDINATES``) [m], shape (12,); z[:4] = q.
+        z: Coordinates (``coordinates.COORDINATES``) [m], shape (12,); z[:4] = q.
         pose: Pose of O_m [x, y, phi] ([m], [m], [rad]), shape (3,).
         hessian: d2V/dz2 [N/m...], shape (12, 12) (no servo term).
         stable: H_zz (the passive block) positive definite.
         min_eigenvalue: Smallest eigenvalue of H_zz [N/m].
         actuator_tensions: Axial forces [b1, b2, c1, c2] = -dV/dq [N], tension positive (the
             bars are in compression, the cables must pull: > 0).
-        spring_tensions: Elastic forces of the ten spring tendons (``dynamics.TENDONS``) [N].
+        spring_tensions: Elastic forces of the ten spring tendons (``coordinates.TENDONS``) [N].
         iterations: Newton iterations taken.
         problems: Why the configuration is not admissible under the load (slack cables,
             springs out of range, instability), empty when it is.
@@ -89,82 +92,8 @@ class LoadedEquilibrium(NamedTuple):
     problems: tuple[str, ...]
 
 
-class _Model:
-    """The potential's fixed data: springs, masses, load (built once per solve)."""
-
-    def __init__(self, params: Params, load: Load, mass: MassModel | None) -> None:
-        self.params = params
-        self.load = load
-        bodies = mass_distribution(params, mass)
-        self.names = list(bodies)
-        self.mass = np.array([bodies[n].mass for n in self.names])
-        self.com = np.array([bodies[n].com for n in self.names])
-        self.g = np.asarray(load.gravity, dtype=float)
-        self.force = np.asarray(load.force, dtype=float)
-        self.anchor = np.asarray(load.anchor, dtype=float)
-
-    def energy(self, Z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
-        """V(Z) [J] for Z shape (..., 12), complex allowed; up_ref fixes phi's branch."""
-        p, ld = self.params, self.load
-        V = dynamics.potential(Z, Z[..., :4], p)  # springs only: the servo term vanishes
-        fr = dynamics.body_frames(Z, p)
-        if ld.has_gravity:
-            for n, m, c in zip(self.names, self.mass, self.com, strict=True):
-                a, u = fr[dynamics.FIXED_TO.get(n, n)]
-                nrm = np.stack([-u[..., 1], u[..., 0]], axis=-1)
-                pos = a + c[0] * u + c[1] * nrm
-                V = V - m * (pos @ self.g)
-        om, up = fr["platform"]
-        if ld.has_tool_load:
-            # phi - phi_ref, analytic in Z: atan(cross / dot) with the reference axis
-            dphi = np.arctan(
-                (up_ref[0] * up[..., 1] - up_ref[1] * up[..., 0])
-                / (up_ref[0] * up[..., 0] + up_ref[1] * up[..., 1])
-            )
-            V = V - om @ self.force - ld.torque * dphi
-        if ld.tissue_stiffness:
-            t = np.stack([-up[..., 1], up[..., 0]], axis=-1)  # the tool: platform normal
-            v = self.anchor - om
-            vt = v[..., 0] * t[..., 0] + v[..., 1] * t[..., 1]
-            d2 = v[..., 0] ** 2 + v[..., 1] ** 2 - vt**2
-            V = V + 0.5 * ld.tissue_stiffness * d2
-        return V
-
-    def gradient(self, z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
-        """dV/dz [N] at real z, shape (..., 12) -> (..., 12) (complex step)."""
-        Z = np.asarray(z, dtype=complex)[..., None, :] + 1j * _H_CS * np.eye(N_Z)
-        return np.imag(self.energy(Z, up_ref)) / _H_CS
-
-    def hessian(self, z: np.ndarray, up_ref: np.ndarray) -> np.ndarray:
-        """d2V/dz2, shape (12, 12): central differences of the exact gradient."""
-        E = _H_FD * np.eye(N_Z)
-        G = self.gradient(np.concatenate([z + E, z - E]), up_ref)
-        H = (G[:N_Z] - G[N_Z:]).T / (2 * _H_FD)
-        return 0.5 * (H + H.T)
-
-
 def _platform_axis(z: np.ndarray, params: Params) -> np.ndarray:
-    return np.real(dynamics.body_frames(z, params)["platform"][1])
-
-
-def _pose(z: np.ndarray, params: Params) -> np.ndarray:
-    om, up = dynamics.body_frames(z, params)["platform"]
-    return np.array([om[0], om[1], np.arctan2(up[1], up[0])])
-
-
-def loaded_potential(
-    z: np.ndarray, params: Params, load: Load, mass: MassModel | None = None
-) -> float:
-    """V(z) = U_springs + U_gravity - W_load [J], up to a constant (the torque's reference).
-
-    Args:
-        z: Coordinates (``dynamics.COORDINATES``) [m], shape (12,).
-        params: Robot parameters.
-        load: Gravity and tool loads.
-        mass: Mass table figures (the payload included).
-    """
-    z = np.asarray(z, dtype=float)
-    return float(_Model(params, load, mass).energy(z, np.array([1.0, 0.0])))
+    return np.real(body_frames(z, params)["platform"][1])
 
 
 def equilibrium_loaded(
@@ -207,7 +136,7 @@ def equilibrium_loaded(
     else:
         z = np.array(z_guess, dtype=float)
         z[:4] = q
-    model = _Model(params, load, mass)
+    model = LoadedPotential(params, load, mass)
     up_ref = _platform_axis(z, params)
     if hessian is not None:  # the chord method: cheap near a known equilibrium
         Hp = np.asarray(hessian)[PASSIVE, PASSIVE]
@@ -226,7 +155,7 @@ def equilibrium_loaded(
 
 
 def _newton(
-    model: _Model, z: np.ndarray, up_ref: np.ndarray, max_iter: int, q: np.ndarray
+    model: LoadedPotential, z: np.ndarray, up_ref: np.ndarray, max_iter: int, q: np.ndarray
 ) -> tuple[np.ndarray, int]:
     """Newton's method on the passive coordinates: (z, iterations).
 
@@ -269,8 +198,8 @@ def _newton(
 
 
 def _result(z, H, eig, tensions, it, params: Params) -> LoadedEquilibrium:
-    k, l0, _ = dynamics._spring_table(params)
-    ell = dynamics.tendon_lengths(z, params)
+    k, l0, _ = dynamics.spring_table(params)
+    ell = tendon_lengths(z, params)
     springs = k * (ell[: len(k)] - l0)
     problems = []
     stable = bool(eig[0] > 0)
@@ -279,11 +208,11 @@ def _result(z, H, eig, tensions, it, params: Params) -> LoadedEquilibrium:
     for i, name in ((2, "c1"), (3, "c2")):
         if tensions[i] <= 0:
             problems.append(f"cable {name} slack (tension {tensions[i]:.4g} N)")
-    for name, ten in zip((t[0] for t in dynamics.TENDONS), springs, strict=True):
+    for name, ten in zip((t[0] for t in TENDONS), springs, strict=True):
         if ten < 0:
             problems.append(f"{name} shorter than its free length (tension {ten:.4g} N)")
     return LoadedEquilibrium(
-        z, _pose(z, params), H, stable, float(eig[0]), tensions, springs, it, tuple(problems)
+        z, pose(z, params), H, stable, float(eig[0]), tensions, springs, it, tuple(problems)
     )
 
 
@@ -315,17 +244,7 @@ def jacobian_from(eq: LoadedEquilibrium, params: Params) -> np.ndarray:
         eq: The equilibrium (``equilibrium_loaded``).
         params: Robot parameters.
     """
-    z = eq.z
-
-    def pose(Z):
-        om, up = dynamics.body_frames(Z, params)["platform"]
-        return np.concatenate([om, up], axis=-1)
-
-    Z = z.astype(complex) + 1j * _H_CS * np.eye(N_Z)
-    P0 = pose(z)
-    dP = np.imag(pose(Z)).T / _H_CS  # (4, 12)
-    dphi = (P0[2] * dP[3] - P0[3] * dP[2]) / (P0[2:] @ P0[2:])
-    D = np.vstack([dP[:2], dphi])  # (3, 12)
+    _, D = pose_jacobian(eq.z, params)
     H = eq.hessian
     dzdq = -np.linalg.solve(H[PASSIVE, PASSIVE], H[PASSIVE, :4])  # (8, 4)
     return D[:, :4] + D[:, PASSIVE] @ dzdq
@@ -419,16 +338,7 @@ def compliance(eq: LoadedEquilibrium, params: Params, kp: np.ndarray | None = No
             ``np.full(4, np.inf)`` holds the lengths rigidly).
     """
     kp = dynamics.ServoGains().kp if kp is None else np.asarray(kp, dtype=float)
-    z = eq.z
-
-    def pose(Z):
-        om, up = dynamics.body_frames(Z, params)["platform"]
-        return np.concatenate([om, up], axis=-1)
-
-    Z = z.astype(complex) + 1j * _H_CS * np.eye(N_Z)
-    P0 = pose(z)
-    dP = np.imag(pose(Z)).T / _H_CS
-    D = np.vstack([dP[:2], (P0[2] * dP[3] - P0[3] * dP[2]) / (P0[2:] @ P0[2:])])
+    _, D = pose_jacobian(eq.z, params)
     if np.isinf(kp).all():
         Dp, H = D[:, PASSIVE], eq.hessian[PASSIVE, PASSIVE]
     else:

@@ -36,6 +36,7 @@ import numpy as np
 from controllers.errors import ConfigError, SimulationError
 from controllers.model import dynamics
 from controllers.model.kinematics import sample_admissible
+from controllers.model.linear import LinearModel, StepResponse
 from controllers.model.params import Params
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions
@@ -287,7 +288,7 @@ def _settle(plant: Plant, *, tol: float = 1e-6, max_time: float = 10.0) -> float
             return v
 
 
-def _unit_steps(lin: dynamics.LinearModel, duration: float, dt: float):
+def _unit_steps(lin: LinearModel, duration: float, dt: float):
     """The linear model's response to a STEP of each actuator, sampled every dt."""
     out = []
     for i in range(4):
@@ -297,7 +298,7 @@ def _unit_steps(lin: dynamics.LinearModel, duration: float, dt: float):
     return out
 
 
-def _amplitude(lin: dynamics.LinearModel, r: dynamics.StepResponse, lo, hi) -> float:
+def _amplitude(lin: LinearModel, r: StepResponse, lo, hi) -> float:
     """Signed step [m]: STEP, or less if the linear model's servo forces would use more than
     half of the room to their range; of the sign that leaves the most room."""
     g = r.force - lin.force0  # force change per STEP (the response is linear in the step)
@@ -353,7 +354,7 @@ def _step_error(y_mj: np.ndarray, y_lin: np.ndarray) -> tuple[np.ndarray, np.nda
 def _sample(
     plant: Plant,
     q: np.ndarray,
-    lin: dynamics.LinearModel,
+    lin: LinearModel,
     refine: int,
     duration: float,
     sample_dt: float,

@@ -2,7 +2,7 @@
 
 The model's joints (``tensegrity_sim.plant.mjcf``) are set from the analytic geometry: at the
 gravity-free equilibrium of q (Eqs. 1-2, ``kinematics.nodes``) or at any coordinates z of
-``controllers.model.dynamics`` (e.g. the loaded equilibrium). ``Plant.reset`` writes them to
+``controllers.model.coordinates`` (e.g. the loaded equilibrium). ``Plant.reset`` writes them to
 qpos. Numpy only.
 """
 
@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from controllers.model import dynamics, kinematics
+from controllers.model import kinematics
+from controllers.model.coordinates import body_frames
 from controllers.model.params import Params
 
 __all__ = ["joints_at", "joints_at_z"]
@@ -42,8 +43,8 @@ def joints_at(q: np.ndarray, params: Params) -> dict[str, float]:
 
 def joints_at_z(z: np.ndarray, params: Params) -> dict[str, float]:
     """Joint values [m, rad] placing every body as the coordinates z [m], shape (12,)
-    (``controllers.model.dynamics.COORDINATES``)."""
-    fr = dynamics.body_frames(z, params)
+    (``controllers.model.coordinates.COORDINATES``)."""
+    fr = body_frames(z, params)
     pts = {k: fr[b][0] for k, b in (("A1", "node_a1"), ("B1", "node_b1"),
            ("A2", "node_a2"), ("B2", "bar_b1_rod"), ("A3", "node_a3"), ("B3", "node_b3"),
            ("A4", "node_a4"), ("B4", "platform"), ("Ob", "intermediate"),

@@ -20,8 +20,9 @@ from scipy.optimize import linear_sum_assignment
 from support import ALT_A, ALT_B, SEED, draw_admissible
 
 from controllers.errors import ConfigError, InadmissibleError
-from controllers.model import dynamics, kinematics, statics
-from controllers.model.dynamics import COORDINATES, TENDONS, ServoGains
+from controllers.model import coordinates, dynamics, kinematics, statics
+from controllers.model.coordinates import COORDINATES, TENDONS
+from controllers.model.dynamics import ServoGains
 from controllers.model.inertia import BODY_ANCHORS, MassModel, mass_distribution
 from controllers.model.params import Params
 from tensegrity_sim.analyses.validate_dynamics import (
@@ -46,7 +47,7 @@ def _com_and_axis(z: np.ndarray, params: Params) -> dict[str, tuple[np.ndarray, 
     """Every body's centre of mass and unit axis at z (real arithmetic)."""
     bodies = mass_distribution(params)
     out = {}
-    for name, (p, u) in dynamics.body_frames(z, params).items():
+    for name, (p, u) in coordinates.body_frames(z, params).items():
         c = bodies[name].com
         n = np.array([-u[1], u[0]])
         out[name] = (p + c[0] * u + c[1] * n, u)
@@ -139,13 +140,13 @@ def test_equilibrium_geometry_is_the_analytic_one(any_params, sample_q, build_no
     """At z0(q): nodes = kinematics.nodes and an independent construction; lengths = Eqs. 1-2."""
     for q in sample_q(any_params, 10):
         z0, _ = dynamics.equilibrium(q, any_params)
-        pts = dynamics._points(z0, any_params)
+        pts = coordinates.points(z0, any_params)
         ref = kinematics.nodes(q, any_params)._asdict()
         ind = build_nodes(q, any_params)
         for k in ("A1", "B1", "A2", "B2", "A3", "B3", "A4", "B4", "O0", "Ob", "Oc", "Om"):
             np.testing.assert_allclose(pts[k], ref[k], atol=1e-12, err_msg=k)
             np.testing.assert_allclose(pts[k], ind[k], atol=1e-12, err_msg=k)
-        ell = dynamics.tendon_lengths(z0, any_params)
+        ell = coordinates.tendon_lengths(z0, any_params)
         s, a = kinematics.spring_lengths(q, any_params)[[0, 4]]
         halves = [i for i, (n, _, _) in enumerate(TENDONS) if "_bottom_" in n or "_top_" in n]
         b_half = [i for i in halves if TENDONS[i][0].startswith("spring_b")]
@@ -163,7 +164,7 @@ def test_coordinates_are_what_they_are_named(params, rng):
     """Away from equilibrium too: the cables, bars and free sides are the named coordinates."""
     q = draw_admissible(params, 1)[0]
     z = _perturbed(q, params, rng)
-    pts = dynamics._points(z, params)
+    pts = coordinates.points(z, params)
     named = {
         "rho_b1": math.dist(pts["A1"], pts["B2"]),
         "rho_b2": math.dist(pts["B1"], pts["A2"]),
@@ -206,7 +207,7 @@ def test_body_jacobians_match_finite_differences(any_params, rng):
 
     def coms_complex(Z):
         bodies = mass_distribution(any_params)
-        fr = dynamics.body_frames(Z, any_params)
+        fr = coordinates.body_frames(Z, any_params)
         out = []
         for n in names:
             p, u = fr[n]
@@ -218,14 +219,15 @@ def test_body_jacobians_match_finite_differences(any_params, rng):
         f = _com_and_axis(zz, any_params)
         return np.array([math.atan2(f[n][1][1], f[n][1][0]) for n in names])
 
-    J_cs = dynamics._cs_jacobian(coms_complex, z)
+    J_cs = coordinates.cs_jacobian(coms_complex, z)
     np.testing.assert_allclose(J_cs, _fd(coms, z), atol=1e-7)
-    fr = dynamics.body_frames(z, any_params)
-    dU = dynamics._cs_jacobian(
-        lambda Z: np.concatenate([dynamics.body_frames(Z, any_params)[n][1] for n in names], -1), z
+    fr = coordinates.body_frames(z, any_params)
+    dU = coordinates.cs_jacobian(
+        lambda Z: np.concatenate([coordinates.body_frames(Z, any_params)[n][1] for n in names], -1),
+        z,
     )
     w = np.array(
-        [dynamics._angle_jacobian(fr[n][1], dU[2 * i : 2 * i + 2]) for i, n in enumerate(names)]
+        [coordinates.angle_jacobian(fr[n][1], dU[2 * i : 2 * i + 2]) for i, n in enumerate(names)]
     )
     np.testing.assert_allclose(w, _fd(angles, z), atol=1e-6)
 
@@ -298,8 +300,8 @@ def test_damping_matrix_gives_the_dissipation(any_params, rng):
         zd = rng.normal(size=12) * 0.1
         h = 1e-7
         rates = (
-            dynamics.tendon_lengths(z + h * zd, any_params)
-            - dynamics.tendon_lengths(z - h * zd, any_params)
+            coordinates.tendon_lengths(z + h * zd, any_params)
+            - coordinates.tendon_lengths(z - h * zd, any_params)
         ) / (2 * h)
         rho_dot = np.concatenate([zd[:2], rates[10:12]])  # bars: coordinates; cables: tendons
         R = 0.5 * np.sum(c_springs * rates[:10] ** 2) + 0.5 * np.sum(c_act * rho_dot**2)

@@ -22,11 +22,11 @@ from controllers.model.equilibrium import (
     forward_loaded,
     jacobian_from,
     jacobian_loaded,
-    loaded_potential,
 )
 from controllers.model.inertia import MassModel, mass_distribution
 from controllers.model.loads import GRAVITY, Load, gravity_vector
 from controllers.model.params import Params
+from controllers.model.potential import loaded_potential
 from tensegrity_sim.analyses.validate_gravity import tissue_anchor, validate_gravity
 from tensegrity_sim.config.scenario import load_scenario, scenario_from_dict
 from tensegrity_sim.plant.plant import Plant
