@@ -259,14 +259,8 @@ def jacobian_loaded(
 ) -> np.ndarray:
     """d forward_loaded / dq [m/m, rad/m], shape (3, 4): dz/dq = -H_zz^-1 H_zq.
 
-    With ``Load()`` and no payload this is ``kinematics.jacobian`` (Eqs. 8-12).
-
-    Args:
-        q: Actuator lengths [m], shape (4,).
-        params: Robot parameters.
-        load: Gravity and tool loads.
-        mass: Mass table figures (the payload included).
-        z_guess: Starting coordinates [m], shape (12,).
+    With ``Load()`` and no payload this is ``kinematics.jacobian`` (Eqs. 8-12); the arguments
+    are ``forward_loaded``'s.
     """
     return jacobian_from(equilibrium_loaded(q, params, load, mass, z_guess), params)
 

@@ -17,6 +17,7 @@ from tensegrity_sim.plant.plant import Plant
 __all__ = [
     "BOUNDS",
     "ValidationReport",
+    "pose_within_bounds",
     "ramp_and_settle",
     "sample_admissible",
     "validate",
@@ -49,11 +50,23 @@ class ValidationReport(NamedTuple):
         """All bounds met: position, angle, taut cables, no failures."""
         return (
             not self.failures
-            and len(self.q) > 0
-            and float(self.position_error.max()) <= BOUNDS["position_m"]
-            and float(self.angle_error.max()) <= BOUNDS["angle_rad"]
+            and pose_within_bounds(self.position_error, self.angle_error)
             and float(self.min_cable_tension.min()) > 0.0
         )
+
+
+def pose_within_bounds(position_error: np.ndarray, angle_error: np.ndarray) -> bool:
+    """At least one sample, and every sample's pose error within ``BOUNDS``.
+
+    Args:
+        position_error: Position errors [m], shape (n,).
+        angle_error: Angle errors [rad], shape (n,).
+    """
+    return (
+        len(position_error) > 0
+        and float(position_error.max()) <= BOUNDS["position_m"]
+        and float(angle_error.max()) <= BOUNDS["angle_rad"]
+    )
 
 
 def ramp_and_settle(

@@ -22,15 +22,16 @@ of its force range (a cable pulling less than kp x 1 mm = 100 N goes slack in th
 transient), and of the sign that leaves the most room. Configurations whose static servo loads
 already lie outside the force ranges (a saturated servo is no spring) are not linearisable and
 are skipped, counted in the report.
+
+MuJoCo's side (its spectrum, rest, step transients) is ``tensegrity_sim.analyses
+.plant_dynamics``; the report and its bounds are ``tensegrity_sim.analyses.dynamics_report``.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import NamedTuple
 
-import mujoco
 import numpy as np
 
 from controllers.errors import ConfigError, SimulationError
@@ -38,6 +39,19 @@ from controllers.model import dynamics
 from controllers.model.kinematics import sample_admissible
 from controllers.model.linear import LinearModel, StepResponse
 from controllers.model.params import Params
+from tensegrity_sim.analyses.dynamics_report import (
+    BOUNDS,
+    CHANNELS,
+    DynamicsReport,
+    DynamicsSample,
+)
+from tensegrity_sim.analyses.plant_dynamics import (
+    compare_spectra,
+    mujoco_eigenvalues,
+    settle,
+    step_error,
+    step_transient,
+)
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions
 from tensegrity_sim.plant.plant import Plant
@@ -46,170 +60,15 @@ __all__ = [
     "BOUNDS",
     "DynamicsReport",
     "DynamicsSample",
-    "compare_spectra",
     "format_report",
     "gains_of",
-    "mujoco_eigenvalues",
     "validate_dynamics",
 ]
 
-# Pass bounds (issue "Dynamics", item 2).
-BOUNDS = {"s_max": 100.0, "eigenvalue_rel": 0.02, "step_rel": 0.02}
 STEP = 1e-3  # nominal set-point step [m]
-# The servos' modes (|s| up to ~3000 1/s) ring for a few ms after a step: MuJoCo integrates
-# that start FAST_REFINE times finer still.
-FAST_WINDOW = 0.05  # [s]
+# MuJoCo integrates a transient's first plant_dynamics.FAST_WINDOW, while the servos ring,
+# FAST_REFINE times finer still than the refined step.
 FAST_REFINE = 4
-_CHANNELS = ("x", "y", "phi")
-
-
-class DynamicsSample(NamedTuple):
-    """One configuration's comparison.
-
-    Attributes:
-        q: Configuration [m], shape (4,).
-        eigenvalues_model: Compared modes of the model [1/s], shape (k,).
-        eigenvalues_mujoco: The matching MuJoCo modes at the refined step [1/s], shape (k,).
-        eigen_errors: |s_model - s_mujoco| / |s_mujoco|, shape (k,).
-        eigenvalues_mujoco_model_step: The matching MuJoCo modes at the model's own step.
-        eigen_errors_model_step: Their relative errors, shape (k,).
-        step_amplitudes: Set-point step of each actuator [m], shape (4,).
-        step_errors: max_t |y_mujoco - y_model| / max_t |y_mujoco| per actuator (rows) and pose
-            channel x, y, phi (columns), at the refined step, shape (4, 3).
-        step_errors_model_step: The same at the model's own step, shape (4, 3).
-        step_peaks: max_t |y_mujoco| ([m], [m], [rad]), shape (4, 3).
-        step_errors_half: For an actuator whose step missed the bound, the errors of the same
-            comparison at half the step (NaN for the others), shape (4, 3): an error that
-            halves with the step is the plant's nonlinearity, which no linear model has.
-        force_margin: Smallest distance of a servo force to its range during MuJoCo's
-            transients [N] (sampled every ``sample_dt``).
-        rest_velocity: max |qvel| when linearised (the rest check) [m/s or rad/s].
-        failure: What went wrong (simulation error, slack or saturated servo), or "".
-    """
-
-    q: np.ndarray
-    eigenvalues_model: np.ndarray
-    eigenvalues_mujoco: np.ndarray
-    eigen_errors: np.ndarray
-    eigenvalues_mujoco_model_step: np.ndarray
-    eigen_errors_model_step: np.ndarray
-    step_amplitudes: np.ndarray
-    step_errors: np.ndarray
-    step_errors_model_step: np.ndarray
-    step_peaks: np.ndarray
-    step_errors_half: np.ndarray
-    force_margin: float
-    rest_velocity: float
-    failure: str
-
-    def passed(self) -> bool:
-        """Every compared mode and every step channel within its bound, no failure."""
-        return (
-            not self.failure
-            and len(self.eigen_errors) > 0
-            and float(self.eigen_errors.max()) <= BOUNDS["eigenvalue_rel"]
-            and float(self.step_errors.max()) <= BOUNDS["step_rel"]
-        )
-
-
-class DynamicsReport(NamedTuple):
-    """Outcome of ``validate_dynamics``.
-
-    Attributes:
-        params: Robot parameters.
-        samples: One entry per compared configuration.
-        skipped: Configurations drawn but not linearisable (static servo loads out of range),
-            as (q [m], reason).
-        timestep: The model's integration step [s].
-        refined_timestep: The step of the compared runs [s].
-        duration: Length of each step transient [s].
-        sample_dt: Sample interval of the transients [s].
-        seed: Seed of the configurations.
-        wall_time: Time taken [s].
-    """
-
-    params: Params
-    samples: list[DynamicsSample]
-    skipped: list[tuple[np.ndarray, str]]
-    timestep: float
-    refined_timestep: float
-    duration: float
-    sample_dt: float
-    seed: int
-    wall_time: float
-
-    def passed(self) -> bool:
-        """At least one sample, and every sample passed."""
-        return len(self.samples) > 0 and all(s.passed() for s in self.samples)
-
-    def summary(self) -> dict:
-        """Max and mean errors over the samples (fractions, not %)."""
-        ok = [s for s in self.samples if not s.failure]
-
-        def stats(key, finite=False):
-            v = np.concatenate([np.ravel(getattr(s, key)) for s in ok]) if ok else np.zeros(0)
-            v = v[np.isfinite(v)] if finite else v
-            return {"max": float(v.max()) if v.size else None,
-                    "mean": float(v.mean()) if v.size else None}  # fmt: skip
-
-        return {
-            "samples": len(self.samples),
-            "passed": sum(s.passed() for s in self.samples),
-            "failures": sum(bool(s.failure) for s in self.samples),
-            "skipped": len(self.skipped),
-            "modes_compared": int(sum(len(s.eigen_errors) for s in ok)),
-            "eigen_error": stats("eigen_errors"),
-            "eigen_error_model_step": stats("eigen_errors_model_step"),
-            "step_error": stats("step_errors"),
-            "step_error_model_step": stats("step_errors_model_step"),
-            "step_bound_missed": int(sum(np.sum(~np.isnan(s.step_errors_half[:, 0])) for s in ok)),
-            "step_error_at_half_step": stats("step_errors_half", finite=True),
-        }
-
-    def to_json(self) -> dict:
-        """The report as JSON-ready data, SI units ([m], [1/s], fractions)."""
-
-        def pairs(s):
-            return [[float(v.real), float(v.imag)] for v in s]
-
-        return {
-            "kind": "dynamic validation",
-            "params": self.params.to_dict(),
-            "bounds": dict(BOUNDS),
-            "timestep_s": self.timestep,
-            "refined_timestep_s": self.refined_timestep,
-            "step_duration_s": self.duration,
-            "sample_dt_s": self.sample_dt,
-            "seed": self.seed,
-            "wall_time_s": self.wall_time,
-            "passed": self.passed(),
-            "summary": self.summary(),
-            "skipped": [{"q": q.tolist(), "reason": r} for q, r in self.skipped],
-            "configurations": [
-                {
-                    "q": s.q.tolist(),
-                    "passed": s.passed(),
-                    "failure": s.failure,
-                    "eigenvalues_model": pairs(s.eigenvalues_model),
-                    "eigenvalues_mujoco": pairs(s.eigenvalues_mujoco),
-                    "eigen_errors": s.eigen_errors.tolist(),
-                    "eigenvalues_mujoco_model_step": pairs(s.eigenvalues_mujoco_model_step),
-                    "eigen_errors_model_step": s.eigen_errors_model_step.tolist(),
-                    "step_amplitudes": s.step_amplitudes.tolist(),
-                    "step_channels": list(_CHANNELS),
-                    "step_errors": s.step_errors.tolist(),
-                    "step_errors_model_step": s.step_errors_model_step.tolist(),
-                    "step_peaks": s.step_peaks.tolist(),
-                    "step_errors_half": [
-                        [None if math.isnan(v) else v for v in row]
-                        for row in s.step_errors_half.tolist()
-                    ],
-                    "force_margin_N": s.force_margin if math.isfinite(s.force_margin) else None,
-                    "rest_velocity": s.rest_velocity,
-                }
-                for s in self.samples
-            ],
-        }
 
 
 def gains_of(options: ModelOptions) -> dynamics.ServoGains:
@@ -225,67 +84,6 @@ def gains_of(options: ModelOptions) -> dynamics.ServoGains:
 def _force_range(options: ModelOptions) -> tuple[np.ndarray, np.ndarray]:
     fb, fc = options.bar_force_max, options.cable_force_max
     return np.array([-fb, -fb, -fc, -fc]), np.array([fb, fb, 0.0, 0.0])
-
-
-def mujoco_eigenvalues(plant: Plant, timestep: float | None = None) -> np.ndarray:
-    """Continuous eigenvalues s = log(lambda) / dt of MuJoCo's linearised step [1/s], by |s|.
-
-    ``mjd_transitionFD`` (centred differences) at the plant's current state; with timestep,
-    the model's ``opt.timestep`` is set to it for the linearisation and restored afterwards.
-    """
-    m, d = plant.model, plant.data
-    old = m.opt.timestep
-    dt = old if timestep is None else timestep
-    A = np.zeros((2 * m.nv + m.na, 2 * m.nv + m.na))
-    try:
-        m.opt.timestep = dt
-        mujoco.mjd_transitionFD(m, d, 1e-6, True, A, None, None, None)
-    finally:
-        m.opt.timestep = old
-    s = np.log(np.linalg.eigvals(A).astype(complex)) / dt
-    return s[np.lexsort((s.imag, np.abs(s)))]
-
-
-def compare_spectra(
-    s_model: np.ndarray, s_mujoco: np.ndarray, s_max: float = BOUNDS["s_max"]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pair every mode with |s| < s_max of either spectrum with one of the other, one to one.
-
-    MuJoCo's slow modes are matched against all the model's (greedy by relative error); a slow
-    model mode left unmatched (a mode near s_max on one side only) is then matched against the
-    MuJoCo modes still free.
-
-    Returns:
-        (model modes, MuJoCo modes, relative errors |s_model - s_mujoco| / |s_mujoco|), each
-        shape (k,), in order of |s_mujoco|.
-    """
-    s_model = np.asarray(s_model, dtype=complex)
-    s_mujoco = np.asarray(s_mujoco, dtype=complex)
-    slow = np.flatnonzero(np.abs(s_mujoco) < s_max)
-    i_mod, _ = dynamics.match_modes(s_mujoco[slow], s_model)
-    i_mj = list(slow)
-    i_mod = list(i_mod)
-    extra = [j for j in np.flatnonzero(np.abs(s_model) < s_max) if j not in i_mod]
-    if extra:
-        free = np.array([j for j in range(len(s_mujoco)) if j not in i_mj])
-        k, _ = dynamics.match_modes(s_model[extra], s_mujoco[free])
-        i_mod += extra
-        i_mj += list(free[k])
-    a, b = s_model[i_mod], s_mujoco[i_mj]
-    order = np.argsort(np.abs(b), kind="stable")
-    a, b = a[order], b[order]
-    return a, b, np.abs(a - b) / np.abs(b)
-
-
-def _settle(plant: Plant, *, tol: float = 1e-6, max_time: float = 10.0) -> float:
-    """Step until max |qvel| < tol (at least 2 s, at most max_time); return max |qvel|."""
-    chunk = max(1, round(0.5 / plant.timestep))
-    t0 = plant.time
-    while True:
-        plant.step(chunk)
-        v = float(np.abs(plant.data.qvel).max())
-        if (plant.time - t0 >= 2.0 and v < tol) or plant.time - t0 >= max_time:
-            return v
 
 
 def _unit_steps(lin: LinearModel, duration: float, dt: float):
@@ -313,44 +111,6 @@ def _amplitude(lin: LinearModel, r: StepResponse, lo, hi) -> float:
     return best * STEP
 
 
-def _mujoco_step(
-    plant: Plant,
-    state: np.ndarray,
-    u0: np.ndarray,
-    du: np.ndarray,
-    duration: float,
-    sample_dt: float,
-    steps: tuple[float, float],
-):
-    """Pose deviations and servo forces after a set-point step, sampled every sample_dt.
-
-    steps: (time step during the first FAST_WINDOW, time step afterwards) [s]; the model's
-    own step is restored afterwards.
-    """
-    own = plant.model.opt.timestep
-    plant.set_state(state)
-    pose0 = plant.pose()
-    plant.command(u0 + du)
-    n = round(duration / sample_dt)
-    poses = np.empty((n, 3))
-    forces = np.empty((n, 4))
-    try:
-        for k in range(n):
-            dt = steps[0] if k * sample_dt < FAST_WINDOW - 1e-12 else steps[1]
-            plant.model.opt.timestep = dt
-            plant.step(round(sample_dt / dt))
-            poses[k] = plant.pose() - pose0
-            forces[k] = plant.data.actuator_force[list(plant.ids.actuator)]
-    finally:
-        plant.model.opt.timestep = own
-    return poses, forces
-
-
-def _step_error(y_mj: np.ndarray, y_lin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    peak = np.abs(y_mj).max(axis=0)
-    return np.abs(y_mj - y_lin).max(axis=0) / peak, peak
-
-
 def _sample(
     plant: Plant,
     q: np.ndarray,
@@ -363,7 +123,7 @@ def _sample(
 ) -> DynamicsSample:
     dt = plant.timestep
     plant.reset(q)
-    rest = _settle(plant)
+    rest = settle(plant)
     state = plant.get_state()
     u0 = plant.data.ctrl.copy()
     a, b, err = compare_spectra(lin.eigenvalues(), mujoco_eigenvalues(plant, dt / refine))
@@ -382,15 +142,15 @@ def _sample(
             du = np.zeros(4)
             du[i] = amps[i]
             y_lin = amps[i] / STEP * unit[i].pose[sub::sub]
-            y0, _ = _mujoco_step(plant, state, u0, du, duration, sample_dt, (dt, dt))
-            errs0[i], _ = _step_error(y0, y_lin)
+            y0, _ = step_transient(plant, state, u0, du, duration, sample_dt, (dt, dt))
+            errs0[i], _ = step_error(y0, y_lin)
             fine = (dt / (FAST_REFINE * refine), dt / refine)
-            y, f = _mujoco_step(plant, state, u0, du, duration, sample_dt, fine)
-            errs[i], peaks[i] = _step_error(y, y_lin)
+            y, f = step_transient(plant, state, u0, du, duration, sample_dt, fine)
+            errs[i], peaks[i] = step_error(y, y_lin)
             margin = min(margin, float(np.min(np.minimum(f - lo, hi - f))))
             if errs[i].max() > BOUNDS["step_rel"]:  # diagnose: does the error scale with du?
-                y, _ = _mujoco_step(plant, state, u0, du / 2, duration, sample_dt, fine)
-                half[i], _ = _step_error(y, y_lin / 2)
+                y, _ = step_transient(plant, state, u0, du / 2, duration, sample_dt, fine)
+                half[i], _ = step_error(y, y_lin / 2)
     except SimulationError as e:
         failure = f"simulation: {e}"
     if not failure and margin <= 0.0:
@@ -519,7 +279,7 @@ def format_report(r: DynamicsReport, label: str = "Table 1") -> str:
             j = int(np.argmax(x.step_errors[i]))
             lines.append(
                 f"  step bound missed: q = {np.round(x.q * 1e3, 2).tolist()} mm, actuator "
-                f"{('b1', 'b2', 'c1', 'c2')[i]}, {_CHANNELS[j]}: "
+                f"{('b1', 'b2', 'c1', 'c2')[i]}, {CHANNELS[j]}: "
                 f"{100 * x.step_errors[i, j]:.3f} % at {x.step_amplitudes[i] * 1e3:.3f} mm, "
                 f"{100 * x.step_errors_half[i, j]:.3f} % at half the step "
                 "(an error that halves with the step is the plant's nonlinearity)"

@@ -17,17 +17,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from controllers.errors import SimulationError
 from controllers.model import kinematics
-from controllers.model.equilibrium import NoEquilibriumError, equilibrium_loaded
+from controllers.model.equilibrium import (
+    LoadedEquilibrium,
+    NoEquilibriumError,
+    equilibrium_loaded,
+)
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load, gravity_vector
 from controllers.model.params import Params
-from tensegrity_sim.analyses.validate import BOUNDS
+from tensegrity_sim.analyses.validate import BOUNDS, pose_within_bounds
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions
 from tensegrity_sim.plant.plant import Plant
@@ -85,12 +89,7 @@ class GravityReport(NamedTuple):
 
     def passed(self) -> bool:
         """Every compared sample within the bounds, none failed, at least one compared."""
-        return (
-            not self.failures
-            and len(self.q) > 0
-            and float(self.position_error.max()) <= BOUNDS["position_m"]
-            and float(self.angle_error.max()) <= BOUNDS["angle_rad"]
-        )
+        return not self.failures and pose_within_bounds(self.position_error, self.angle_error)
 
 
 def settle_loaded(plant: Plant, load: Load, ramp_time: float = RAMP_TIME) -> None:
@@ -157,7 +156,7 @@ def validate_gravity(
     g_model = plant.model.opt.gravity.copy()
     rng = np.random.default_rng(seed)
     qs = kinematics.sample_admissible(p, 10 * samples, rng, margin=1e-3)
-    out = {k: [] for k in ("q", "pos", "ang", "sag", "sag_ang", "ten", "terr")}
+    out = {k: [] for k in _FIELDS}
     skipped, failures = [], []
     with Progress(samples, "validate --gravity", enabled=progress) as bar:
         for i, q in enumerate(qs):
@@ -165,25 +164,10 @@ def validate_gravity(
                 break
             tag = f"sample {i} q={np.round(q * 1e3, 2).tolist()} mm"
             if ld.has_tissue:
-                ld = dataclasses.replace(ld, anchor=tissue_anchor(q, p))
-                plant.load = ld
-                a = plant.model.site("tissue_anchor").id
-                plant.model.site_pos[a] = [ld.anchor[0], 0.0, ld.anchor[1]]
-            try:
-                eq = equilibrium_loaded(q, p, ld, mass)
-            except NoEquilibriumError as e:
-                skipped.append(f"{tag}: {e}")
-                continue
-            if eq.problems:
-                skipped.append(f"{tag}: " + "; ".join(eq.problems))
-                continue
-            if eq.actuator_tensions[2:].min() < CABLE_MARGIN:
-                skipped.append(f"{tag}: a cable pulls less than {CABLE_MARGIN:g} N "
-                               f"{np.round(eq.actuator_tensions[2:], 3).tolist()} N")  # fmt: skip
-                continue
-            if (np.abs(eq.actuator_tensions) > 0.9 * fmax).any():
-                skipped.append(f"{tag}: servo force beyond 90 % of its range "
-                               f"{np.round(eq.actuator_tensions, 1).tolist()} N")  # fmt: skip
+                ld = _move_tissue_anchor(plant, ld, tissue_anchor(q, p))
+            eq, why = _loaded_equilibrium(q, p, ld, mass, fmax)
+            if eq is None:
+                skipped.append(f"{tag}: {why}")
                 continue
             plant.model.opt.gravity[:] = g_model
             plant.reset(q, loaded=False)  # the model's answer is not the plant's start
@@ -192,19 +176,8 @@ def validate_gravity(
             except SimulationError as e:
                 failures.append(f"{tag}: {e}")
                 continue
-            qm = plant.measured_q()
-            e_m = equilibrium_loaded(qm, p, ld, mass, eq.z)
-            err = plant.pose() - e_m.pose
-            free = kinematics.forward(qm, p)
-            axial = plant.ids.axial_forces(plant.data.actuator_force)
-            sim_t = np.array([axial[2], axial[3], axial[0], axial[1]])
-            out["q"].append(q)
-            out["pos"].append(math.hypot(err[0], err[1]))
-            out["ang"].append(abs(float(err[2])))
-            out["sag"].append(math.hypot(*(e_m.pose[:2] - free[:2])))
-            out["sag_ang"].append(abs(float(e_m.pose[2] - free[2])))
-            out["ten"].append(float(min(axial[0], axial[1])))
-            out["terr"].append(float(np.abs(sim_t - e_m.actuator_tensions).max()))
+            for k, v in _compare(plant, q, eq, ld, mass).items():
+                out[k].append(v)
             bar.update(len(out["q"]), f"max pos err {max(out['pos']) * 1e3:.5f} mm")
     plant.model.opt.gravity[:] = g_model
     arr = {k: np.array(v) for k, v in out.items()}
@@ -212,6 +185,61 @@ def validate_gravity(
         arr["q"].reshape(-1, 4), arr["pos"], arr["ang"], arr["sag"], arr["sag_ang"],
         arr["ten"], arr["terr"], skipped, failures,
     )  # fmt: skip
+
+
+_FIELDS = ("q", "pos", "ang", "sag", "sag_ang", "ten", "terr")  # one sample's figures
+
+
+def _move_tissue_anchor(plant: Plant, load: Load, anchor: tuple[float, float]) -> Load:
+    """The load with its tissue anchored at anchor [m], in the plant's load and model too."""
+    load = dataclasses.replace(load, anchor=anchor)
+    plant.load = load
+    a = plant.model.site("tissue_anchor").id
+    plant.model.site_pos[a] = [anchor[0], 0.0, anchor[1]]
+    return load
+
+
+def _loaded_equilibrium(
+    q: np.ndarray, params: Params, load: Load, mass: MassModel, fmax: np.ndarray
+) -> tuple[LoadedEquilibrium | None, str]:
+    """The loaded equilibrium of q if the sample is compared, else (None, why it is skipped):
+    no equilibrium, inadmissible under the load, a cable near slack or a servo near its range
+    (fmax [N], shape (4,))."""
+    try:
+        eq = equilibrium_loaded(q, params, load, mass)
+    except NoEquilibriumError as e:
+        return None, str(e)
+    if eq.problems:
+        return None, "; ".join(eq.problems)
+    if eq.actuator_tensions[2:].min() < CABLE_MARGIN:
+        return None, (f"a cable pulls less than {CABLE_MARGIN:g} N "
+                      f"{np.round(eq.actuator_tensions[2:], 3).tolist()} N")  # fmt: skip
+    if (np.abs(eq.actuator_tensions) > 0.9 * fmax).any():
+        return None, (f"servo force beyond 90 % of its range "
+                      f"{np.round(eq.actuator_tensions, 1).tolist()} N")  # fmt: skip
+    return eq, ""
+
+
+def _compare(
+    plant: Plant, q: np.ndarray, eq: LoadedEquilibrium, load: Load, mass: MassModel
+) -> dict[str, Any]:
+    """The settled plant against ``forward_loaded(measured q)``: one sample's ``_FIELDS``."""
+    p = plant.params
+    qm = plant.measured_q()
+    e_m = equilibrium_loaded(qm, p, load, mass, eq.z)
+    err = plant.pose() - e_m.pose
+    free = kinematics.forward(qm, p)
+    axial = plant.ids.axial_forces(plant.data.actuator_force)
+    sim_t = np.array([axial[2], axial[3], axial[0], axial[1]])
+    return {
+        "q": q,
+        "pos": math.hypot(err[0], err[1]),
+        "ang": abs(float(err[2])),
+        "sag": math.hypot(*(e_m.pose[:2] - free[:2])),
+        "sag_ang": abs(float(e_m.pose[2] - free[2])),
+        "ten": float(min(axial[0], axial[1])),
+        "terr": float(np.abs(sim_t - e_m.actuator_tensions).max()),
+    }
 
 
 def format_report(r: GravityReport, params_name: str, payload: float, load: Load) -> str:

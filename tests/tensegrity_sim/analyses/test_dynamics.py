@@ -25,12 +25,8 @@ from controllers.model.coordinates import COORDINATES, TENDONS
 from controllers.model.dynamics import ServoGains
 from controllers.model.inertia import BODY_ANCHORS, MassModel, mass_distribution
 from controllers.model.params import Params
-from tensegrity_sim.analyses.validate_dynamics import (
-    BOUNDS,
-    compare_spectra,
-    mujoco_eigenvalues,
-    validate_dynamics,
-)
+from tensegrity_sim.analyses.plant_dynamics import compare_spectra, mujoco_eigenvalues
+from tensegrity_sim.analyses.validate_dynamics import BOUNDS, validate_dynamics
 from tensegrity_sim.plant.mjcf import ModelOptions, robot_xml
 from tensegrity_sim.plant.plant import Plant
 
