@@ -70,54 +70,11 @@ def plot_workspace(
     vmax = max(float(np.nanmax(np.where(m.reachable, m.arc_length, 0.0))) for m in maps) * 1e3
     mesh = None
     for k, (ax, m) in enumerate(zip(axes, maps, strict=True)):
-        ph, r0 = np.degrees(m.phi), m.R0 * 1e3
-        c = np.ma.masked_where(~m.reachable, m.arc_length * 1e3)
-        ax.set_facecolor("0.85")
-        mesh = ax.pcolormesh(
-            ph,
-            r0,
-            c,
-            shading="nearest",
-            cmap="viridis",
-            vmin=0.0,
-            vmax=max(vmax, 1e-9),
-            rasterized=True,
-        )
-        if m.reachable.any() and not m.reachable.all():
-            ax.contour(ph, r0, m.reachable.astype(float), levels=[0.5], colors="k", linewidths=0.9)
+        mesh = _draw_map(ax, m, vmax)
         if path is not None:
-            pts = path.points(1e-3)
-            ax.plot(np.degrees(pts[:, 1]), pts[:, 0] * 1e3, color="tab:red", lw=1.6, label="path")
-            seen: set[tuple[float, float]] = set()
-            for w in path.waypoints:
-                key = (round(w.R0, 9), round(w.phi, 9))
-                if key in seen:
-                    continue
-                seen.add(key)
-                ax.plot(np.degrees(w.phi), w.R0 * 1e3, "o", color="tab:red", ms=4)
-                ax.annotate(
-                    w.name,
-                    (np.degrees(w.phi), w.R0 * 1e3),
-                    textcoords="offset points",
-                    xytext=(4, 4),
-                    color="tab:red",
-                    fontsize=10,
-                    fontweight="bold",
-                )
+            _draw_path(ax, path)
             if clearance is not None and k == 0:
-                i = int(
-                    np.argmin(np.where(clearance.stats.reachable, clearance.stats.arc_length, -1.0))
-                )
-                ax.plot(
-                    np.degrees(clearance.phi[i]),
-                    clearance.R0[i] * 1e3,
-                    "X",
-                    ms=9,
-                    color="white",
-                    mec="k",
-                    label=f"least self-motion on the path "
-                    f"({clearance.stats.arc_length[i] * 1e3:.1f} mm)",
-                )
+                _mark_least_self_motion(ax, clearance)
             ax.legend(loc="lower center", fontsize=8, framealpha=0.85)
         ax.set_xlabel("tool angle φ [deg]")
         ax.set_ylabel("tool distance R0 from the RCM [mm]")
@@ -138,3 +95,60 @@ def plot_workspace(
     for o in outs:
         _save_figure(fig, o)
     return fig
+
+
+def _draw_map(ax, m: WorkspaceMap, vmax: float):
+    """The map's arc length in colour (grey: unreachable) and the reachable set's boundary;
+    returns the colour mesh (for the colour bar)."""
+    ph, r0 = np.degrees(m.phi), m.R0 * 1e3
+    c = np.ma.masked_where(~m.reachable, m.arc_length * 1e3)
+    ax.set_facecolor("0.85")
+    mesh = ax.pcolormesh(
+        ph,
+        r0,
+        c,
+        shading="nearest",
+        cmap="viridis",
+        vmin=0.0,
+        vmax=max(vmax, 1e-9),
+        rasterized=True,
+    )
+    if m.reachable.any() and not m.reachable.all():
+        ax.contour(ph, r0, m.reachable.astype(float), levels=[0.5], colors="k", linewidths=0.9)
+    return mesh
+
+
+def _draw_path(ax, path: RcmPath) -> None:
+    """The path in (phi, R0) with each distinct waypoint marked and named."""
+    pts = path.points(1e-3)
+    ax.plot(np.degrees(pts[:, 1]), pts[:, 0] * 1e3, color="tab:red", lw=1.6, label="path")
+    seen: set[tuple[float, float]] = set()
+    for w in path.waypoints:
+        key = (round(w.R0, 9), round(w.phi, 9))
+        if key in seen:
+            continue
+        seen.add(key)
+        ax.plot(np.degrees(w.phi), w.R0 * 1e3, "o", color="tab:red", ms=4)
+        ax.annotate(
+            w.name,
+            (np.degrees(w.phi), w.R0 * 1e3),
+            textcoords="offset points",
+            xytext=(4, 4),
+            color="tab:red",
+            fontsize=10,
+            fontweight="bold",
+        )
+
+
+def _mark_least_self_motion(ax, clearance: PathClearance) -> None:
+    """A cross where the path has the least self-motion left."""
+    i = int(np.argmin(np.where(clearance.stats.reachable, clearance.stats.arc_length, -1.0)))
+    ax.plot(
+        np.degrees(clearance.phi[i]),
+        clearance.R0[i] * 1e3,
+        "X",
+        ms=9,
+        color="white",
+        mec="k",
+        label=f"least self-motion on the path ({clearance.stats.arc_length[i] * 1e3:.1f} mm)",
+    )

@@ -37,6 +37,7 @@ import numpy as np
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws import costs
 from controllers.model import checks, kinematics
+from controllers.model.manifold import manifold_grid
 from controllers.model.params import Params
 from controllers.model.quadrature import trapezoid_weights
 from tensegrity_sim.config.path import RcmPath
@@ -152,12 +153,9 @@ def _make_cost(cost: str | costs.Cost, params: Params, settings: Mapping[str, An
 
 def _evaluate(X: np.ndarray, A: np.ndarray, params: Params, h: costs.Cost, margin: float):
     """q, admissibility (with joint margin) and h on candidates A ((m,) shared or (n, m))."""
-    n = len(X)
-    A2 = np.broadcast_to(A, (n, A.shape[-1]))
-    Q = np.stack([kinematics.inverse(x, ak, params) for x, ak in zip(X, A2, strict=True)])
-    ok = np.asarray(kinematics.is_admissible(np.nan_to_num(Q.reshape(-1, 4), nan=-1.0), params))
-    ok = ok.reshape(A2.shape) & (joint_margin(Q, params) >= margin)
-    H = np.full(A2.shape, np.inf)
+    Q, ok = manifold_grid(X, A, params)
+    ok &= joint_margin(Q, params) >= margin
+    H = np.full(ok.shape, np.inf)
     H[ok] = h.value(Q[ok])
     return Q, ok, H
 

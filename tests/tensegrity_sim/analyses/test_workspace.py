@@ -19,12 +19,8 @@ from controllers.laws.costs import JointLimitCost
 from controllers.laws.ik import self_motion_optimum
 from controllers.model import kinematics
 from controllers.model.params import Params
-from tensegrity_sim.analyses.workspace import (
-    manifold_stats,
-    map_to_json,
-    path_clearance,
-    workspace_map,
-)
+from tensegrity_sim.analyses.self_motion import manifold_stats
+from tensegrity_sim.analyses.workspace import map_to_json, path_clearance, workspace_map
 from tensegrity_sim.analyses.workspace_figures import plot_workspace
 from tensegrity_sim.cli.workspace import add_parser as add_workspace_parser
 from tensegrity_sim.config.path import CONVENTIONS, pose_from_rcm
