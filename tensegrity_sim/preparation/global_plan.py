@@ -19,7 +19,8 @@ moves no joint faster than qdot_max. It is a bound on how fast a may change, loc
 |a_k - a_(k-1)| <= adot_max dt can be given instead. The motion along the path adds the task
 part, about J^+ xdot*. Banded over the grid the DP is O(N n_a W) with W the widest allowed
 step; two passes of iterative DP in a shrinking corridor then refine a to 1/100 of the grid
-step (``plan_path``). About one second for the paper's 120 s path.
+step (``plan_path``; the passes are ``tensegrity_sim.preparation.plan_dp``). About one second
+for the paper's 120 s path.
 
 The result is a joint-space reference q*(t) with forward(q*(t_k)) = x*(t_k) exactly, plus its
 derivative. It is handed to ``controllers.laws.planned.PlannedController`` (numpy only), which
@@ -34,14 +35,20 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from controllers.errors import ConfigError, InadmissibleError
+from controllers.errors import ConfigError
 from controllers.laws import costs
 from controllers.model import checks, kinematics
-from controllers.model.manifold import manifold_grid
 from controllers.model.params import Params
 from controllers.model.quadrature import trapezoid_weights
 from tensegrity_sim.config.path import RcmPath
 from tensegrity_sim.config.reachability import joint_margin
+from tensegrity_sim.preparation.plan_dp import (
+    RateBound,
+    banded_dp,
+    check_alive,
+    evaluate,
+    iterative_dp,
+)
 from tensegrity_sim.preparation.registry import register_preparation
 
 if TYPE_CHECKING:
@@ -151,23 +158,6 @@ def _make_cost(cost: str | costs.Cost, params: Params, settings: Mapping[str, An
     return cost
 
 
-def _evaluate(X: np.ndarray, A: np.ndarray, params: Params, h: costs.Cost, margin: float):
-    """q, admissibility (with joint margin) and h on candidates A ((m,) shared or (n, m))."""
-    Q, ok = manifold_grid(X, A, params)
-    ok &= joint_margin(Q, params) >= margin
-    H = np.full(ok.shape, np.inf)
-    H[ok] = h.value(Q[ok])
-    return Q, ok, H
-
-
-def _backtrack(back: np.ndarray, V: np.ndarray) -> np.ndarray:
-    j = np.empty(len(back), dtype=np.int64)
-    j[-1] = int(np.argmin(V))
-    for k in range(len(back) - 1, 0, -1):
-        j[k - 1] = back[k, j[k]]
-    return j
-
-
 def plan_path(
     path: RcmPath,
     params: Params,
@@ -229,97 +219,46 @@ def plan_path(
     n_a = checks.integer(n_a, "n_a", lo=3)
     margin = checks.nonnegative(margin, "margin", unit="m")
     refine = checks.integer(refine, "refine", lo=0)
-    if adot_max is None:
-        qdot_max = checks.positive(qdot_max, "qdot_max", unit="m/s")
-        bound = math.nan
-    else:
-        bound, qdot_max = checks.positive(adot_max, "adot_max", unit="m/s"), math.nan
-    T = path.end_time if t_end is None else float(t_end)
-    n = max(2, math.ceil(T / dt - 1e-9) + 1)
-    t = np.linspace(0.0, T, n)
-    X = np.array([path.reference(float(tk)).x for tk in t])
-    w = trapezoid_weights(t)
-    step = float(t[1] - t[0])
-    lim = qdot_max * step  # largest self-motion displacement of a joint per sample [m]
-
+    t, X = _samples(path, dt, t_end)
+    n, w, step = len(t), trapezoid_weights(t), float(t[1] - t[0])
+    rate, bound, qdot_max = _rate_bound(qdot_max, adot_max, step)
     a = np.linspace(params.l0c, params.l0c + params.delta_ec, n_a)
     da = float(a[1] - a[0])
-    Q, ok, H = _evaluate(X, a, params, h, margin)
+    Q, ok, H = evaluate(X, a, params, h, margin)
     best_pointwise = H.min(axis=1)
-
-    # Rate bound on the grid: masks[d - 1][k, i] says whether a_i <-> a_(i+d) is allowed at
-    # sample k. With the joint-speed limit it is max_l |q_l(x_k, a_(i+d)) - q_l(x_k, a_i)| <=
-    # qdot_max dt: a local a-rate bound qdot_max / |dq/da|_inf (|dq/da| grows tenfold towards
-    # the cable stroke's lower end, so one global bound would freeze the middle of the manifold).
-    masks: list[np.ndarray | None] = []
-    for d in range(1, n_a):
-        if adot_max is not None:
-            if d * da > bound * step * (1 + 1e-9):
-                break
-            masks.append(None)
-            continue
-        with np.errstate(invalid="ignore"):
-            m_d = np.max(np.abs(Q[:, d:] - Q[:, :-d]), axis=-1) <= lim  # NaN -> False
-        if not m_d.any():
-            break
-        masks.append(m_d)
-    if not masks:
-        raise ConfigError(
-            f"the rate bound allows no self-motion of one grid step ({da * 1e3:.3g} mm of a) "
-            f"in dt = {step:g} s: raise n_a, dt or the speed limit"
-        )
-
-    V = w[0] * H[0]
-    if a_start is not None:
-        V = np.where(np.arange(n_a) == int(np.argmin(np.abs(a - a_start))), V, np.inf)
-    _check_alive(V, 0, t, X, ok, path)
-    back = np.zeros((n, n_a), dtype=np.int32)
-    idx = np.arange(n_a)
-    for k in range(1, n):
-        best, arg = V.copy(), idx.copy()  # staying put wins ties: no needless self-motion
-        for d, m_d in enumerate(masks, start=1):  # min of V over the allowed i = j -+ d
-            allow = None if m_d is None else m_d[k]
-            up, b = V[:-d], best[d:]  # from i = j - d (views: assignments write into best)
-            better = up < b if allow is None else (up < b) & allow
-            b[better] = up[better]
-            arg[d:][better] = idx[:-d][better]
-            down, b = V[d:], best[:-d]  # from i = j + d
-            better = down < b if allow is None else (down < b) & allow
-            b[better] = down[better]
-            arg[:-d][better] = idx[d:][better]
-        V = best + w[k] * H[k]
-        back[k] = arg
-        _check_alive(V, k, t, X, ok, path)
-    j = _backtrack(back, V)
+    masks = rate.grid_masks(Q, da, step)
+    start = None if a_start is None else int(np.argmin(np.abs(a - a_start)))
+    j = banded_dp(w, H, masks, start, lambda V, k: check_alive(V, k, t, X, ok, path))
     a_k, q, hk = a[j], Q[np.arange(n), j], H[np.arange(n), j]
 
-    half = 2.0 * da
-    for _ in range(refine):  # iterative DP in a shrinking corridor around the last solution
-        offs = np.linspace(-half, half, _N_REFINE)  # contains 0: the last solution
-        A = np.clip(a_k[:, None] + offs, a[0], a[-1])
-        QA, _, HA = _evaluate(X, A, params, h, margin)
-        best_pointwise = np.minimum(best_pointwise, HA.min(axis=1))
-        V = w[0] * HA[0]
-        if a_start is not None:
-            V = np.where(np.arange(_N_REFINE) == int(np.argmin(np.abs(A[0] - a_start))), V,
-                         np.inf)  # fmt: skip
-        back = np.zeros((n, _N_REFINE), dtype=np.int32)
-        for k in range(1, n):
-            if adot_max is None:  # self-motion at the pose of sample k, previous -> new
-                Qp = kinematics.inverse(X[k], A[k - 1], params)
-                with np.errstate(invalid="ignore"):
-                    D = np.max(np.abs(QA[k][None, :, :] - Qp[:, None, :]), axis=-1)
-                allow = lim >= D  # [i, j]: from A[k-1, i] to A[k, j]
-            else:
-                allow = np.abs(A[k][None, :] - A[k - 1][:, None]) <= bound * step * (1 + 1e-9)
-            C = np.where(allow, V[:, None], np.inf)
-            i_best = np.argmin(C, axis=0)
-            V = C[i_best, np.arange(_N_REFINE)] + w[k] * HA[k]
-            back[k] = i_best
-        jj = _backtrack(back, V)
-        a_k, q, hk = A[np.arange(n), jj], QA[np.arange(n), jj], HA[np.arange(n), jj]
-        half = 2.0 * (offs[1] - offs[0])
+    if refine:
+        a_k, q, hk, best_pointwise = iterative_dp(
+            refine, a_k, (a[0], a[-1]), 2.0 * da, X, w, rate, a_start,
+            lambda A: evaluate(X, A, params, h, margin), params, best_pointwise,
+        )  # fmt: skip
+    return _plan(t, a_k, q, X, hk, w, best_pointwise, h, params, bound, qdot_max, n_a, margin)
 
+
+def _samples(path: RcmPath, dt: float, t_end: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times t_k of [0, t_end] (evenly, spacing <= dt) [s], and the poses x*(t_k)."""
+    T = path.end_time if t_end is None else float(t_end)
+    t = np.linspace(0.0, T, max(2, math.ceil(T / dt - 1e-9) + 1))
+    return t, np.array([path.reference(float(tk)).x for tk in t])
+
+
+def _rate_bound(qdot_max: float, adot_max: float | None, step: float):
+    """The checked rate bound per sample of ``step`` seconds: (RateBound, the uniform a-rate
+    bound [m/s] or NaN, the joint-speed limit [m/s] or NaN)."""
+    if adot_max is None:
+        qdot_max, bound = checks.positive(qdot_max, "qdot_max", unit="m/s"), math.nan
+        return RateBound(qdot_max * step, None), bound, qdot_max
+    bound = checks.positive(adot_max, "adot_max", unit="m/s")
+    return RateBound(math.nan, bound * step * (1 + 1e-9)), bound, math.nan
+
+
+def _plan(t, a_k, q, X, hk, w, best_pointwise, h, params, bound, qdot_max, n_a, margin) -> Plan:
+    """The Plan of the chosen a_k: its derivatives, margins and figures."""
+    n = len(t)
     qdot = np.gradient(q, t, axis=0)
     q_prev_a = np.stack([kinematics.inverse(X[k], a_k[k - 1], params) for k in range(1, n)])
     self_speed = np.max(np.abs(q[1:] - q_prev_a), axis=-1) / np.diff(t)
@@ -343,26 +282,6 @@ def plan_path(
         max_joint_speed=float(np.max(np.abs(qdot))),
         n_a=int(n_a),
         margin_required=float(margin),
-    )
-
-
-_N_REFINE = 41  # candidates per sample in a refinement pass (odd: the centre is kept)
-
-
-def _check_alive(V: np.ndarray, k: int, t, X, ok, path: RcmPath) -> None:
-    """Raise InadmissibleError when no grid point is reachable at sample k."""
-    if np.isfinite(V).any():
-        return
-    R0, phi = path.polar(float(t[k]))[:2]
-    why = (
-        "no admissible configuration with the required margin at this pose"
-        if not ok[k].any()
-        else "the admissible configurations cannot be reached from the previous sample "
-        "within the rate bound"
-    )
-    raise InadmissibleError(
-        f"no admissible plan: at t = {t[k]:.2f} s (R0 = {R0 * 1e3:.2f} mm, phi = "
-        f"{math.degrees(phi):.2f} deg, x* = {np.round(X[k, :2] * 1e3, 3).tolist()} mm) {why}"
     )
 
 
