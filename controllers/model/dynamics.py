@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.errors import ConfigError, InadmissibleError
-from controllers.model import kinematics, statics
+from controllers.errors import InadmissibleError
+from controllers.model import checks, kinematics, statics
 from controllers.model.coordinates import (
     FIXED_TO,
     N_Z,
@@ -71,10 +71,10 @@ class ServoGains:
     kv_cable: float = 200.0
 
     def __post_init__(self) -> None:
-        for k in ("kp_bar", "kp_cable", "kv_bar", "kv_cable"):
-            v = getattr(self, k)
-            if not (np.isfinite(v) and v >= 0):
-                raise ConfigError(f"servo gain {k} = {v!r} is out of range: allowed >= 0")
+        for k, unit in (("kp_bar", "N/m"), ("kp_cable", "N/m"), ("kv_bar", "N s/m"),
+                        ("kv_cable", "N s/m")):  # fmt: skip
+            object.__setattr__(self, k, checks.nonnegative(getattr(self, k), f"ServoGains.{k}",
+                                                           unit=unit))  # fmt: skip
 
     @property
     def kp(self) -> np.ndarray:

@@ -23,7 +23,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from controllers.errors import ConfigError
+from controllers.model import checks
 from controllers.model.params import Params
 
 __all__ = ["BODY_ANCHORS", "BodyMass", "MassModel", "mass_distribution"]
@@ -68,6 +68,9 @@ class BodyMass:
     inertia: tuple[float, float, float]
 
 
+_RATIOS = ("sleeve_share", "telescope_ratio")  # dimensionless figures of MassModel
+
+
 @dataclass(frozen=True)
 class MassModel:
     """The figures of the mass distribution that Table 1 does not give (SI).
@@ -107,14 +110,15 @@ class MassModel:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            margin = f.name.endswith("_margin") or f.name == "payload"
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if margin else v > 0)
-            if f.name == "sleeve_share":
-                ok = ok and v < 1
-            if not ok:
-                allowed = ">= 0" if margin else "in (0, 1)" if f.name == "sleeve_share" else "> 0"
-                raise ConfigError(f"mass model {f.name} = {v!r} is out of range: allowed {allowed}")
+            # margins and the payload may be 0, every other figure is > 0; a share is < 1
+            none_allowed = f.name.endswith("_margin") or f.name == "payload"
+            hi = 1.0 if f.name == "sleeve_share" else math.inf
+            unit = "kg" if f.name.endswith("mass") or f.name == "payload" else "m"
+            v = checks.real(
+                getattr(self, f.name), f"MassModel.{f.name}", lo=0.0, lo_open=not none_allowed,
+                hi=hi, hi_open=hi < math.inf, unit="" if f.name in _RATIOS else unit,
+            )  # fmt: skip
+            object.__setattr__(self, f.name, v)
 
     def telescope_length(self, params: Params) -> float:
         """Length of each sleeve and rod of the actuated bars [m]."""

@@ -186,17 +186,23 @@ def _mean_energy(r: dict[str, Any]) -> float:
     return r["spring_energy_integral_Js"] / r["sim_time_s"]
 
 
+def _saturation(r: dict[str, Any]) -> str:
+    """The actuators' saturation [% of ticks] as "b1, b2, c1, c2"."""
+    return ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
+
+
+def _task_scaling(r: dict[str, Any]) -> tuple[int, float] | None:
+    """(infeasible ticks, min scale) of a law that scales the task (sns), else None."""
+    rep = r.get("controller_report") or {}
+    return (rep["infeasible_ticks"], rep["min_scale"]) if "infeasible_ticks" in rep else None
+
+
 def case_line(name: str, r: dict[str, Any]) -> str:
     """One line of a case's figures (what the study prints per case)."""
     if "mean_radius_error_mm" not in r:
         return f"{name:28s} {r.get('status')!s:8s} {r.get('error') or ''}"
-    sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
-    rep = r.get("controller_report") or {}
-    inf = (
-        f"  infeasible {rep['infeasible_ticks']} ticks (min scale {rep['min_scale']:.3f})"
-        if "infeasible_ticks" in rep
-        else ""
-    )
+    sat, sc = _saturation(r), _task_scaling(r)
+    inf = f"  infeasible {sc[0]} ticks (min scale {sc[1]:.3f})" if sc else ""
     return (
         f"{name:28s} {r['status']:8s} radius {r['mean_radius_error_mm']:.3f}/"
         f"{r['max_radius_error_mm']:.3f} mm  angle {r['mean_angle_error_deg']:.4f}/"
@@ -270,13 +276,8 @@ def markdown(results: dict[str, Any]) -> str:
         for name, r in results.items():
             if not name.startswith(tag + "/"):
                 continue
-            sat = ", ".join(f"{100 * v:.2f}" for v in r["saturation_fraction"])
-            rep = r.get("controller_report") or {}
-            scaled = (
-                f"{rep['infeasible_ticks']}, {rep['min_scale']:.3f}"
-                if "infeasible_ticks" in rep
-                else "n/a"
-            )
+            sat, sc = _saturation(r), _task_scaling(r)
+            scaled = f"{sc[0]}, {sc[1]:.3f}" if sc else "n/a"
             lines.append(
                 f"| {name.split('/', 1)[1]} | {r['mean_radius_error_mm']:.3f} / "
                 f"{r['max_radius_error_mm']:.3f} | {r['mean_angle_error_deg']:.4f} / "

@@ -99,11 +99,17 @@ def test_equilibrium_rejects_inadmissible_q(params):
 
 
 def test_mass_model_rejects_non_physical_values():
-    with pytest.raises(ConfigError, match="node_mass"):
+    """Through the one set of validators: the figure's name, its value and what is allowed."""
+    with pytest.raises(ConfigError, match=r"MassModel.node_mass = 0.0 is out of range: .* > 0 kg"):
         MassModel(node_mass=0.0)
-    with pytest.raises(ConfigError, match="sleeve_share"):
+    with pytest.raises(ConfigError, match=r"sleeve_share = 1.0 .* in \(0, 1\)"):
         MassModel(sleeve_share=1.0)
-    with pytest.raises(ConfigError, match="kp_bar"):
+    with pytest.raises(ConfigError, match=r"MassModel\.payload = nan"):
+        MassModel(payload=math.nan)
+    with pytest.raises(ConfigError, match="expected a number"):
+        MassModel(rod_radius="5 mm")
+    assert MassModel(rail_margin=0, payload=0).payload == 0.0  # margins and payload may be 0
+    with pytest.raises(ConfigError, match=r"ServoGains.kp_bar = -1.0 .* >= 0 N/m"):
         ServoGains(kp_bar=-1.0)
 
 
