@@ -502,9 +502,13 @@ def test_sampler_is_seeded_and_admissible(params, sample_q):
 
 
 def test_controllers_do_not_import_mujoco():
-    """Importing controllers (kinematics, statics) leaves mujoco out of sys.modules."""
+    """Importing every module of controllers (the model and the laws) leaves mujoco out of
+    sys.modules."""
     code = (
-        "import controllers, controllers.model.kinematics, controllers.model.statics, sys; "
+        "import importlib, pkgutil, sys, controllers; "
+        "[importlib.import_module(m.name) for m in "
+        "pkgutil.walk_packages(controllers.__path__, 'controllers.')]; "
+        "assert 'controllers.model.dynamics' in sys.modules; "
         "assert 'mujoco' not in sys.modules, 'mujoco imported'"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

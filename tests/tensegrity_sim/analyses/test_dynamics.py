@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
@@ -368,15 +366,6 @@ def test_greedy_matching_is_optimal_on_separated_spectra(rng):
         rows, cols = linear_sum_assignment(cost)
         np.testing.assert_array_equal(idx[rows], cols)
         np.testing.assert_allclose(err, cost[np.arange(10), idx])
-
-
-def test_dynamics_module_does_not_import_mujoco():
-    code = (
-        "import controllers.model.dynamics, controllers.model.inertia, sys; "
-        "assert 'mujoco' not in sys.modules, 'mujoco imported'"
-    )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 0, r.stderr
 
 
 # --- against MuJoCo -------------------------------------------------------------------------
