@@ -88,6 +88,27 @@ def main(argv: list[str] | None = None) -> int:
     reader, 74 the system refused a write (disk full), 70 an internal error.
     """
     try:
+        try:
+            return _main(argv)
+        finally:  # SystemExit (--help) included
+            # Flushed here: at interpreter exit a closed pipe can only be reported as
+            # "Exception ignored ... BrokenPipeError" with exit 120 (buffered stdout).
+            sys.stdout.flush()
+    except BrokenPipeError:
+        return _reader_left()
+
+
+def _reader_left() -> int:
+    """stdout's reader has gone (``... | head``): point stdout at devnull, so that what is
+    still buffered is dropped quietly at exit; 141 = 128 + SIGPIPE, as a shell reports it."""
+    with contextlib.suppress(OSError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 141
+
+
+def _main(argv: list[str] | None) -> int:
+    """``main`` without the final flush: the command's exit code."""
+    try:
         with _signals_as_interrupts():
             args = build_parser().parse_args(argv)
             return int(args.func(args) or 0)
@@ -101,9 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `tensegrity-sim sweep ... | head`: the reader left
-        with contextlib.suppress(OSError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+        return _reader_left()
     except OSError as e:  # the system refused (disk full, quota, I/O error): not a bug
         what = f"{e.filename}: " if e.filename else ""
         print(f"error: {what}{e.strerror or e} (the system refused a read or write)",

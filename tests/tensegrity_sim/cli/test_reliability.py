@@ -267,12 +267,21 @@ def test_a_full_disk_is_one_line_naming_the_file(monkeypatch, capsys, tmp_path):
     assert not list((tmp_path / "models").iterdir())  # no half-written file left behind
 
 
-def test_a_closed_stdout_ends_quietly(tmp_path):
-    """`tensegrity-sim ... | head`: the reader leaves, the command ends with 141, no trace."""
+@pytest.mark.parametrize("unbuffered", [False, True], ids=["plain-env", "PYTHONUNBUFFERED"])
+def test_a_closed_stdout_ends_quietly(tmp_path, unbuffered):
+    """`tensegrity-sim ... | head`: the reader leaves, the command ends with 141, no trace.
+
+    The command runs in an explicit minimal environment (a newcomer's plain shell): with
+    stdout buffered the write fails only at the final flush, which an inherited
+    PYTHONUNBUFFERED=1 would hide."""
+    env = {"HOME": os.environ.get("HOME", str(tmp_path)), "PATH": os.environ.get("PATH", "")}
+    if unbuffered:
+        env["PYTHONUNBUFFERED"] = "1"
     r, w = os.pipe()
     os.close(r)  # the reader is gone before the first line
     proc = subprocess.run([sys.executable, "-m", "tensegrity_sim", "model", "--out",
-                           str(tmp_path / "m")], cwd=ROOT, stdout=w, stderr=subprocess.PIPE,
-                          text=True, timeout=120)  # fmt: skip
+                           str(tmp_path / "m")], cwd=ROOT, env=env, stdout=w,
+                          stderr=subprocess.PIPE, text=True, timeout=120)  # fmt: skip
     os.close(w)
     assert proc.returncode == 141 and proc.stderr == "", proc.stderr
+    assert (tmp_path / "m" / "scene.xml").is_file()  # the command did its work first
