@@ -182,7 +182,8 @@ def test_mujoco_warning_is_raised(plant):
     """A non-finite control makes MuJoCo warn; step() turns the warning into an error."""
     plant.reset(np.array([0.3, 0.3, 0.1, 0.1]))
     plant.data.ctrl[0] = np.nan
-    with pytest.raises(SimulationError, match="mjWARN_BADCTRL"):
+    # which warning (today mjWARN_BADCTRL) is MuJoCo's detail; that one is raised is ours
+    with pytest.raises(SimulationError, match=r"^MuJoCo warning at t = [\d.]+ s: mjWARN_\w+"):
         plant.step()
 
 

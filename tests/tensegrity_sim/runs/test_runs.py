@@ -9,6 +9,7 @@ a run too long for the disk is refused before it starts.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -108,7 +109,10 @@ def test_non_finite_metrics_make_a_failed_run_with_its_summary(tmp_path, capsys)
                      "--quiet", "--out", str(out)])  # fmt: skip
     assert code == 1, capsys.readouterr()
     s = read_summary(out)
-    assert s["status"] == "failed" and "mjWARN_BADQACC" in s["error"]
+    # Which warning MuJoCo raises first is its detail (4.0 BADQACC, 4.1 BADQPOS); ours is
+    # that the run fails at once and the reason names a MuJoCo warning.
+    assert s["status"] == "failed"
+    assert re.match(r"MuJoCo warning at t = \d+\.\d{4} s: mjWARN_[A-Z]+", s["error"]), s["error"]
     assert "mean_spring_energy_J" in s["non_finite_metrics"] and s["mean_spring_energy_J"] is None
     assert (out / "timeseries.csv").is_file() and (out / "states.npy").is_file()
 
