@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import tomli_w
 from hypothesis import event, example, given
 from hypothesis import strategies as st
 
@@ -173,8 +174,13 @@ def test_parameter_files_load_or_fail_with_the_package_error(tmp_path, table, wr
     assert load_params(path) == p
 
 
+def _literal(v: Any) -> str:
+    """A scalar as a TOML literal, as a user types it after ``--set key=``."""
+    return tomli_w.dumps({"v": v}).removeprefix("v = ").rstrip("\n")
+
+
 override_text = st.one_of(
-    st.builds(lambda k, v: f"{k}={tomlio._scalar(v)}", st.sampled_from(KEYS), scalars),
+    st.builds(lambda k, v: f"{k}={_literal(v)}", st.sampled_from(KEYS), scalars),
     st.builds(lambda k, v: f"{k}={v}", st.sampled_from(KEYS), st.text(max_size=15)),
     st.text(max_size=25),
 )

@@ -1,12 +1,14 @@
-"""A small TOML writer for the project's own data (tables, scalars, arrays, arrays of tables).
+"""TOML in and out: the reader's checks (size, UTF-8, syntax: one clear message naming the
+file) around the standard library's ``tomllib``; the writer is tomli-w.
 
-Reading uses the standard library's ``tomllib``; the writer round-trips exactly what the
-project writes (floats with ``repr`` precision).
+tomli-w writes floats with ``repr`` precision (``nan`` and ``inf`` included), so what the
+project writes reads back equal, value for value. Its layout (short arrays and arrays of tables
+inline or one item a line) is its own and may change with its version; nothing reads the text
+but ``tomllib``, and a scenario's hash is computed from the data, not from this text.
 """
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -59,59 +61,25 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
 
 
-def _scalar(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + "".join(_ESCAPES.get(c, c) for c in v) + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_scalar(x) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{ " + ", ".join(f"{_key(k)} = {_scalar(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-# A TOML basic string holds no control character but tab (and no lone surrogate in UTF-8).
-_ESCAPES = {chr(i): f"\\u{i:04x}" for i in [*range(0x20), 0x7F] if i != 0x09}
-_ESCAPES |= {"\\": "\\\\", '"': '\\"', "\n": "\\n"}
-
-
-def _key(k: str) -> str:
-    ok = k and all(c.isalnum() or c in "_-" for c in k)
-    return k if ok else _scalar(k)
-
-
-def _is_table_array(v: Any) -> bool:
-    return isinstance(v, list | tuple) and len(v) > 0 and all(isinstance(x, Mapping) for x in v)
-
-
-def _emit(table: Mapping[str, Any], prefix: str, out: list[str]) -> None:
-    for k, v in table.items():
-        if not isinstance(v, Mapping) and not _is_table_array(v):
-            out.append(f"{_key(k)} = {_scalar(v)}")
-    for k, v in table.items():
-        name = f"{prefix}.{_key(k)}" if prefix else _key(k)
-        if isinstance(v, Mapping):
-            out.append("")
-            out.append(f"[{name}]")
-            _emit(v, name, out)
-        elif _is_table_array(v):
-            for item in v:
-                out.append("")
-                out.append(f"[[{name}]]")
-                _emit(item, name, out)
-
-
 def dumps(data: Mapping[str, Any]) -> str:
-    """Serialise a mapping as TOML text."""
-    out: list[str] = []
-    _emit(data, "", out)
-    return "\n".join(out).lstrip("\n") + "\n"
+    """Serialise a mapping as TOML text (tomli-w).
+
+    Args:
+        data: Tables (any ``Mapping``), arrays (lists or tuples), strings, booleans, integers
+            and floats.
+
+    Raises:
+        TypeError: a value TOML cannot hold (e.g. None, a numpy integer).
+    """
+    import tomli_w  # only writers need it: reading is the standard library's
+
+    return tomli_w.dumps(_plain(data))
+
+
+def _plain(v: Any) -> Any:
+    """``v`` with every Mapping a dict (tomli-w writes dicts as tables, other mappings not)."""
+    if isinstance(v, Mapping):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    return v

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from controllers.laws import units
+from controllers.model import tomlio
 from tensegrity_sim import ConfigError
 from tensegrity_sim.config.scenario import load_scenario, parse_override
 
@@ -135,8 +136,12 @@ def test_bad_toml_and_missing_file_are_clear(tmp_path):
 
 def test_missing_waypoint_value_is_named(tmp_path):
     """A waypoint without R0 is reported as missing, with its index."""
-    msg = _bad(tmp_path, '[[path.waypoint]]\nname = "Z"\nphi = 0.0\n')
-    assert "path.waypoint[6].R0 is missing" in msg
+    d = load_scenario(PAPER).to_dict()
+    d["path"]["waypoint"].append({"name": "Z", "phi": 0.0})
+    f = tmp_path / "bad.toml"
+    f.write_text(tomlio.dumps(d))  # (the writer may put the waypoints inline: no appending)
+    with pytest.raises(ConfigError, match=r"path\.waypoint\[6\]\.R0 is missing"):
+        load_scenario(f)
 
 
 def test_published_figures_must_name_a_variant(tmp_path):
