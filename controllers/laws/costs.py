@@ -13,7 +13,7 @@ Each cost is a small frozen dataclass with
 Each cost has a settings dataclass (its scenario keys, e.g. ``p1``, ``p2`` for h_a) and is
 registered by name (``controllers.laws.registry``): ``COSTS`` maps names to classes and
 ``make_cost(name, params, **settings)`` builds one, raising ConfigError on unknown names or
-settings. q = [rho_b1, rho_b2, rho_c1, rho_c2] [m] throughout.
+settings. q = ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m] throughout.
 """
 
 from __future__ import annotations

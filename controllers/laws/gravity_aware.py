@@ -40,9 +40,11 @@ HESSIAN_EVERY = 25
 class GravityAwareController(GradientProjectionController):
     """Eq. 14 on the loaded model (see the module docstring).
 
+    ``gains``, ``k``, ``cost``, ``feedforward``, ``damping``, ``speed_limit``: as for
+    ``GradientProjectionController``.
+
     Args:
         params: Robot parameters.
-        gains, k, cost, feedforward, damping, speed_limit: As ``GradientProjectionController``.
         load: Gravity and tool loads (``Load()``: the law is Eq. 14 up to round-off).
         mass: Mass table figures, the payload included.
         model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.

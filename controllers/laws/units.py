@@ -18,7 +18,7 @@ error is fed in [mm] for positions and in [deg] for phi (docs/paper-notes.md (h)
 positive SI gains used by ``controllers.laws.redundancy`` (which sets P = -diag(gains)).
 
 **Null-space gain k (Eq. 14).** The term qdot = -k (I - J^+ J) grad h has units
-[length/s] = [k] [h] / [length], so [k] = [length^2 / (s [h])]. In the paper q is in [mm]:
+[length/s] = [k] * [h] / [length], so [k] = [length^2 / (s [h])]. In the paper q is in [mm]:
 
 * h_a (Eq. 15) and the barrier h_d are dimensionless in both systems, so k is in [mm^2/s]
   and k_SI = k_paper * (1e-3)^2 = k_paper * 1e-6 [m^2/s]: the paper's k = 1e6 is 1 m^2/s;

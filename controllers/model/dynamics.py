@@ -104,12 +104,12 @@ class ServoGains:
 
     @property
     def kp(self) -> np.ndarray:
-        """kp of [b1, b2, c1, c2] [N/m], shape (4,)."""
+        """kp of ``[b1, b2, c1, c2]`` [N/m], shape (4,)."""
         return np.array([self.kp_bar, self.kp_bar, self.kp_cable, self.kp_cable])
 
     @property
     def kv(self) -> np.ndarray:
-        """kv of [b1, b2, c1, c2] [N s/m], shape (4,)."""
+        """kv of ``[b1, b2, c1, c2]`` [N s/m], shape (4,)."""
         return np.array([self.kv_bar, self.kv_bar, self.kv_cable, self.kv_cable])
 
 
@@ -402,7 +402,7 @@ class StepResponse(NamedTuple):
     Attributes:
         t: Times [s], shape (n,).
         pose: Pose deviation [x, y, phi] ([m], [m], [rad]), shape (n, 3).
-        force: Servo forces [b1, b2, c1, c2] [N] (MuJoCo's sign: a bar pushing is positive, a
+        force: Servo forces ``[b1, b2, c1, c2]`` [N] (MuJoCo's sign: a bar pushing is positive, a
             cable pulling negative), shape (n, 4).
     """
 

@@ -47,8 +47,9 @@ def forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
     """Eqs. 1, 2, 5-7 on separate lengths: the core of ``forward``, and the closed loop's joint
     feedback on Python floats (no array per control tick).
 
+    ``rb1, rb2, rc1, rc2``: the actuator lengths [m], floats (xp = math) or arrays (xp = numpy).
+
     Args:
-        rb1, rb2, rc1, rc2: Actuator lengths [m], floats (xp = math) or arrays (xp = numpy).
         L: Length of the cable cross's fixed bars [m].
         lp: Half thickness of the intermediate component [m].
         xp: ``math`` or ``numpy``.

@@ -53,8 +53,8 @@ def energy_bar_cross(q1: np.ndarray, qu1: np.ndarray, params: Params) -> np.ndar
     U1 = K/2 ((L_A2B2(q1, q_u1) - l0b)^2 + sum_j (q_u1[j] - l0b)^2).
 
     Args:
-        q1: [rho_b1, rho_b2] [m], shape (2,).
-        qu1: [L_A1B1, L_A1A2, L_B1B2] [m], shape (3,) (complex allowed, for the complex step).
+        q1: ``[rho_b1, rho_b2]`` [m], shape (2,).
+        qu1: ``[L_A1B1, L_A1A2, L_B1B2]`` [m], shape (3,) (complex allowed, for the complex step).
         params: Robot parameters.
     """
     d, e, f = qu1[0], qu1[1], qu1[2]
@@ -68,8 +68,8 @@ def energy_cable_cross(q2: np.ndarray, qu2: np.ndarray, params: Params) -> np.nd
     U2 = K/2 ((L_A4B4(q2, q_u2) - l0c)^2 + (q_u2 - l0c)^2).
 
     Args:
-        q2: [rho_c1, rho_c2] [m], shape (2,).
-        qu2: [L_A3B3] [m], shape (1,).
+        q2: ``[rho_c1, rho_c2]`` [m], shape (2,).
+        qu2: ``[L_A3B3]`` [m], shape (1,).
         params: Robot parameters.
     """
     top = _top_side_cable(q2[0], q2[1], qu2[0], params.L)

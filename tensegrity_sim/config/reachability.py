@@ -55,7 +55,7 @@ def violation(q: np.ndarray, params: Params) -> np.ndarray:
 
 
 def a_grid(params: Params, n: int) -> np.ndarray:
-    """n values of the cable-cross spring length a, evenly over [l0c, l0c + delta_ec] [m]."""
+    """n values of the cable-cross spring length a, evenly over ``[l0c, l0c + delta_ec]`` [m]."""
     return np.linspace(params.l0c, params.l0c + params.delta_ec, n)
 
 

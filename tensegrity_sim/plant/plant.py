@@ -357,12 +357,12 @@ class Plant:
         out[mid:end] = self._b_ten
 
     def command(self, q: Sequence[float]) -> None:
-        """Set the four actuator set-points [rho_b1, rho_b2, rho_c1, rho_c2] [m]."""
+        """Set the four actuator set-points ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m]."""
         c = self._m_ctrl
         c[0], c[1], c[2], c[3] = q
 
     def commanded(self) -> list[float]:
-        """The set-points in force [rho_b1, rho_b2, rho_c1, rho_c2] [m], 4 floats."""
+        """The set-points in force ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m], 4 floats."""
         return self._m_ctrl.tolist()
 
     def advance(self, n: int = 1, *, check: bool | None = None) -> list[float]:
@@ -434,7 +434,7 @@ class Plant:
     # --- measuring ----------------------------------------------------------------------
     # Readings of the current data: valid after reset, read, step and set_state.
     def measured_q(self) -> np.ndarray:
-        """Actual actuator lengths [rho_b1, rho_b2, rho_c1, rho_c2] [m], shape (4,)."""
+        """Actual actuator lengths ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m], shape (4,)."""
         return np.array(self._reading().q)
 
     def pose(self) -> np.ndarray:

@@ -100,10 +100,12 @@ def render_scenario(
 ) -> Path:
     """Run a scenario's closed loop, write its run folder, then render it.
 
+    ``fps``, ``size``, ``speed``, ``camera``, ``progress``, ``gif``, ``shadows``, ``workers``: as
+    for ``render_run``.
+
     Args:
         scenario_path: The scenario TOML.
         out: The video file; ``<run_dir>/video.mp4`` (``.gif``) if None.
-        fps, size, speed, camera, progress, gif, shadows, workers: As for ``render_run``.
         overrides: Dotted scenario keys -> values (``--set``), e.g. ``{"path.speed": 0.02}``.
         run_dir: Where the run folder goes; next to the video (``<out's folder>/<name>``)
             when ``out`` is given, else ``results/<name>``.
@@ -146,12 +148,12 @@ def render_compare(
     """Render a compare folder's runs side by side, synchronised in simulated time.
 
     Each panel is one variant (order: ``compare_runs``), labelled with the variant's name,
-    control law and k; a run that ended early holds its last state.
+    control law and k; a run that ended early holds its last state. ``fps``, ``speed``,
+    ``camera``, ``progress``, ``gif``, ``shadows``, ``workers``: as for ``render_run``.
 
     Args:
         compare_dir: Folder with one run folder per variant and a top-level summary.json.
         out: The video file; ``compare_dir/compare.mp4`` (``.gif``) if None.
-        fps, speed, camera, progress, gif, shadows, workers: As for ``render_run``.
         size: (width, height) of each panel [px]; the video is n_variants x width wide.
             960x720 (MP4) or 640x360 (GIF) if None.
 
