@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from tensegrity_sim.cli.common import (
-    add_jobs,
-    add_scenario,
-    add_set,
-    default_scenario,
-    int_option,
-    load_scenario_arg,
-)
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
 
@@ -19,21 +12,21 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``bench`` sub-command (func = ``run``)."""
     p = subparsers.add_parser("bench", help="closed loop vs bare physics wall time")
-    add_scenario(
+    common.add_scenario(
         p,
         "scenario TOML (default scenarios/paper_fig3.toml)",
         nargs="?",
-        default=default_scenario(),
+        default=common.default_scenario(),
     )
-    add_set(p)
-    p.add_argument("--repeat", type=int_option(1, 1000), default=3,
+    common.add_set(p)
+    p.add_argument("--repeat", type=common.int_option(1, 1000), default=3,
                    help="repeats, best kept, 1 to 1000 (default 3)")  # fmt: skip
     p.add_argument(
         "--throughput",
         action="store_true",
         help="instead: a sweep of --points points on --jobs workers vs one run",
     )
-    p.add_argument("--points", type=int_option(1, 10_000),
+    p.add_argument("--points", type=common.int_option(1, 10_000),
                    help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
     p.add_argument(
         "--env",
@@ -43,7 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument(
         "--vector",
-        type=int_option(2, 256),
+        type=common.int_option(2, 256),
         metavar="N",
         help="instead: steps per second of N (and 2) environments stepped together in one "
         "worker process per core, against one environment",
@@ -54,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="instead: a compare folder's default video with one process and with one per "
         "core, against bare mujoco.Renderer frames of the same size",
     )
-    add_jobs(p)
+    common.add_jobs(p)
     p.set_defaults(func=run)
     return p
 
@@ -70,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         return _render(args.render)
     if args.vector:
         return _vector(args)
-    scenario = load_scenario_arg(args)
+    scenario = common.load_scenario_arg(args)
     if args.env:
         return _env(scenario, args.repeat)
     if args.throughput:
@@ -141,11 +134,10 @@ def _env(scenario, repeat: int) -> int:
 
 def _vector(args: argparse.Namespace) -> int:
     from tensegrity_sim.bench.env import bench_vector
-    from tensegrity_sim.cli.common import overrides, scenario_path
 
-    sets = {"sim.duration": 30.0, **overrides(args.set)}
+    sets = {"sim.duration": 30.0, **common.overrides(args.set)}
     sizes = tuple(sorted({2, 8, args.vector}))
-    b = bench_vector(str(scenario_path(args.scenario)), sets, sizes)
+    b = bench_vector(str(common.scenario_path(args.scenario)), sets, sizes)
     print(f"vector: environment steps per second, random actions, {b.steps} steps each")
     print(f"  one environment (this process)          {b.single:8.0f}")
     for n, rate in b.vector.items():

@@ -1,5 +1,6 @@
-"""What the sub-commands share: their common options (declared once here), loading the
-scenario or parameters they name, and the progress and exit code of a batch."""
+"""What the sub-commands share: their common options and option groups (declared once here),
+loading the scenario or parameters they name, the (R0, phi) grid of the maps, and the start,
+progress and exit code of a batch."""
 
 from __future__ import annotations
 
@@ -13,15 +14,19 @@ from controllers.errors import ConfigError
 from controllers.model.params import Params, load_params
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from tensegrity_sim.config.scenario import Scenario
-    from tensegrity_sim.runs.batch import BatchResult
+    from tensegrity_sim.runs.batch import BatchResult, Point
 
 __all__ = [
     "MAX_JOBS",
     "UsageError",
+    "add_batch_options",
     "add_jobs",
     "add_out",
     "add_params",
+    "add_pose_grid",
     "add_quiet",
     "add_scenario",
     "add_set",
@@ -34,6 +39,8 @@ __all__ = [
     "load_scenario_arg",
     "out_dir",
     "overrides",
+    "pose_grid",
+    "run_batch",
     "scenario_path",
 ]
 
@@ -117,6 +124,51 @@ def add_quiet(p: argparse.ArgumentParser, help: str = "no progress bar") -> None
     p.add_argument("--quiet", action="store_true", help=help)
 
 
+def add_batch_options(p: argparse.ArgumentParser, out_help: str) -> None:
+    """What every batch command takes: ``--out``, ``--jobs``, ``--set``, ``--quiet``."""
+    add_out(p, out_help)
+    add_jobs(p)
+    add_set(p)
+    add_quiet(p, "less output")
+
+
+def add_pose_grid(
+    p: argparse.ArgumentParser,
+    n_max: int,
+    n: tuple[int, int],
+    R0_range: tuple[float, float],
+    phi_range: tuple[float, float],
+) -> None:
+    """The (R0, phi) grid of a map about the RCM: ``--n-R0``, ``--n-phi`` (2 to ``n_max``
+    each; defaults ``n``), ``--R0-range MIN MAX`` [mm] and ``--phi-range MIN MAX`` [deg]."""
+    for flag, default in zip(("--n-R0", "--n-phi"), n, strict=True):
+        what = f"grid points over {flag.removeprefix('--n-')}"
+        p.add_argument(flag, type=int_option(2, n_max), default=default,
+                       help=f"{what}, 2 to {n_max} (default {default})")  # fmt: skip
+    ranges = (("--R0-range", 0.0, 1e4, "mm", R0_range),
+              ("--phi-range", -180.0, 180.0, "deg", phi_range))  # fmt: skip
+    for flag, lo, hi, unit, (a, b) in ranges:
+        what = f"{flag.removeprefix('--').removesuffix('-range')} range [{unit}]"
+        p.add_argument(flag, type=float_option(lo, hi, unit), nargs=2, metavar=("MIN", "MAX"),
+                       default=(a, b), help=f"{what} (default {a:g} {b:g})")  # fmt: skip
+
+
+def pose_grid(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of ``add_pose_grid``'s options: R0 [m], shape (n_R0,), and phi [rad], shape
+    (n_phi,).
+
+    Raises:
+        ConfigError: a range is not MIN < MAX, or R0's MIN is not > 0.
+    """
+    import numpy as np
+
+    for name, (lo, hi) in (("--R0-range", args.R0_range), ("--phi-range", args.phi_range)):
+        if not lo < hi or (name == "--R0-range" and lo <= 0):
+            raise ConfigError(f"{name} {lo:g} {hi:g}: allowed MIN < MAX (R0 > 0)")
+    return (np.linspace(*args.R0_range, args.n_R0) * 1e-3,
+            np.radians(np.linspace(*args.phi_range, args.n_phi)))  # fmt: skip
+
+
 def load_params_arg(path: str | None) -> Params:
     """The parameters of ``--params`` (Table 1 when not given)."""
     return load_params(path) if path else Params()
@@ -182,9 +234,41 @@ def batch_events(quiet: bool) -> Callable[[str, str, dict | None], None]:
     return on_event
 
 
+def run_batch(
+    kind: str, base: Scenario, points: list[Point], out: Path, args: argparse.Namespace,
+    what: str, how: str, **backend: Any,
+) -> tuple[BatchResult, dict]:  # fmt: skip
+    """Check the disk budget, print the batch's first line, run the points (``--jobs``,
+    ``--quiet``) and write summary.json.
+
+    Args:
+        kind: "compare" or "sweep" (the line's first word, summary.json's kind).
+        base: The scenario the points derive from.
+        points: The batch's points, validated.
+        out: The output folder, checked writable.
+        args: The command's options (``jobs``, ``quiet``).
+        what: What runs, e.g. "variants k0, k1e6".
+        how: How, e.g. "2 workers".
+        backend: More keywords for ``batch.run_points`` (backend, scheduler).
+
+    Returns:
+        The batch's result and its index (summary.json's content).
+    """
+    from tensegrity_sim.runs.batch import run_points, write_batch_index
+    from tensegrity_sim.runs.runwriter import check_budget, size_text
+
+    rows, need = check_budget([p.scenario for p in points], out)
+    print(f"{kind} {base.name}: {what} -> {out} ({how}; {rows} rows, up to {size_text(need)})")
+    result = run_points(points, out, jobs=args.jobs, on_event=batch_events(args.quiet),
+                        **backend)  # fmt: skip
+    return result, write_batch_index(out, kind, base, points, result)
+
+
 def batch_exit(result: BatchResult) -> int:
-    """Print what is missing, in error or failed; exit code 128 + the signal that stopped the
-    batch (130 for Ctrl-C, 143 for SIGTERM) if any is missing, else 1 or 0."""
+    """Print the batch's wall time and what is missing, in error or failed; exit code 128 +
+    the signal that stopped the batch (130 for Ctrl-C, 143 for SIGTERM) if any is missing,
+    else 1 or 0."""
+    print(f"batch wall time {result.wall_time:.1f} s")
     if result.missing:
         print(f"missing (interrupted; rerun the same command to do only these): "
               f"{', '.join(result.missing)}")  # fmt: skip

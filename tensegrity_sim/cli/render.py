@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_jobs, add_out, add_quiet, add_set, float_option, overrides
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
 
@@ -32,9 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         nargs="?",
         help="a run folder, or a scenario TOML to run first (optional with --compare)",
     )
-    add_out(p, "video file, .mp4 or .gif (default: <run_dir>/video.mp4, <DIR>/compare.mp4)",
+    common.add_out(p, "video file, .mp4 or .gif (default: <run_dir>/video.mp4, <DIR>/compare.mp4)",
             metavar="FILE")  # fmt: skip
-    p.add_argument("--fps", type=float_option(0.0, 240.0),
+    p.add_argument("--fps", type=common.float_option(0.0, 240.0),
                    help="frames per second, at most 240 (default 30; GIF 10)")  # fmt: skip
     p.add_argument("--size", metavar="WxH", help="frame size per run (default 1280x720; "
                    "compare 960x720 per panel; GIF 640x360), at most 1920x1080")  # fmt: skip
@@ -45,11 +45,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="camera: front (default), close, or fit (framed to the run)")  # fmt: skip
     p.add_argument("--gif", action="store_true", help="write a looping GIF (for slides)")
     p.add_argument("--compare", metavar="DIR", help="a compare folder: runs side by side")
-    add_jobs(p, "rendering processes (the frames are the same; by default at most one per 60 "
-             "frames)")  # fmt: skip
-    add_set(p)
+    common.add_jobs(p, "rendering processes (the frames are the same; by default at most one "
+                    "per 60 frames)")  # fmt: skip
+    common.add_set(p)
     p.add_argument("--shadows", action="store_true", help="shadows and reflections (slower)")
-    add_quiet(p)
+    common.add_quiet(p)
     p.set_defaults(func=run)
     return p
 
@@ -59,7 +59,7 @@ def _speed(text: str) -> float | None:
     if text.strip().lower() == "auto":
         return None
     try:
-        return float_option(0.0, 1e6)(text)
+        return common.float_option(0.0, 1e6)(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(
             f"{text!r}: allowed a number in (0, 1e6], or auto"
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
     size = parse_size(args.size) if getattr(args, "size", None) else None
     progress = False if getattr(args, "quiet", False) else None
-    common = {
+    opts = {
         "fps": args.fps,
         "size": size,
         "speed": args.speed,
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if args.compare:
         if args.source:
             raise RenderError(f"give --compare {args.compare} or {args.source}, not both")
-        out = render_compare(args.compare, args.out, **common)
+        out = render_compare(args.compare, args.out, **opts)
     elif not args.source:
         raise RenderError("render: give a run folder, a scenario TOML, or --compare DIR")
     else:
@@ -104,11 +104,11 @@ def run(args: argparse.Namespace) -> int:
             if not (src / "states.npy").exists() and any(
                 (c / "states.npy").exists() for c in src.iterdir() if c.is_dir()
             ):
-                out = render_compare(src, args.out, **common)  # a compare folder
+                out = render_compare(src, args.out, **opts)  # a compare folder
             else:
-                out = render_run(src, args.out, **common)
+                out = render_run(src, args.out, **opts)
         elif src.is_file():
-            out = render_scenario(src, args.out, overrides=overrides(sets), **common)
+            out = render_scenario(src, args.out, overrides=common.overrides(sets), **opts)
         else:
             raise RenderError(f"{src}: no such run folder or scenario file")
     print(f"wrote {out} ({time.perf_counter() - t0:.1f} s)")

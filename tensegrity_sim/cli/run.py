@@ -5,14 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tensegrity_sim.cli.common import (
-    add_out,
-    add_quiet,
-    add_scenario,
-    add_set,
-    load_scenario_arg,
-    out_dir,
-)
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "print_summary", "run"]
 
@@ -20,9 +13,9 @@ __all__ = ["add_parser", "print_summary", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``run`` sub-command (func = ``run``)."""
     p = subparsers.add_parser("run", help="run a scenario's closed loop and write a run folder")
-    add_scenario(p, "scenario TOML (or a run folder)")
-    add_set(p)
-    add_out(p, "output folder (default results/<name>)")
+    common.add_scenario(p, "scenario TOML (or a run folder)")
+    common.add_set(p)
+    common.add_out(p, "output folder (default results/<name>)")
     p.add_argument(
         "--viewer",
         action="store_true",
@@ -35,7 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="X",
         help="with --viewer: simulated seconds per second (default 1, real time)",
     )
-    add_quiet(p)
+    common.add_quiet(p)
     p.set_defaults(func=run)
     return p
 
@@ -44,9 +37,9 @@ def run(args: argparse.Namespace) -> int:
     """Simulate, write the run folder, print its summary; exit code 0 ok, 1 failed, 130."""
     from tensegrity_sim.runs.runwriter import check_budget, run_to_folder, size_text
 
-    scenario = load_scenario_arg(args)
+    scenario = common.load_scenario_arg(args)
     _check_viewer(args)  # without a display: fails at once
-    out = out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
+    out = common.out_dir(args.out, Path("results") / scenario.name)  # checked before simulating
     rows, need = check_budget([scenario], out)
     viewer = _viewer(args, scenario)
     print(f"run {scenario.name} ({scenario.duration:.2f} s simulated, {rows} rows, up to "

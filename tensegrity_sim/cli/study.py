@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tensegrity_sim.cli.common import add_jobs, add_out, out_dir
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
 
@@ -20,11 +20,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "conventions, prints one line per case and writes study.json (every figure) and "
         "study.md (the tables of docs/redundancy-study.md).",
     )
-    add_out(
+    common.add_out(
         p, "output folder (default results/redundancy-study)", default="results/redundancy-study"
     )
     p.add_argument("--only", nargs="*", help="case names (default: all)")
-    add_jobs(p)
+    common.add_jobs(p)
     p.set_defaults(func=run)
     return p
 
@@ -33,5 +33,5 @@ def run(args: argparse.Namespace) -> int:
     """Run what is missing, print one line per case, write study.json and study.md."""
     from tensegrity_sim.analyses.study import study
 
-    out = out_dir(args.out, Path("results/redundancy-study"))  # writable, before any run
+    out = common.out_dir(args.out, Path("results/redundancy-study"))  # writable, before any run
     return study(out, args.only, jobs=args.jobs)

@@ -6,17 +6,7 @@ import argparse
 from pathlib import Path
 
 from controllers.errors import ConfigError
-from tensegrity_sim.cli.common import (
-    add_jobs,
-    add_out,
-    add_quiet,
-    add_scenario,
-    add_set,
-    batch_events,
-    batch_exit,
-    load_scenario_arg,
-    out_dir,
-)
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
 
@@ -24,7 +14,7 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``sweep`` sub-command (func = ``run``)."""
     p = subparsers.add_parser("sweep", help="Cartesian product of overrides, one table of metrics")
-    add_scenario(p)
+    common.add_scenario(p)
     p.add_argument(
         "--grid",
         action="append",
@@ -43,16 +33,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="ADDRESS",
         help="a running Dask scheduler (default: a local cluster of --jobs workers)",
     )
-    add_jobs(p)
     p.add_argument(
         "--metric",
         default="mean_radius_error_mm",
         help="metric to plot (a column of sweep.csv, e.g. max_radius_error_mm)",
     )
     p.add_argument("--x", metavar="KEY", help="swept key on the plot's x axis (default first)")
-    add_out(p, "output folder (default results/<name>_sweep)")
-    add_set(p)
-    add_quiet(p, "less output")
+    common.add_batch_options(p, "output folder (default results/<name>_sweep)")
     p.set_defaults(func=run)
     return p
 
@@ -60,18 +47,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Run every point, write sweep.csv, summary.json and the plot; exit code as ``batch_exit``."""
     from tensegrity_sim.io.store import atomic_write_text
-    from tensegrity_sim.runs.batch import (
-        check_scheduler,
-        grid_points,
-        parse_grid,
-        run_points,
-        write_batch_index,
-    )
+    from tensegrity_sim.runs.batch import check_scheduler, grid_points, parse_grid
     from tensegrity_sim.runs.plots import sweep_figure
-    from tensegrity_sim.runs.runwriter import check_budget, size_text
     from tensegrity_sim.runs.tables import PLOT_METRICS, rows_csv, sweep_rows
 
-    base = load_scenario_arg(args)
+    base = common.load_scenario_arg(args)
     grid = parse_grid(args.grid)
     # every option, point and output checked before anything runs
     x_key = args.x or next(iter(grid))
@@ -83,19 +63,16 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.backend != "dask":
         raise ConfigError(f"--scheduler {args.scheduler}: applies to --backend dask only")
     points = grid_points(base, grid)
-    out = out_dir(args.out, Path("results") / f"{base.name}_sweep")
-    rows, need = check_budget([p.scenario for p in points], out)
+    out = common.out_dir(args.out, Path("results") / f"{base.name}_sweep")
     if args.scheduler:
         check_scheduler(args.scheduler)
-    print(f"sweep {base.name}: {len(points)} points over {', '.join(grid)} -> {out} "
-          f"(backend {args.backend}; {rows} rows, up to {size_text(need)})")  # fmt: skip
-    result = run_points(points, out, jobs=args.jobs, backend=args.backend,
-                        scheduler=args.scheduler, on_event=batch_events(args.quiet))  # fmt: skip
-    index = write_batch_index(out, "sweep", base, points, result)
+    result, index = common.run_batch("sweep", base, points, out, args,
+                              f"{len(points)} points over {', '.join(grid)}",
+                              f"backend {args.backend}", backend=args.backend,
+                              scheduler=args.scheduler)  # fmt: skip
     rows = sweep_rows(index, list(grid))
     atomic_write_text(out / "sweep.csv", rows_csv(rows))
     figs = sweep_figure(out, rows, x_key, args.metric, [k for k in grid if k != x_key])
     print(rows_csv(rows))
     print(f"wrote {out}/sweep.csv, {out}/summary.json, {figs[0]} (and .svg)")
-    print(f"batch wall time {result.wall_time:.1f} s")
-    return batch_exit(result)
+    return common.batch_exit(result)

@@ -13,13 +13,7 @@ import math
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.cli.common import (
-    add_params,
-    add_quiet,
-    float_option,
-    int_option,
-    load_params_arg,
-)
+from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
 
@@ -39,35 +33,35 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument(
         "--samples",
-        type=int_option(1, 100_000),
+        type=common.int_option(1, 100_000),
         help="random configurations, 1 to 100000 (default 100; 30 with --dynamics, 50 with "
         "--gravity)",
     )
-    p.add_argument("--payload", type=float_option(0.0, 10.0, "kg"), default=0.0,
+    p.add_argument("--payload", type=common.float_option(0.0, 10.0, "kg"), default=0.0,
                    help="--gravity: mass at O_m [kg]")  # fmt: skip
     p.add_argument(
         "--gravity-direction",
-        type=float_option(-4 * math.pi, 4 * math.pi, "rad"),
+        type=common.float_option(-4 * math.pi, 4 * math.pi, "rad"),
         default=-math.pi / 2,
         help="--gravity: direction of gravity in the plane [rad from +x] (default -pi/2)",
     )
     p.add_argument(
-        "--force", type=float_option(-1e4, 1e4, "N"), nargs=2, default=(0.0, 0.0),
+        "--force", type=common.float_option(-1e4, 1e4, "N"), nargs=2, default=(0.0, 0.0),
         metavar=("FX", "FY"),
         help="--gravity: constant force at O_m [N]",
     )  # fmt: skip
-    p.add_argument("--torque", type=float_option(-1e3, 1e3, "N m"), default=0.0,
+    p.add_argument("--torque", type=common.float_option(-1e3, 1e3, "N m"), default=0.0,
                    help="--gravity: torque [N m]")  # fmt: skip
     p.add_argument(
-        "--tissue", type=float_option(0.0, 1e7), nargs=2, default=(0.0, 0.0),
+        "--tissue", type=common.float_option(0.0, 1e7), nargs=2, default=(0.0, 0.0),
         metavar=("K", "C"),
         help="--gravity: tissue spring [N/m] and damper [N s/m] beside each sample's tool axis",
     )  # fmt: skip
     p.add_argument("--out", metavar="REPORT.json", help="write the report (--dynamics only)")
-    p.add_argument("--seed", type=int_option(0, 2**63 - 1), default=0,
+    p.add_argument("--seed", type=common.int_option(0, 2**63 - 1), default=0,
                    help="random seed >= 0 (default 0)")  # fmt: skip
-    add_params(p)
-    add_quiet(p)
+    common.add_params(p)
+    common.add_quiet(p)
     p.set_defaults(func=run)
     return p
 
@@ -84,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_gravity(args)
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")
-    p = load_params_arg(args.params)
+    p = common.load_params_arg(args.params)
     samples = 100 if args.samples is None else args.samples
     r = validate(p, samples=samples, seed=args.seed, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
@@ -123,7 +117,7 @@ def _run_dynamics(args: argparse.Namespace) -> int:
     from tensegrity_sim.io.store import atomic_write_json, check_output_file
 
     samples = 30 if args.samples is None else args.samples
-    params = load_params_arg(args.params)
+    params = common.load_params_arg(args.params)
     if args.out:
         check_output_file(args.out)  # before the work, not after it
     r = validate_dynamics(params, samples, args.seed, progress=not args.quiet)
@@ -152,7 +146,7 @@ def _run_gravity(args: argparse.Namespace) -> int:
     )
     samples = 50 if args.samples is None else args.samples
     r = validate_gravity(
-        load_params_arg(args.params), samples, args.seed, args.payload, load,
+        common.load_params_arg(args.params), samples, args.seed, args.payload, load,
         progress=not args.quiet,
     )  # fmt: skip
     print(format_report(r, args.params or "Table 1", args.payload, load))
