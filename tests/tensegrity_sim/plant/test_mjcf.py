@@ -15,13 +15,43 @@ from tensegrity_sim.plant.mjcf import ModelOptions, robot_xml, scene_xml, write_
 MODELS = Path(__file__).resolve().parents[3] / "models"
 
 
+def _canonical(xml: str) -> tuple:
+    """An MJCF text as (tag, attributes, text, children), comments kept, numbers as floats:
+    what the model is, not how dm_control's writer orders attributes, sections or prints
+    numbers."""
+    import xml.etree.ElementTree as ET
+
+    def value(v: str) -> tuple:
+        def token(t: str) -> float | str:
+            try:
+                return float(t)
+            except ValueError:
+                return t
+
+        return tuple(token(t) for t in v.split())
+
+    def walk(e: ET.Element) -> tuple:
+        attrs = tuple(sorted((k, value(v)) for k, v in e.attrib.items()))
+        text = " ".join((e.text or "").split())
+        tag = "#comment" if e.tag is ET.Comment else str(e.tag)
+        return (tag, attrs, text, tuple(walk(c) for c in e))
+
+    head, root, body = xml.partition("<mujoco")  # our header comment holds "--": as text
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    tag, attrs, text, sections = walk(ET.fromstring(root + body, parser=parser))
+    # MJCF's top-level sections may come in any order (dm_control's writer changed it);
+    # within a section, and between sections of one kind, order is the model's.
+    return head.strip(), (tag, attrs, text, tuple(sorted(sections, key=lambda c: c[0])))
+
+
 def test_committed_models_equal_generator_output(tmp_path):
-    """models/ holds exactly what `tensegrity-sim model` writes from the defaults."""
+    """models/ holds what `tensegrity-sim model` writes from the defaults: the same elements,
+    attributes, values and comments (attribute order and number spelling are dm_control's)."""
     written = write_models(tmp_path)
     for f in written:
         committed = MODELS / f.name
         assert committed.exists(), f"{committed} missing: run `tensegrity-sim model --out models`"
-        assert committed.read_text() == f.read_text(), (
+        assert _canonical(committed.read_text()) == _canonical(f.read_text()), (
             f"{committed} differs from the generator: run `tensegrity-sim model --out models`"
         )
 
@@ -60,7 +90,8 @@ def test_model_physics_follow_params():
     assert spring("spring_b_bottom_left") == pytest.approx((2 * p.K, p.l0b / 2, 2 * p.damping))
     assert spring("spring_b_left") == pytest.approx((p.K, p.l0b, p.damping))
     assert spring("spring_c_top_right") == pytest.approx((2 * p.K, p.l0c / 2, 2 * p.damping))
-    assert not m.tendon_stiffnesspoly.any() and not m.tendon_dampingpoly.any()  # linear
+    for poly in ("tendon_stiffnesspoly", "tendon_dampingpoly"):  # linear springs (an older
+        assert not getattr(m, poly, np.zeros(1)).any()  # MuJoCo has no other kind)
     assert m.joint("bar_b1").damping[0] == pytest.approx(p.damping)
     assert spring("cable_c1")[0] == 0.0
     assert m.actuator("act_c1").forcerange[1] == 0.0  # a cable only pulls
