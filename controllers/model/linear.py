@@ -22,7 +22,7 @@ class StepResponse(NamedTuple):
     Attributes:
         t: Times [s], shape (n,).
         pose: Pose deviation [x, y, phi] ([m], [m], [rad]), shape (n, 3).
-        force: Servo forces [b1, b2, c1, c2] [N] (MuJoCo's sign: a bar pushing is positive, a
+        force: Servo forces ``[b1, b2, c1, c2]`` [N] (MuJoCo's sign: a bar pushing is positive, a
             cable pulling negative), shape (n, 4).
     """
 
@@ -35,7 +35,7 @@ class LinearModel(NamedTuple):
     """The linearised plant about an equilibrium: dx/dt = A x + B du, pose = C x + D du.
 
     State x = [dz, dz/dt] (deviations of ``COORDINATES`` and their rates), shape (24,); input
-    du = deviation of the set-points [rho_b1, rho_b2, rho_c1, rho_c2] from u0 [m]; output the
+    du = deviation of the set-points ``[rho_b1, rho_b2, rho_c1, rho_c2]`` from u0 [m]; output the
     deviation of the pose [x, y, phi] ([m], [m], [rad]) from pose0.
 
     Attributes:
