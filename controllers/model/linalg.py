@@ -3,11 +3,11 @@
 * ``pinv_3x4(J, damping)``: J^+ = J^T (J J^T + lambda^2 I)^-1 with the 3x3 symmetric inverse by
   cofactors (lambda = 0: Moore-Penrose; lambda > 0: damped least squares). ``null_vector(J)``:
   the unit vector n spanning ker J, from the signed 3x3 minors (generalised cross product),
-  so that I - J^+ J = n n^T. Both have a pure-Python-float twin (``*_fast``) on the flat
-  row-major 12 entries of J; the equations are written once and evaluated on floats or arrays.
+  so that I - J^+ J = n n^T.
 * ``pinv_apply_terms(j, v0, v1, v2, lam2)`` and ``null_terms(j)``: the kernels every law calls
-  once per control tick (a few microseconds on Python floats, about 10x faster than numpy on
-  3x4 matrices).
+  once per control tick, on the flat row-major 12 entries of J (a few microseconds on Python
+  floats, about 10x faster than numpy on 3x4 matrices). The equations are written once and
+  evaluated on floats (one J) or on arrays (a batch).
 
 Numpy only; below every law (the laws import it, never the other way round).
 """
@@ -25,10 +25,7 @@ from controllers.model import checks
 __all__ = [
     "null_terms",
     "null_vector",
-    "null_vector_fast",
     "pinv_3x4",
-    "pinv_3x4_fast",
-    "pinv_apply_fast",
     "pinv_apply_terms",
 ]
 
@@ -159,21 +156,6 @@ def pinv_3x4(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
     return np.stack(t, axis=-1).reshape((*J.shape[:-2], 4, 3))
 
 
-def pinv_3x4_fast(j: Sequence[float], damping: float = 0.0) -> list[float]:
-    """Pure-float twin of ``pinv_3x4``: 12 row-major entries of J -> 12 of J^+ (4x3 row-major).
-
-    Raises:
-        ZeroDivisionError: J J^T singular with damping = 0.
-    """
-    return _pinv_terms(j, damping * damping)
-
-
-def pinv_apply_fast(j: Sequence[float], v: Sequence[float], damping: float = 0.0) -> list[float]:
-    """J^+ v with floats: 12 row-major entries of J, v of 3 -> 4 floats (no 4x3 matrix formed)."""
-    v0, v1, v2 = v
-    return pinv_apply_terms(j, v0, v1, v2, damping * damping)
-
-
 def null_vector(J: np.ndarray) -> np.ndarray:
     """Unit vector spanning ker J of a full-row-rank 3x4 J (generalised cross product).
 
@@ -201,12 +183,3 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         n = null_terms(_entries(J), np.sqrt)
     return np.stack(n, axis=-1)
-
-
-def null_vector_fast(j: Sequence[float]) -> list[float]:
-    """Pure-float twin of ``null_vector``: 12 row-major entries of J -> 4 floats.
-
-    Raises:
-        ZeroDivisionError: rank(J) < 3.
-    """
-    return list(null_terms(j, _sqrt))

@@ -20,10 +20,7 @@ from controllers.laws.redundancy import (
     PseudoInverseController,
     make_controller,
     null_vector,
-    null_vector_fast,
     pinv_3x4,
-    pinv_3x4_fast,
-    pinv_apply_fast,
 )
 from controllers.laws.units import PAPER_GAINS_SI
 from controllers.model.kinematics import forward, jacobian
@@ -83,20 +80,17 @@ def test_pinv_satisfies_the_moore_penrose_conditions():
         assert np.linalg.norm(XJ - XJ.T) <= 1e-12 * np.linalg.norm(XJ)
 
 
-def test_pinv_fast_and_batch_match_numpy_path():
-    """The pure-float twins and the batch path give the same matrices as pinv_3x4 on one J."""
+def test_float_kernel_and_batch_match_the_one_matrix_path():
+    """The per-tick float kernel J^+ v and the batch path give pinv_3x4's numbers on one J."""
     Js = jacobians()
     batch = pinv_3x4(Js)
     rng = np.random.default_rng(SEED + 3)
     for J, Xb in zip(Js, batch, strict=True):
         X = pinv_3x4(J)
         np.testing.assert_allclose(Xb, X, rtol=1e-15, atol=0)
-        np.testing.assert_allclose(
-            np.reshape(pinv_3x4_fast(J.ravel().tolist()), (4, 3)), X, rtol=1e-14, atol=0
-        )
         v = rng.normal(size=3)
         np.testing.assert_allclose(
-            pinv_apply_fast(J.ravel().tolist(), v.tolist()),
+            pinv_apply_terms(J.ravel().tolist(), *v.tolist(), 0.0),
             X @ v,
             rtol=1e-12,
             atol=1e-15 * np.linalg.norm(X @ v),
@@ -132,7 +126,7 @@ def test_pinv_rejects_singular_and_bad_shapes():
     X = pinv_3x4(J, damping=1e-3)
     assert np.all(np.isfinite(X))
     with pytest.raises(ZeroDivisionError):
-        pinv_3x4_fast(J.ravel().tolist())
+        pinv_apply_terms(J.ravel().tolist(), 1.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match=r"\(3, 4\)"):
         pinv_3x4(np.zeros((4, 3)))
     with pytest.raises(ConfigError, match="damping"):
@@ -153,14 +147,14 @@ def test_null_vector_spans_the_null_space():
         assert np.linalg.det(np.vstack([J, n])) > 0
 
 
-def test_null_vector_fast_and_batch_match():
-    """null_vector_fast and the batch path equal null_vector on one J."""
+def test_null_vector_float_kernel_and_batch_match():
+    """The per-tick float kernel and the batch path equal null_vector on one J."""
     Js = jacobians()
     batch = null_vector(Js)
     for J, nb in zip(Js, batch, strict=True):
         n = null_vector(J)
         np.testing.assert_allclose(nb, n, rtol=0, atol=1e-16)
-        np.testing.assert_allclose(null_vector_fast(J.ravel().tolist()), n, rtol=0, atol=1e-16)
+        np.testing.assert_allclose(null_terms(J.ravel().tolist()), n, rtol=0, atol=1e-16)
 
 
 def test_null_vector_rejects_rank_deficient():
@@ -314,40 +308,6 @@ def test_velocity_list_equals_velocity():
         fast = c.velocity_list(q.tolist(), x.tolist(), x_ref.tolist(), xdot_ref.tolist())
         assert all(type(v) is float for v in fast)
         assert np.array_equal(np.array(fast), c.velocity(q, x, x_ref, xdot_ref))
-
-
-def _pieces(c, q, x, x_ref, xdot_ref):
-    """Eqs. 13-14 by the controller's public pieces (the loop's path before it was fused)."""
-    v0, v1, v2 = c.task_velocity(x, x_ref, xdot_ref)
-    j = c.jacobian_flat(q)
-    qd = pinv_apply_terms(j, v0, v1, v2, c.damping**2)
-    if c.k:
-        gh = c.cost.gradient_list(list(q))
-        n0, n1, n2, n3 = null_terms(j, math.sqrt)
-        s = c.k * (n0 * gh[0] + n1 * gh[1] + n2 * gh[2] + n3 * gh[3])
-        qd = [qd[0] - s * n0, qd[1] - s * n1, qd[2] - s * n2, qd[3] - s * n3]
-    return c.limit_speed(qd)
-
-
-@pytest.mark.parametrize("k", [0.0, 1.0])
-@pytest.mark.parametrize("cost_cls", [JointLimitCost, SpringEnergyCost])
-@pytest.mark.parametrize(
-    "settings",
-    [
-        {},
-        {"feedforward": True},
-        {"damping": 1e-3},
-        {"speed_limit": 1e-3},
-        {"gains": (1.0, 3.0, 0.5)},
-    ],
-)
-def test_fused_velocity_list_is_the_pieces_bit_for_bit(k, cost_cls, settings):
-    """The fused per-tick path gives exactly the floats of the pieces it writes out."""
-    cost = JointLimitCost(P, p1=0.7) if cost_cls is JointLimitCost else SpringEnergyCost(P)
-    c = GradientProjectionController(P, k=k, cost=cost, **settings)
-    for q, x, x_ref, xdot_ref in cases(50):
-        args = (q.tolist(), x.tolist(), x_ref.tolist(), xdot_ref.tolist())
-        assert c.velocity_list(*args) == _pieces(c, *args)
 
 
 def test_closed_loop_converges_exponentially():
