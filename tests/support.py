@@ -25,3 +25,16 @@ PARAM_SETS = {"table1": Params(), "alt_a": ALT_A, "alt_b": ALT_B}
 def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
     """n seeded admissible configurations [m], uniform in the joint box, shape (n, 4)."""
     return kinematics.sample_admissible(params, n, np.random.default_rng(seed))
+
+
+def si_settings(law: str, **keys):
+    """The settings of a registered law from SI values (``units = "si"``): the paper's gains
+    (``P``) and k (for the chosen cost) in SI unless given; the other keys as in a scenario's
+    ``[controller]``."""
+    from controllers.laws import registry, units
+
+    cls = registry.law_entry(law).settings
+    table = {"units": "si", "P": units.PAPER_GAINS_SI, **keys}
+    if "k" in cls.specs() and "k" not in keys:
+        table["k"] = units.k_from_paper(units.PAPER_K, keys.get("cost", cls.default("cost")))
+    return cls.from_mapping(table)

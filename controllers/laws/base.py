@@ -1,33 +1,82 @@
 """The base class of every control law: what the closed loop calls, and nothing else.
 
-A law implements ``velocity_list`` (Python floats, the loop's fast path) or ``velocity``
-(ndarrays), or both; the other one is derived. ``set_time`` and ``report`` default to no-ops,
-so the loop calls them on every controller. Numpy only.
+A law is built from the robot and its frozen settings, ``cls(params, settings, **inputs)``
+(``settings``: its ``LawSettings``, None for the defaults; ``inputs``: what is not a scenario
+key, e.g. a plan's arrays). It implements ``velocity_list`` (Python floats, the loop's fast
+path) or ``velocity`` (ndarrays), or both; the other one is derived. ``set_time`` and
+``report`` default to no-ops, so the loop calls them on every controller. Numpy only.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Controller"]
+from controllers.errors import ConfigError
+from controllers.laws.settings import LawSettings
+from controllers.model.params import Params
+
+__all__ = ["Controller", "Floats"]
+
+Floats = Sequence[float]
+"""A short sequence of Python floats (q of 4, a pose of 3): the per-tick arguments."""
 
 
 class Controller:
     """A resolved-rate law: actuator velocities from the measured state and the reference.
 
     Subclasses override ``velocity_list`` or ``velocity`` (at least one: checked by
-    ``register_law``), and ``set_time``/``report`` when they need them. A controller is the
-    only stateful object of the analytic side (e.g. counters, a plan's cursor).
+    ``register_law``), and ``set_time``/``report`` when they need them; an ``__init__`` of
+    their own takes ``(params, settings=None, **inputs)`` and calls this one first. A
+    controller is the only stateful object of the analytic side (e.g. counters, a plan's
+    cursor).
 
-    Class attribute ``name`` is the registry name (set by ``register_law``).
+    Args:
+        params: Robot parameters.
+        settings: The law's settings, an instance of ``settings_class`` (None: its defaults);
+            ``settings.check_params(params)`` runs here.
+
+    Raises:
+        ConfigError: params is not a ``Params``, the settings are of another class, or they do
+            not fit the robot.
+
+    Class attributes ``name`` (the registry name) and ``settings_class`` (the law's settings
+    class) are set by ``register_law``.
     """
 
-    __slots__ = ()
+    __slots__ = ("_params", "_settings")
 
-    name: str = ""
+    name: ClassVar[str] = ""
+    settings_class: ClassVar[type[LawSettings]] = LawSettings
+
+    def __init__(self, params: Params, settings: LawSettings | None = None) -> None:
+        if not isinstance(params, Params):
+            raise ConfigError(f"params = {params!r}: expected a Params")
+        cls = self.settings_class
+        if settings is None:
+            settings = cls()
+        elif not isinstance(settings, cls):
+            raise ConfigError(
+                f"{type(self).__name__}: settings = {settings!r}: expected a {cls.__name__}"
+            )
+        settings.check_params(params)
+        self._params = params
+        self._settings = settings
+
+    @property
+    def params(self) -> Params:
+        """Robot parameters."""
+        return self._params
+
+    @property
+    def settings(self) -> LawSettings:
+        """The law's settings, as given (frozen)."""
+        return self._settings
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._settings!r})"
 
     @classmethod
     def defines_velocity(cls) -> bool:
@@ -62,13 +111,20 @@ class Controller:
         )
 
     def velocity_list(
-        self,
-        q: Sequence[float],
-        x: Sequence[float],
-        x_ref: Sequence[float],
-        xdot_ref: Sequence[float] | None = None,
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """``velocity`` on Python floats: q of 4, x and x_ref of 3 -> qdot [m/s], 4 floats."""
+        """``velocity`` on Python floats: q of 4, x and x_ref of 3 -> qdot [m/s], 4 floats.
+
+        Args:
+            q: Measured actuator lengths [m], 4 floats.
+            x: Measured (fed-back) pose ([m], [m], [rad]), 3 floats.
+            x_ref: Reference pose ([m], [m], [rad]), 3 floats.
+            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]), 3 floats, or None (a law
+                with feed-forward needs it).
+
+        Returns:
+            qdot [m/s], 4 floats.
+        """
         xd = None if xdot_ref is None else np.asarray(xdot_ref, dtype=float)
         return self.velocity(np.asarray(q, float), np.asarray(x, float),
                              np.asarray(x_ref, float), xd).tolist()  # fmt: skip

@@ -15,16 +15,14 @@ slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in ``rep
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.errors import TensegrityError
-from controllers.laws.costs import Cost
+from controllers.laws.base import Floats
 from controllers.laws.redundancy import GradientProjectionController, GradientProjectionSettings
 from controllers.laws.registry import register_law
-from controllers.laws.units import PAPER_GAINS_SI
 from controllers.model.equilibrium import equilibrium_loaded, jacobian_from
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
@@ -42,7 +40,8 @@ class GravityAwareController(GradientProjectionController):
 
     Args:
         params: Robot parameters.
-        gains, k, cost, feedforward, damping, speed_limit: As ``GradientProjectionController``.
+        settings: ``GravityAwareSettings``, the keys of ``gradient_projection`` (None: its
+            defaults).
         load: Gravity and tool loads (``Load()``: the law is Eq. 14 up to round-off).
         mass: Mass table figures, the payload included.
         model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.
@@ -53,17 +52,12 @@ class GravityAwareController(GradientProjectionController):
     def __init__(
         self,
         params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        k: float = 1.0,
-        cost: Cost | None = None,
-        feedforward: bool = False,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
+        settings: GravityAwareSettings | None = None,
         load: Load | None = None,
         mass: MassModel | None = None,
         model_pose: bool = True,
     ) -> None:
-        super().__init__(params, gains, k, cost, feedforward, damping, speed_limit)
+        super().__init__(params, settings)
         self._eq_load = load or Load()
         self._eq_mass = mass
         self._model_pose = bool(model_pose)
@@ -74,23 +68,10 @@ class GravityAwareController(GradientProjectionController):
         self._j: tuple[float, ...] = ()
 
     def velocity_list(
-        self,
-        q: Sequence[float],
-        x: Sequence[float],
-        x_ref: Sequence[float],
-        xdot_ref: Sequence[float] | None = None,
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """Eq. 14 with x = forward_loaded(q) (when model_pose) and J = jacobian_loaded(q).
-
-        Args:
-            q: Measured actuator lengths [m], 4 floats.
-            x: Measured pose ([m], [m], [rad]) (used unless model_pose).
-            x_ref: Reference pose, 3 floats.
-            xdot_ref: Reference velocity (with feedforward).
-
-        Returns:
-            qdot [m/s], 4 floats.
-        """
+        """Eq. 14 with x = forward_loaded(q) (when model_pose) and J = jacobian_loaded(q), on
+        Python floats (arguments and result in ``Controller.velocity_list``)."""
         self._ticks += 1
         try:
             eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
@@ -111,7 +92,7 @@ class GravityAwareController(GradientProjectionController):
         fb = eq.pose.tolist() if self._model_pose else x
         return super().velocity_list(q, fb, x_ref, xdot_ref)
 
-    def jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
+    def jacobian_flat(self, q: Floats) -> tuple[float, ...]:
         """The loaded Jacobian of this tick's q, row-major as 12 floats (Eqs. 8-12 on a
         fallback tick)."""
         return self._j or super().jacobian_flat(q)

@@ -42,14 +42,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
-from controllers.errors import ConfigError
-from controllers.laws.costs import Cost, JointLimitCost
+from controllers.laws.base import Floats
 from controllers.laws.registry import register_law
 from controllers.laws.settings import Setting, setting
-from controllers.laws.task import MARGIN, NullSpaceSettings, TaskController, check_params
-from controllers.laws.units import PAPER_GAINS_SI
+from controllers.laws.task import MARGIN, NullSpaceSettings, TaskController
 from controllers.model import checks
 from controllers.model.linalg import null_terms, pinv_apply_terms
 from controllers.model.params import Params
@@ -135,46 +132,26 @@ class SnsController(TaskController):
 
     Args:
         params: Robot parameters (L enters J; the strokes and spring ranges are the limits).
-        gains: Diagonal of -P [1/s] (default: the paper's, in SI).
-        k: Null-space gain >= 0 [m^2 / (s [h])], as for Eq. 14.
-        cost: The secondary objective h (default ``JointLimitCost(params)``, Eq. 15).
-        feedforward: Add xdot* to the task velocity.
-        damping: DLS factor lambda_DLS >= 0 on J^+ [-] (then J qdot = lambda v only
-            approximately).
-        speed_limit: The largest |qdot_i| [m/s], a scalar or 4 values, enforced as hard bounds
-            (with task scaling, not by scaling qdot afterwards). None: ``DEFAULT_SPEED``
-            (0.02 m/s, 4x the paper's path speed). The bounds must be finite: with only the
-            position bounds, the far side of a stroke allows (q_max - q)/T ~ metres per second
-            and, next to a limit, the nearly singular reduced Jacobian would use it.
-        margin: Distance kept from every actuator limit [m].
-        horizon: T of the velocity bounds (q_lim - q) / T [s]; >= the control period.
-        spring_limits: Also bound the linearised rates of the bar-cross side s and of the
-            cable-cross spring a so that they stay ``spring_margin`` inside [l0, l0 + delta].
-        spring_margin: Distance kept from the spring-range bounds [m] (separate from
-            ``margin``: a ~ 190-199 mm on the paper's path, so a large actuator margin
-            applied to a <= l0c + delta_ec would remove most of the self-motion).
+        settings: ``SnsSettings`` (None: Eq. 14's defaults, 1 mm margins, a 20 ms horizon).
+            Its speed limit is enforced as hard bounds (with task scaling, not by scaling qdot
+            afterwards); none gives ``DEFAULT_SPEED`` (0.02 m/s, 4x the paper's path speed):
+            the bounds must be finite, since with only the position bounds the far side of a
+            stroke allows (q_max - q)/T ~ metres per second and, next to a limit, the nearly
+            singular reduced Jacobian would use it.
 
     Raises:
-        ConfigError: a setting is out of range or of the wrong type.
+        ConfigError: params or settings of the wrong kind, or margins that leave nothing of
+            a stroke or a spring range (``SnsSettings.check_params``).
     """
 
     __slots__ = (
         "_T",
         "_bad_tick",
-        "_cost",
-        "_ff",
-        "_gains",
         "_hi",
-        "_k",
-        "_lam",
-        "_lam2",
         "_lo",
-        "_margin",
-        "_params",
         "_springs",
         "_srange",
         "_t",
-        "_vmax",
         "infeasible_intervals",
         "infeasible_ticks",
         "last_active",
@@ -184,45 +161,16 @@ class SnsController(TaskController):
         "ticks",
     )
 
-    def __init__(
-        self,
-        params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        k: float = 1.0,
-        cost: Cost | None = None,
-        feedforward: bool = False,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
-        margin: float = 1e-3,
-        horizon: float = 0.02,
-        spring_limits: bool = True,
-        spring_margin: float = 1e-3,
-    ) -> None:
-        check_params(params)
-        spring_limits = checks.boolean(spring_limits, "spring_limits")
-        k = checks.nonnegative(k, "k", unit="m^2/(s [h])")
-        if cost is None:
-            cost = JointLimitCost(params)
-        if not callable(getattr(cost, "gradient_list", None)):
-            raise ConfigError(
-                f"cost = {cost!r}: expected a cost object (see controllers.laws.costs)"
-            )
-        # the margins must leave part of every stroke and spring range (depends on params)
-        half = 0.5 * min(b - a for a, b in zip(params.q_min, params.q_max, strict=True))
-        margin = checks.real(margin, "margin", lo=0.0, hi=half, hi_open=True, unit="m")
-        spring_margin = checks.real(spring_margin, "spring_margin", lo=0.0,
-                                    hi=0.5 * params.delta_ec, hi_open=True, unit="m")  # fmt: skip
-        horizon = checks.positive(horizon, "horizon", unit="s")
-        self._setup_task(params, gains, feedforward, damping,
-                         DEFAULT_SPEED if speed_limit is None else speed_limit)  # fmt: skip
-        self._k = k
-        self._cost = cost
-        self._margin = float(margin)
-        self._T = float(horizon)
-        self._springs = bool(spring_limits)
-        self._lo = tuple(v + margin for v in params.q_min)
-        self._hi = tuple(v - margin for v in params.q_max)
-        sm = float(spring_margin)
+    def __init__(self, params: Params, settings: SnsSettings | None = None) -> None:
+        super().__init__(params, settings)
+        s = self._settings
+        if self._vmax is None:
+            self._vmax = (DEFAULT_SPEED,) * 4
+        self._T = s.horizon
+        self._springs = s.spring_limits
+        self._lo = tuple(v + s.margin for v in params.q_min)
+        self._hi = tuple(v - s.margin for v in params.q_max)
+        sm = s.spring_margin
         self._srange = (
             params.l0b + sm,
             params.l0b + params.delta_eb - sm,
@@ -261,16 +209,6 @@ class SnsController(TaskController):
         }
 
     @property
-    def k(self) -> float:
-        """Null-space gain k [m^2 / (s [h])]."""
-        return self._k
-
-    @property
-    def cost(self) -> Cost:
-        """The secondary objective h."""
-        return self._cost
-
-    @property
     def speed_limit(self) -> tuple[float, float, float, float]:
         """Largest |qdot_i| per actuator [m/s] (hard bounds)."""
         return self._vmax
@@ -278,26 +216,17 @@ class SnsController(TaskController):
     @property
     def margin(self) -> float:
         """Distance kept from the limits [m]."""
-        return self._margin
+        return self._settings.margin
 
     @property
     def spring_margin(self) -> float:
         """Distance kept from the spring-range bounds [m]."""
-        return self._srange[0] - self._params.l0b
+        return self._settings.spring_margin
 
     @property
     def horizon(self) -> float:
         """Horizon T of the velocity bounds [s]."""
         return self._T
-
-    def __repr__(self) -> str:
-        return (
-            f"{type(self).__name__}(gains={self._gains!r}, k={self._k!r}, "
-            f"cost={getattr(self._cost, 'name', self._cost)!r}, feedforward={self._ff!r}, "
-            f"damping={self._lam!r}, speed_limit={self._vmax!r}, margin={self._margin!r}, "
-            f"horizon={self._T!r}, spring_limits={self._springs!r}, "
-            f"spring_margin={self.spring_margin!r})"
-        )
 
     # --- the law ------------------------------------------------------------------------------
 
@@ -313,22 +242,10 @@ class SnsController(TaskController):
         return [min(a, b) for a, b in zip(lo, hi, strict=True)], hi
 
     def velocity_list(
-        self,
-        q: Sequence[float],
-        x: Sequence[float],
-        x_ref: Sequence[float],
-        xdot_ref: Sequence[float] | None = None,
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """One tick of the law (module docstring) on Python floats.
-
-        Args:
-            q: Measured actuator lengths [m], 4 floats.
-            x: Measured pose ([m], [m], [rad]), 3 floats.
-            x_ref: Reference pose ([m], [m], [rad]), 3 floats.
-            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]); used only with feedforward.
-
-        Returns:
-            qdot [m/s], 4 floats, within the velocity bounds.
+        """One tick of the law (module docstring) on Python floats (arguments in
+        ``Controller.velocity_list``); qdot [m/s] within the velocity bounds.
 
         Raises:
             InadmissibleError: q outside the model's domain (the cable cross cannot close).
@@ -408,6 +325,11 @@ class SnsSettings(NullSpaceSettings):
         margin: Distance kept from the joint limits [m] (also < half the shortest stroke).
         spring_margin: Distance kept from the spring ranges [m] (also < delta_ec / 2).
         horizon: Time within which an actuator may reach its limit [s]; >= one control period.
+        spring_limits: Also bound the linearised rates of the bar-cross side s and of the
+            cable-cross spring a so that they stay ``spring_margin`` inside [l0, l0 + delta]
+            (written to the resolved scenario only when off). ``spring_margin`` is separate
+            from ``margin``: a ~ 190-199 mm on the paper's path, so a large actuator margin
+            applied to a <= l0c + delta_ec would remove most of the self-motion.
     """
 
     margin: float = setting(1e-3, MARGIN)
@@ -418,13 +340,20 @@ class SnsSettings(NullSpaceSettings):
         0.02, Setting.number(lo=0.0, hi=10.0, lo_open=True, unit="s", doc="horizon T [s]")
     )
 
-    def controller_settings(self) -> dict[str, Any]:
-        """Eq. 14's settings and margin, horizon, spring_margin (SI)."""
-        return super().controller_settings() | {
-            "margin": self.margin,
-            "horizon": self.horizon,
-            "spring_margin": self.spring_margin,
-        }
+    spring_limits: bool = setting(
+        True, Setting.boolean(doc="also bound the springs' rates"), omit_default=True
+    )
+
+    def check_params(self, params: Params, where: str = "") -> None:
+        """The margins leave part of every stroke and of the cable-cross spring range [m]."""
+        half = 0.5 * min(b - a for a, b in zip(params.q_min, params.q_max, strict=True))
+        for key, value, hi, what in (
+            ("margin", self.margin, half, "half the shortest stroke"),
+            ("spring_margin", self.spring_margin, 0.5 * params.delta_ec, "delta_ec / 2"),
+        ):
+            if value >= hi:
+                allowed = checks.range_text(0.0, hi, hi_open=True, unit="m")
+                raise checks.fail(self.qualified(key), value, f"{allowed} ({what})", where)
 
     def check_context(self, params: Params, control_period: float, where: str = "") -> None:
         """The horizon is at least one control period [s] (else q could cross a limit)."""

@@ -23,16 +23,14 @@ import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from controllers.errors import ConfigError
+from controllers.laws.base import Floats
 from controllers.laws.registry import register_law
 from controllers.laws.settings import Setting, setting
-from controllers.laws.task import MARGIN, TaskController, TaskLawSettings, WithCost, check_params
-from controllers.laws.units import PAPER_GAINS_SI
-from controllers.model import checks
+from controllers.laws.task import MARGIN, TaskController, TaskLawSettings, WithCost
 from controllers.model.linalg import null_terms, pinv_apply_terms
 from controllers.model.params import Params
 
@@ -67,56 +65,30 @@ class PlannedController(TaskController):
 
     Args:
         params: Robot parameters.
+        settings: ``PlanSettings`` (None: the paper's gains, K_q = 2 1/s); its ``k_q`` is the
+            null-space tracking gain K_q [1/s] (time constant 1/K_q of the self-motion error).
         plan_t: Plan times t_k [s], shape (n,), strictly increasing.
         plan_q: q*(t_k) [m], shape (n, 4).
         plan_qdot: dq*/dt(t_k) [m/s], shape (n, 4); default finite differences of plan_q.
-        gains: Diagonal of -P [1/s] (default: the paper's, in SI).
-        k_q: Null-space tracking gain K_q [1/s] (time constant 1/K_q of the self-motion
-            error).
-        feedforward: Add J^+ xdot* to the task term.
-        damping: DLS factor lambda >= 0 on the task term [-].
-        speed_limit: None, or the largest |qdot_i| [m/s], a scalar or 4 values.
 
     Raises:
-        ConfigError: a setting is out of range or of the wrong type.
+        ConfigError: params or settings of the wrong kind, or a malformed plan.
     """
 
-    __slots__ = (
-        "_ff",
-        "_gains",
-        "_i",
-        "_k_q",
-        "_lam",
-        "_lam2",
-        "_last",
-        "_n",
-        "_params",
-        "_q",
-        "_q_ref",
-        "_qd",
-        "_qdot_ref",
-        "_t",
-        "_t0",
-        "_vmax",
-    )
+    __slots__ = ("_i", "_k_q", "_last", "_n", "_q", "_q_ref", "_qd", "_qdot_ref", "_t", "_t0")
 
     def __init__(
         self,
         params: Params,
+        settings: PlanSettings | None = None,
+        *,
         plan_t: Sequence[float],
         plan_q: Sequence[Sequence[float]],
         plan_qdot: Sequence[Sequence[float]] | None = None,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        k_q: float = 2.0,
-        feedforward: bool = False,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
     ) -> None:
-        check_params(params)
-        k_q = checks.nonnegative(k_q, "k_q", unit="1/s")
+        super().__init__(params, settings)
         t, q, qd = _plan_arrays(plan_t, plan_q, plan_qdot)
-        self._setup_task(params, gains, feedforward, damping, speed_limit)
-        self._k_q = k_q
+        self._k_q = self._settings.k_q
         # Python floats: set_time and velocity_list run every control tick
         self._t = t.tolist()
         self._q = [tuple(r) for r in q.tolist()]
@@ -190,29 +162,16 @@ class PlannedController(TaskController):
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(plan of {self._n} samples over [{self._t[0]:g}, "
-            f"{self._t[-1]:g}] s, gains={self._gains!r}, k_q={self._k_q!r}, "
-            f"feedforward={self._ff!r}, damping={self._lam!r}, speed_limit={self._vmax!r})"
+            f"{self._t[-1]:g}] s, {self._settings!r})"
         )
 
     # --- the law ----------------------------------------------------------------------------
 
     def velocity_list(
-        self,
-        q: Sequence[float],
-        x: Sequence[float],
-        x_ref: Sequence[float],
-        xdot_ref: Sequence[float] | None = None,
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q* - q) + qdot*) on Python floats.
-
-        Args:
-            q: Measured actuator lengths [m], 4 floats.
-            x: Measured pose ([m], [m], [rad]), 3 floats.
-            x_ref: Reference pose ([m], [m], [rad]), 3 floats.
-            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]); used only with feedforward.
-
-        Returns:
-            qdot [m/s], 4 floats.
+        """qdot = J^+ [P (x - x*) (+ xdot*)] + n n^T (K_q (q* - q) + qdot*) on Python floats
+        (arguments and result in ``Controller.velocity_list``).
 
         Raises:
             InadmissibleError: q outside the model's domain (the cable cross cannot close).
@@ -261,10 +220,6 @@ class PlanSettings(WithCost, TaskLawSettings):
         0.02,
         Setting.number(lo=0.0, hi=1.0, lo_open=True, unit="m/s", doc="self-motion speed bound"),
     )
-
-    def controller_settings(self) -> dict[str, Any]:
-        """The task settings and k_q; the plan arrays come from the plan (plant side)."""
-        return super().controller_settings() | {"k_q": self.k_q}
 
     def label(self) -> str:
         """E.g. "global plan, h_a"."""

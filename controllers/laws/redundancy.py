@@ -26,18 +26,12 @@ velocity and J, ``linalg``'s J^+ v and null vector, the cost's gradient), about 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controllers.errors import ConfigError
-from controllers.laws.base import Controller
-from controllers.laws.costs import Cost, JointLimitCost
+from controllers.laws.base import Controller, Floats
 from controllers.laws.registry import CONTROLLERS, make_controller, register_law
 from controllers.laws.task import NullSpaceSettings, TaskController, TaskLawSettings
-from controllers.laws.units import PAPER_GAINS_SI
-from controllers.model import checks
 from controllers.model.linalg import null_terms, null_vector, pinv_3x4, pinv_apply_terms
-from controllers.model.params import Params
 
 __all__ = [
     "CONTROLLERS",
@@ -59,81 +53,30 @@ class PseudoInverseController(TaskController):
 
     J^+ is the Moore-Penrose inverse (damping = 0) or the damped-least-squares inverse
     J^T (J J^T + lambda^2 I)^-1. The task-space velocity J qdot equals P (x - x*) (+ xdot*)
-    exactly when damping = 0 and the speed limit is inactive.
+    exactly when damping = 0 and the speed limit is inactive; a speed limit scales the whole
+    qdot uniformly, which keeps its direction.
 
     Args:
         params: Robot parameters (L enters J).
-        gains: Diagonal of -P, 3 positive numbers [1/s]; the default is the paper's
-            P = -diag(2, 2, 0.1) in SI, (2, 2, 0.1 * 180/pi ~ 5.7296) (see ``units``).
-        feedforward: Add J^+ xdot* (then ``xdot_ref`` is required).
-        damping: DLS factor lambda >= 0 (SI entries of J J^T) [-].
-        speed_limit: None, or the largest |qdot_i| [m/s], a scalar or 4 values; enforced by
-            scaling the whole qdot uniformly, which keeps its direction.
+        settings: ``PinvSettings`` (None: the paper's P = -diag(2, 2, 0.1), i.e. SI gains
+            (2, 2, 0.1 * 180/pi ~ 5.7296) 1/s, see ``units``; no feed-forward, damping or
+            speed limit).
 
     Raises:
-        ConfigError: a setting is out of range or of the wrong type.
+        ConfigError: params or settings of the wrong kind.
     """
 
-    __slots__ = ("_cost", "_ff", "_gains", "_k", "_lam", "_lam2", "_params", "_vmax")
-
-    def __init__(
-        self,
-        params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        feedforward: bool = False,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
-    ) -> None:
-        self._setup(params, gains, 0.0, None, feedforward, damping, speed_limit)
-
-    def _setup(self, params, gains, k, cost, feedforward, damping, speed_limit) -> None:
-        self._setup_task(params, gains, feedforward, damping, speed_limit)
-        self._k = checks.nonnegative(k, "k", unit="m^2/(s [h])")
-        if cost is not None and not callable(getattr(cost, "gradient_list", None)):
-            raise ConfigError(
-                f"cost = {cost!r}: expected a cost object (see controllers.laws.costs)"
-            )
-        self._cost = cost
-
-    @property
-    def k(self) -> float:
-        """Null-space gain k [m^2 / (s [h])] (0 for Eq. 13)."""
-        return self._k
-
-    @property
-    def cost(self) -> Cost | None:
-        """The secondary objective h (None for Eq. 13)."""
-        return self._cost
-
-    def __repr__(self) -> str:
-        cost = "" if self._cost is None else f", k={self._k!r}, cost={self._cost.name!r}"
-        return (
-            f"{type(self).__name__}(gains={self._gains!r}{cost}, feedforward={self._ff!r}, "
-            f"damping={self._lam!r}, speed_limit={self._vmax!r})"
-        )
+    __slots__ = ()
 
     def velocity_list(
-        self,
-        q: Sequence[float],
-        x: Sequence[float],
-        x_ref: Sequence[float],
-        xdot_ref: Sequence[float] | None = None,
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """Eqs. 13-14 on Python floats (the control loop's fast path).
+        """Eqs. 13-14 on Python floats (the control loop's fast path; arguments in
+        ``Controller.velocity_list``).
 
         qdot = J^+(q) [P (x - x*) + xdot*] - k (I - J^+ J) grad h(q)^T, P = -diag(gains),
         with I - J^+ J = n n^T the exact null-space projector (also when damping > 0, so the
         secondary term never disturbs the task), then uniform scaling to the speed limit.
-
-        Args:
-            q: Measured actuator lengths [m], 4 floats.
-            x: Measured pose ([m], [m], [rad]), 3 floats.
-            x_ref: Reference pose ([m], [m], [rad]), 3 floats.
-            xdot_ref: Reference velocity ([m/s], [m/s], [rad/s]), 3 floats; used only with
-                feedforward.
-
-        Returns:
-            qdot [m/s], 4 floats.
 
         Raises:
             InadmissibleError: q outside the model's domain (the cable cross cannot close).
@@ -163,33 +106,15 @@ class GradientProjectionController(PseudoInverseController):
 
     Args:
         params: Robot parameters.
-        gains: Diagonal of -P [1/s] (default: the paper's, in SI).
-        k: Null-space gain >= 0 [m^2 / (s [h])]: [m^2/s] for h_a (paper's k = 1e6 mm^2/s is
-            1 m^2/s), [m/(N s)] for the spring energy.
-        cost: The secondary objective h (default: ``JointLimitCost(params)``, Eq. 15).
-        feedforward: Add J^+ xdot*.
-        damping: DLS factor lambda >= 0 [-] (on the task term only).
-        speed_limit: None, or the largest |qdot_i| [m/s], a scalar or 4 values.
+        settings: ``GradientProjectionSettings`` (None: the paper's gains, k = 1e6 mm^2/s
+            = 1 m^2/s and h_a of Eq. 15). k in SI is [m^2/s] for h_a, [m/(N s)] for the
+            spring energy.
 
     Raises:
-        ConfigError: a setting is out of range or of the wrong type.
+        ConfigError: params or settings of the wrong kind.
     """
 
     __slots__ = ()
-
-    def __init__(
-        self,
-        params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        k: float = 1.0,
-        cost: Cost | None = None,
-        feedforward: bool = False,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
-    ) -> None:
-        if cost is None and isinstance(params, Params):
-            cost = JointLimitCost(params)
-        self._setup(params, gains, k, cost, feedforward, damping, speed_limit)
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,7 @@ class LawEntry:
 
     Attributes:
         name: Registry name (the scenario's ``controller.law``).
-        controller: The ``Controller`` subclass; ``controller(params, **settings)``.
+        controller: The ``Controller`` subclass; ``controller(params, settings, **inputs)``.
         settings: Its ``LawSettings`` dataclass.
     """
 
@@ -104,13 +104,13 @@ COSTS: Mapping[str, type] = _Classes(_COSTS, "cost")
 """Cost classes by name (a live view of the registry)."""
 
 
-def _claim(cls: type, attr: str, name: str) -> None:
-    """Give ``cls.attr`` the registry name, or check it is that name already."""
-    have = cls.__dict__.get(attr, "")
-    if have and have != name:
-        raise ConfigError(f"{cls.__name__}.{attr} = {have!r} but it is registered as {name!r}")
+def _claim(cls: type, attr: str, value: Any) -> None:
+    """Give ``cls.attr`` its registered value (a name, a settings class), or check it has it."""
+    have = cls.__dict__.get(attr)
+    if have and have != value:
+        raise ConfigError(f"{cls.__name__}.{attr} = {have!r} but it is registered as {value!r}")
     if not have:
-        setattr(cls, attr, name)
+        setattr(cls, attr, value)
 
 
 def _check_name(name: Any, what: str) -> None:
@@ -123,8 +123,8 @@ def register_law(name: str, controller: type[Controller], settings: type[LawSett
 
     Args:
         name: The scenario's ``controller.law`` value (an identifier).
-        controller: A ``Controller`` subclass taking ``params`` first and its settings as
-            keyword arguments (``settings.controller_settings()`` gives them).
+        controller: A ``Controller`` subclass built as ``controller(params, settings,
+            **inputs)`` (its ``settings_class`` becomes ``settings``).
         settings: Its ``LawSettings`` frozen dataclass.
 
     Raises:
@@ -143,6 +143,7 @@ def register_law(name: str, controller: type[Controller], settings: type[LawSett
     if _LAWS.get(name, entry) != entry:
         raise ConfigError(f"law {name!r} is already registered ({_LAWS[name].controller!r})")
     _claim(controller, "name", name)
+    _claim(controller, "settings_class", settings)
     _claim(settings, "law", name)
     _LAWS[name] = entry
 
@@ -246,28 +247,42 @@ def make_cost(name: str, params: Params, **settings: Any) -> Any:
     return entry.cost(params, **settings)
 
 
-def make_controller(name: str, params: Params, **settings: Any) -> Controller:
-    """Build a controller by law name with its constructor's keyword arguments (SI units).
+def make_controller(
+    name: str,
+    params: Params,
+    settings: LawSettings | Mapping[str, Any] | None = None,
+    **inputs: Any,
+) -> Controller:
+    """Build a controller by law name from its settings.
 
-    For controllers with a ``cost`` argument, ``cost`` may be a cost object or a registry name,
-    in which case ``cost_settings`` (a mapping) is passed to ``make_cost``.
+    Args:
+        name: A registered law.
+        params: Robot parameters.
+        settings: The law's settings object, or a mapping of its scenario keys (read by
+            ``from_mapping``: validated, unknown keys listed; e.g. ``{"units": "si", "P":
+            [2, 2, 5], "k": 0.5, "cost": "joint_limits", "p1": 2}``), or None: the defaults.
+        **inputs: The controller's other arguments, which are not scenario keys (a plan's
+            arrays, a load), e.g. from a law preparation.
 
     Raises:
-        ConfigError: unknown name or setting (the message lists the valid ones), or a value
-            out of range.
+        ConfigError: unknown name, key or input (the message lists the valid ones), a value
+            out of range, or settings of another law.
     """
-    cls = law_entry(name).controller
-    valid = [n for n in inspect.signature(cls.__init__).parameters if n not in ("self", "params")]
-    if "cost" in valid:
-        valid.append("cost_settings")
-    _unknown("controller", name, settings, valid)
-    cost_settings = settings.pop("cost_settings", None)
-    cost = settings.get("cost")
-    if cost_settings is not None:
-        if not isinstance(cost_settings, Mapping):
-            raise ConfigError(f"cost_settings = {cost_settings!r}: expected a mapping")
-        if not isinstance(cost, str):
-            raise ConfigError("cost_settings needs cost given by name (a string)")
-    if isinstance(cost, str):
-        settings["cost"] = make_cost(cost, params, **dict(cost_settings or {}))
-    return cls(params, **settings)
+    entry = law_entry(name)
+    cls = entry.settings
+    if settings is None or isinstance(settings, Mapping):
+        table = {k: v for k, v in (settings or {}).items() if (k, v) != ("law", name)}
+        settings = cls.from_mapping(table)
+    elif not isinstance(settings, cls):
+        raise ConfigError(f"law {name!r}: settings = {settings!r}: expected a {cls.__name__} "
+                          "or a mapping of its keys")  # fmt: skip
+    skip = ("self", "params", "settings")
+    valid = [n for n in inspect.signature(entry.controller.__init__).parameters if n not in skip]
+    unknown = [k for k in inputs if k not in valid]
+    if unknown:
+        raise ConfigError(
+            f"controller {name!r}: unknown input(s) {', '.join(map(repr, unknown))}; valid "
+            f"inputs: {', '.join(valid) or '(none)'} (the law's keys go in settings: "
+            f"{', '.join(cls.keys())})"
+        )
+    return entry.controller(params, settings, **inputs)

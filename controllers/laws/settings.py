@@ -1,10 +1,11 @@
-"""Settings of control laws and costs: frozen dataclasses that declare their own scenario keys.
+"""Declared settings: frozen dataclasses that declare their own scenario keys.
 
 A settings class is a frozen dataclass whose fields are declared with ``setting(default,
 spec)``; the ``Setting`` spec says the key's type, allowed range, unit and meaning. The class
 then knows how to read its keys from a scenario table (``from_mapping``: every key validated,
-unknown keys listed), how to write them back (``to_dict``, TOML-ready) and how to describe
-itself in figures (``label``) and videos (``caption``)::
+required keys and unknown keys named), how to write them back (``to_dict``, TOML-ready; a key
+declared ``omit_default`` only when it differs from its default) and, for a law, how to
+describe itself in figures (``label``) and videos (``caption``)::
 
     @dataclass(frozen=True)
     class MySettings(LawSettings):
@@ -13,7 +14,9 @@ itself in figures (``label``) and videos (``caption``)::
         def label(self) -> str:
             return f"my law, gain = {self.gain:g}"
 
-``controllers.laws.registry.register_law(name, controller_class, MySettings)`` makes it a law.
+``controllers.laws.registry.register_law(name, controller_class, MySettings)`` makes it a law;
+the controller is then built with its settings, ``controller_class(params, settings)``. The
+same mechanism declares the scenario's sections (``tensegrity_sim.config.sections``).
 Validation goes through ``controllers.model.checks`` (one message shape everywhere). Numpy only.
 """
 
@@ -31,9 +34,10 @@ from controllers.model import checks
 if TYPE_CHECKING:
     from controllers.model.params import Params
 
-__all__ = ["CostSettings", "LawSettings", "Setting", "Settings", "setting"]
+__all__ = ["REQUIRED", "CostSettings", "LawSettings", "Setting", "Settings", "setting"]
 
 _META = "setting"
+_OMIT = "omit_default"
 _INF = math.inf
 
 
@@ -41,11 +45,12 @@ _INF = math.inf
 class Setting:
     """The spec of one scenario key: kind, allowed range or choices, unit and meaning.
 
-    Build one with the constructors ``number``, ``integer``, ``boolean``, ``choice``,
-    ``vector`` or ``custom``; ``check(value, key, where)`` validates and normalises a value.
+    Build one with the constructors ``number``, ``integer``, ``boolean``, ``string``,
+    ``choice``, ``vector`` or ``custom``; ``check(value, key, where)`` validates and
+    normalises a value.
 
     Attributes:
-        kind: "number", "integer", "boolean", "choice", "vector" or "custom".
+        kind: "number", "integer", "boolean", "string", "choice", "vector" or "custom".
         lo: Lower bound (number, vector entries, integer).
         hi: Upper bound.
         lo_open: The lower bound is excluded.
@@ -80,14 +85,19 @@ class Setting:
         return cls("number", lo, hi, lo_open, hi_open, unit=unit, doc=doc)
 
     @classmethod
-    def integer(cls, *, lo: int, hi: int, doc: str = "") -> Setting:
-        """An integer in [lo, hi]."""
-        return cls("integer", lo, hi, doc=doc)
+    def integer(cls, *, lo: int, hi: int | None = None, doc: str = "") -> Setting:
+        """An integer in [lo, hi] (no upper bound for None)."""
+        return cls("integer", lo, _INF if hi is None else hi, doc=doc)
 
     @classmethod
     def boolean(cls, *, doc: str = "") -> Setting:
         """true or false."""
         return cls("boolean", doc=doc)
+
+    @classmethod
+    def string(cls, *, doc: str = "") -> Setting:
+        """Any string."""
+        return cls("string", doc=doc)
 
     @classmethod
     def choice(cls, choices: tuple[str, ...] | Callable[[], Iterable[str]], *,
@@ -120,9 +130,12 @@ class Setting:
         if k == "number":
             return checks.range_text(self.lo, self.hi, self.lo_open, self.hi_open, self.unit)
         if k == "integer":
-            return f"an integer in [{int(self.lo)}, {int(self.hi)}]"
+            hi = f", {int(self.hi)}]" if self.hi < _INF else ""
+            return f"an integer in [{int(self.lo)}{hi}" if hi else f"an integer >= {int(self.lo)}"
         if k == "boolean":
             return "true or false"
+        if k == "string":
+            return "a string"
         if k == "choice":
             return "one of " + ", ".join(repr(c) for c in self.names())
         if k == "vector":
@@ -141,9 +154,12 @@ class Setting:
         if k == "number":
             return checks.real(value, key, where, unit=self.unit, **rng)
         if k == "integer":
-            return checks.integer(value, key, where, lo=int(self.lo), hi=int(self.hi))
+            hi = int(self.hi) if self.hi < _INF else None
+            return checks.integer(value, key, where, lo=int(self.lo), hi=hi)
         if k == "boolean":
             return checks.boolean(value, key, where)
+        if k == "string":
+            return checks.string(value, key, where)
         if k == "choice":
             return checks.choice(value, key, self.names(), where)
         if k == "vector":
@@ -154,9 +170,35 @@ class Setting:
         raise ConfigError(f"{key}: a Setting of unknown kind {k!r}")
 
 
-def setting(default: Any, spec: Setting) -> Any:
-    """A dataclass field holding a scenario key: its default and its ``Setting`` spec."""
-    return dataclasses.field(default=default, metadata={_META: spec})
+REQUIRED: Any = dataclasses.MISSING
+"""The default of a key that must be given (``setting(REQUIRED, spec)``; the class is then a
+``kw_only`` dataclass, or the field comes before those with defaults)."""
+
+
+def setting(default: Any, spec: Setting, *, omit_default: bool = False) -> Any:
+    """A dataclass field holding a scenario key: its default and its ``Setting`` spec.
+
+    Args:
+        default: The value when the key is absent (``REQUIRED``: the key must be given; None:
+            "not set", accepted as a value too).
+        spec: What the key accepts.
+        omit_default: Write the key to the resolved scenario only when its value differs from
+            the default (a key added later then leaves older scenarios' files and hashes as
+            they were).
+    """
+    meta = {_META: spec, _OMIT: omit_default}
+    if default is REQUIRED:
+        return dataclasses.field(metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _plain(v: Any) -> Any:
+    """A value as TOML-ready data: tuples as lists, nested settings as tables."""
+    if isinstance(v, Settings):
+        return v.to_dict()
+    if isinstance(v, tuple | list):
+        return [_plain(x) for x in v]
+    return v
 
 
 @dataclass(frozen=True)
@@ -172,8 +214,16 @@ class Settings:
     """The scenario section the keys live in (for messages: ``controller.k``)."""
 
     def __post_init__(self) -> None:
+        defaults = type(self)._defaults()
         for name, spec in type(self).specs().items():
-            object.__setattr__(self, name, spec.check(getattr(self, name), name))
+            value = getattr(self, name)
+            if value is None and defaults[name] is None:  # "not set"
+                continue
+            object.__setattr__(self, name, spec.check(value, name))
+
+    @classmethod
+    def _defaults(cls) -> dict[str, Any]:
+        return {f.name: f.default for f in dataclasses.fields(cls) if _META in f.metadata}
 
     @classmethod
     def specs(cls) -> dict[str, Setting]:
@@ -192,34 +242,44 @@ class Settings:
         return cls.keys(mapping)
 
     @classmethod
-    def qualified(cls, key: str) -> str:
-        """``section.key``, as named in messages."""
-        return f"{cls.section}.{key}" if cls.section else key
+    def qualified(cls, key: str, section: str | None = None) -> str:
+        """``section.key``, as named in messages (``section`` default: the class's)."""
+        section = cls.section if section is None else section
+        return f"{section}.{key}" if section else key
 
     @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any], where: str = "") -> Self:
+    def from_mapping(
+        cls, mapping: Mapping[str, Any], where: str = "", *, section: str | None = None
+    ) -> Self:
         """Validate a table (e.g. a scenario's ``[controller]`` without ``law``) and build.
 
         Args:
             mapping: Key -> value; absent keys take their defaults.
             where: The file, for messages.
+            section: The table's dotted name in messages (default: the class's ``section``),
+                e.g. ``"path.waypoint[2]"`` for one table of an array.
 
         Raises:
             ConfigError: a value of the wrong type or out of range (naming file, key, value and
-                the allowed range), or a key this class does not read (listing the valid keys).
+                the allowed range), a required key missing, or a key this class does not read
+                (listing the valid keys).
         """
+        sec = cls.section if section is None else section
         if not isinstance(mapping, Mapping):
-            raise ConfigError(f"{where}: [{cls.section}] must be a table, got {mapping!r}")
+            raise ConfigError(f"{where}: [{sec}] must be a table, got {mapping!r}")
         data = dict(mapping)
-        kw = {
-            name: spec.check(data.pop(name), cls.qualified(name), where)
-            for name, spec in cls.specs().items()
-            if name in data
-        }
+        wanted = set(cls.keys(mapping))
+        defaults = cls._defaults()
+        kw = {}
+        for name, spec in cls.specs().items():
+            if name in data and name in wanted:
+                kw[name] = spec.check(data.pop(name), cls.qualified(name, sec), where)
+            elif defaults[name] is REQUIRED:
+                raise checks.missing(cls.qualified(name, sec), spec.allowed(), where)
         kw |= cls._nested(kw, data, where)
         if data:
             valid = cls.valid_keys(mapping)
-            raise checks.unknown_key(cls.qualified(next(iter(data))), valid, where)
+            raise checks.unknown_key(cls.qualified(next(iter(data)), sec), valid, where)
         return cls(**kw)
 
     @classmethod
@@ -230,13 +290,22 @@ class Settings:
     @classmethod
     def default(cls, name: str) -> Any:
         """The default of a declared setting."""
-        return next(f.default for f in dataclasses.fields(cls) if f.name == name)
+        return cls._defaults()[name]
+
+    def values(self) -> dict[str, Any]:
+        """Every declared setting as held (tuples stay tuples): key -> value."""
+        return {name: getattr(self, name) for name in type(self).specs()}
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings as plain TOML-ready data (tuples as lists), keys as in a scenario."""
+        """The settings as plain TOML-ready data (tuples as lists, nested settings as tables),
+        keys as in a scenario; an ``omit_default`` key only when it differs from its default
+        and a key that is not set (None) never."""
+        omit = {f.name for f in dataclasses.fields(self) if f.metadata.get(_OMIT)}
+        defaults = type(self)._defaults()
         return {
-            k: list(v) if isinstance(v, tuple) else v
-            for k, v in ((name, getattr(self, name)) for name in type(self).specs())
+            k: _plain(v)
+            for k, v in self.values().items()
+            if v is not None and not (k in omit and v == defaults[k])
         }
 
 
@@ -244,8 +313,10 @@ class Settings:
 class LawSettings(Settings):
     """Base of a control law's settings (the scenario's ``[controller]`` section but ``law``).
 
-    Override ``controller_settings`` (the constructor's keyword arguments, SI), ``label`` and,
-    when useful, ``caption``, ``objective``, ``paper_curve`` and ``check_context``.
+    The law's controller is built from it (``controller(params, settings)``) and reads its
+    values there (SI conversions included, e.g. ``TaskLawSettings.gains_si``). Override
+    ``label`` and, when useful, ``caption``, ``objective``, ``paper_curve``, ``check_params``
+    and ``check_context``.
     """
 
     law: ClassVar[str] = ""
@@ -255,13 +326,6 @@ class LawSettings(Settings):
     def valid_keys(cls, mapping: Mapping[str, Any] | None = None) -> tuple[str, ...]:
         """``law`` and the keys of this law (with the chosen cost's)."""
         return ("law", *cls.keys(mapping))
-
-    def controller_settings(self) -> dict[str, Any]:
-        """Keyword arguments of the law's controller class (after ``params``), SI units.
-
-        Default: every setting as declared.
-        """
-        return {name: getattr(self, name) for name in type(self).specs()}
 
     def objective(self) -> CostSettings | None:
         """The secondary cost the law minimises (None: none)."""
@@ -280,9 +344,14 @@ class LawSettings(Settings):
         draw those in the paper's styles."""
         return None
 
+    def check_params(self, params: Params, where: str = "") -> None:
+        """Checks that need the robot (e.g. a margin below half a stroke [m]); raises
+        ConfigError. Called when a controller is built and when a scenario is read. Default:
+        none."""
+
     def check_context(self, params: Params, control_period: float, where: str = "") -> None:
-        """Checks that need the robot or the loop (e.g. a horizon of at least one control
-        period [s]); raises ConfigError. Default: none."""
+        """Checks that need the loop (e.g. a horizon of at least one control period [s]);
+        raises ConfigError. Called when a scenario is read. Default: none."""
 
 
 @dataclass(frozen=True)

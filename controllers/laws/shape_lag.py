@@ -52,19 +52,16 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from controllers.errors import ConfigError, InadmissibleError
-from controllers.laws.costs import Cost, JointLimitCost
+from controllers.errors import InadmissibleError
 from controllers.laws.registry import register_law
 from controllers.laws.settings import Setting, setting
 from controllers.laws.task import NullSpaceSettings, TaskController
-from controllers.laws.units import PAPER_GAINS_SI
-from controllers.model import checks, dynamics, kinematics
+from controllers.model import dynamics, kinematics
 from controllers.model.linalg import null_vector, pinv_3x4
 from controllers.model.params import Params
 
@@ -114,77 +111,24 @@ class ShapeLagController(TaskController):
 
     Args:
         params: Robot parameters.
-        gains: Diagonal of -P [1/s].
-        k: Null-space gain >= 0 [m^2/s for h_a].
-        cost: The secondary objective h (default: ``JointLimitCost``, Eq. 15).
-        compensation: Fraction of the predicted lag compensated in x, y, phi, each in [0, 1.5]
-            (one value for all three; 0: Eq. 14 + FF).
-        feedforward: Add J_d^+ xdot*.
-        relinearize: Period of the model's re-linearisation [s], > 0.
-        estimator: ``"joint"`` (x is forward(q)) or ``"tracker"`` (x from a pose tracker).
-        latency: The tracker's latency [s] (``estimator = "tracker"``).
-        tracker_filter: Time constant of the tracker correction [s] (> 0).
-        damping: DLS factor lambda >= 0 [-].
-        speed_limit: None, or the largest |qdot_i| [m/s].
+        settings: ``ShapeLagSettings`` (None: Eq. 14's defaults with feed-forward, the
+            compensation (0.8, 1, 1) of x, y, phi, a 0.1 s re-linearisation, joint estimate).
 
     Raises:
-        ConfigError: a setting is out of range.
+        ConfigError: params or settings of the wrong kind.
     """
 
-    __slots__ = (
-        "_c",
-        "_corr",
-        "_cost",
-        "_est",
-        "_ff",
-        "_gains",
-        "_hist",
-        "_k",
-        "_lam",
-        "_lam2",
-        "_lat",
-        "_model",
-        "_params",
-        "_period",
-        "_q_prev",
-        "_s",
-        "_t_lin",
-        "_t_now",
-        "_t_prev",
-        "_tau",
-        "_vmax",
-    )  # fmt: skip
+    __slots__ = ("_c", "_corr", "_est", "_hist", "_lat", "_model", "_period", "_q_prev", "_s",
+                 "_t_lin", "_t_now", "_t_prev", "_tau")  # fmt: skip
 
-    def __init__(
-        self,
-        params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        k: float = 1.0,
-        cost: Cost | None = None,
-        compensation: float | Sequence[float] = (0.8, 1.0, 1.0),
-        feedforward: bool = True,
-        relinearize: float = 0.1,
-        estimator: str = "joint",
-        latency: float = 0.0,
-        tracker_filter: float = 0.2,
-        damping: float = 0.0,
-        speed_limit: float | Sequence[float] | None = None,
-    ) -> None:
-        self._setup_task(params, gains, feedforward, damping, speed_limit)
-        self._k = checks.nonnegative(k, "k", unit="m^2/(s [h])")
-        if cost is None:
-            cost = JointLimitCost(params)
-        if not callable(getattr(cost, "gradient_list", None)):
-            raise ConfigError(
-                f"cost = {cost!r}: expected a cost object (see controllers.laws.costs)"
-            )
-        self._cost = cost
-        self._c = np.array(checks.vector(compensation, "compensation", 3, lo=0.0, hi=1.5,
-                                         scalar=True))  # fmt: skip
-        self._period = checks.positive(relinearize, "relinearize", unit="s")
-        self._est = checks.choice(estimator, "estimator", ESTIMATORS)
-        self._lat = checks.real(latency, "latency", lo=0.0, hi=1.0, unit="s")
-        self._tau = checks.positive(tracker_filter, "tracker_filter", unit="s")
+    def __init__(self, params: Params, settings: ShapeLagSettings | None = None) -> None:
+        super().__init__(params, settings)
+        s = self._settings
+        self._c = np.array(s.compensation)
+        self._period = s.relinearize
+        self._est = s.estimator
+        self._lat = s.latency
+        self._tau = s.tracker_filter
         self._model: _LagModel | None = None
         self._t_lin = -math.inf
         self._s = np.zeros(16)
@@ -288,16 +232,6 @@ class ShapeLagSettings(NullSpaceSettings):
     )
     tracker_filter: float = setting(0.2, Setting.number(
         lo=1e-3, hi=100.0, unit="s", doc="time constant of the tracker correction"))  # fmt: skip
-
-    def controller_settings(self) -> dict[str, Any]:
-        """Eq. 14's settings and the model's."""
-        return super().controller_settings() | {
-            "compensation": self.compensation,
-            "relinearize": self.relinearize,
-            "estimator": self.estimator,
-            "latency": self.latency,
-            "tracker_filter": self.tracker_filter,
-        }
 
     def label(self) -> str:
         """E.g. "shape-lag inversion, h_a, k = 1e+06"."""

@@ -1,8 +1,9 @@
 """What every task-space law shares: the task term of Eq. 13, its settings, and a cost choice.
 
-* ``TaskController``: a ``Controller`` holding params, gains, feed-forward, damping and speed
-  limit, with the per-tick pieces on Python floats: ``task_velocity`` (v = P (x - x*) [+ xdot*],
-  P = -diag(gains)), ``jacobian_flat`` (J(q), Eqs. 8-12) and ``limit_speed``.
+* ``TaskController``: a ``Controller`` built from a ``TaskLawSettings`` (gains converted to SI,
+  feed-forward, damping, speed limit; with ``NullSpaceSettings`` also Eq. 14's k in SI and the
+  cost h), with the per-tick pieces on Python floats: ``task_velocity`` (v = P (x - x*)
+  [+ xdot*], P = -diag(gains)), ``jacobian_flat`` (J(q), Eqs. 8-12) and ``limit_speed``.
 * ``TaskLawSettings``: the scenario keys of those settings (``units``, ``P``, ``feedforward``,
   ``damping``, ``speed_limit``), with the paper-units conversion of P (``controllers.laws.units``).
 * ``WithCost``: a law setting that chooses a registered cost (``cost``) and reads that cost's
@@ -14,80 +15,61 @@ Units (SI): q [m], x = [x, y, phi] ([m], [m], [rad]), gains [1/s], qdot [m/s].
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws import registry, units
-from controllers.laws.base import Controller
+from controllers.laws.base import Controller, Floats
 from controllers.laws.settings import CostSettings, LawSettings, Setting, setting
 from controllers.model import checks
 from controllers.model.kinematics import _jacobian_terms
 from controllers.model.params import Params
 
 __all__ = [
-    "DAMPING",
-    "FEEDFORWARD",
-    "GAINS",
     "MARGIN",
-    "SPEED_LIMIT",
     "NullSpaceSettings",
     "TaskController",
     "TaskLawSettings",
     "WithCost",
-    "check_params",
 ]
 
 _sqrt = math.sqrt
 
-# Specs of the constructor arguments shared by the task-space controllers (SI).
-GAINS = Setting.vector(3, lo=0.0, lo_open=True, scalar=True, unit="1/s",
-                       doc="diagonal of -P (one value for all three, or 3)")  # fmt: skip
-FEEDFORWARD = Setting.boolean(doc="add J^+ xdot* (xdot_ref required)")
-DAMPING = Setting.number(lo=0.0, doc="damped-least-squares factor lambda [-] (0: J^+ exact)")
-SPEED_LIMIT = Setting.vector(4, lo=0.0, lo_open=True, scalar=True, unit="m/s",
-                             doc="largest |qdot_i| (one value for all four, or 4)")  # fmt: skip
 MARGIN = Setting.number(lo=0.0, hi=0.05, unit="m", doc="distance kept from the joint limits")
 """Scenario key ``margin`` of the limit-aware laws (SNS, the global plan) [m]."""
 
 
-def check_params(params: Any) -> Params:
-    """``params`` must be a ``Params``."""
-    if not isinstance(params, Params):
-        raise ConfigError(f"params = {params!r}: expected a Params")
-    return params
-
-
 class TaskController(Controller):
-    """Base of the task-space laws: settings and the per-tick pieces of Eq. 13 on floats.
+    """Base of the task-space laws: their settings in SI and the per-tick pieces of Eq. 13.
 
-    Subclasses declare ``__slots__`` including ``_params``, ``_gains``, ``_ff``, ``_lam``,
-    ``_lam2`` and ``_vmax`` and call ``_setup_task`` in ``__init__``.
+    Args:
+        params: Robot parameters (L enters J).
+        settings: A ``TaskLawSettings`` (None: the law's defaults, the paper's gains); with a
+            ``NullSpaceSettings``, k (SI) and the cost h are read too (else k = 0, no cost).
+
+    Raises:
+        ConfigError: params or settings of the wrong kind, or settings that do not fit the
+            robot (``LawSettings.check_params``).
     """
 
-    __slots__ = ()
+    __slots__ = ("_cost", "_ff", "_gains", "_k", "_lam", "_lam2", "_vmax")
 
-    def _setup_task(
-        self,
-        params: Params,
-        gains: Sequence[float] | float,
-        feedforward: bool,
-        damping: float,
-        speed_limit: float | Sequence[float] | None,
-    ) -> None:
-        """Validate and store the shared settings (ConfigError naming the argument)."""
-        self._params = check_params(params)
-        self._ff = FEEDFORWARD.check(feedforward, "feedforward")
-        self._gains = GAINS.check(gains, "gains")
-        self._lam = DAMPING.check(damping, "damping")
+    settings_class = LawSettings  # set to the law's own by register_law
+
+    def __init__(self, params: Params, settings: TaskLawSettings | None = None) -> None:
+        super().__init__(params, settings)
+        s = self._settings
+        self._ff = s.feedforward
+        self._gains = s.gains_si()
+        self._lam = s.damping
         self._lam2 = self._lam * self._lam
-        self._vmax = None if speed_limit is None else SPEED_LIMIT.check(speed_limit, "speed_limit")
-
-    @property
-    def params(self) -> Params:
-        """Robot parameters."""
-        return self._params
+        self._vmax = s.speed_limit_si()
+        if isinstance(s, NullSpaceSettings):
+            self._k, self._cost = s.k_si(), s.build_cost(params)
+        else:
+            self._k, self._cost = 0.0, None
 
     @property
     def gains(self) -> tuple[float, float, float]:
@@ -109,9 +91,19 @@ class TaskController(Controller):
         """Largest |qdot_i| per actuator [m/s], or None for no limit."""
         return self._vmax
 
+    @property
+    def k(self) -> float:
+        """Null-space gain k [m^2 / (s [h])] in SI (0: no null-space term, Eq. 13)."""
+        return self._k
+
+    @property
+    def cost(self) -> Any:
+        """The secondary objective h (a registered cost), or None without a null-space term."""
+        return self._cost
+
     # --- pieces of every law, on Python floats --------------------------------------------
     def task_velocity(
-        self, x: Sequence[float], x_ref: Sequence[float], xdot_ref: Sequence[float] | None
+        self, x: Floats, x_ref: Floats, xdot_ref: Floats | None
     ) -> tuple[float, float, float]:
         """v = P (x - x*) [+ xdot* with feedforward], P = -diag(gains) (Eq. 13's task term).
 
@@ -135,7 +127,7 @@ class TaskController(Controller):
             v2 += xdot_ref[2]
         return v0, v1, v2
 
-    def jacobian_flat(self, q: Sequence[float]) -> tuple[float, ...]:
+    def jacobian_flat(self, q: Floats) -> tuple[float, ...]:
         """J(q) row-major as 12 floats (Eqs. 8-12), or InadmissibleError outside the domain.
 
         Args:
@@ -213,21 +205,12 @@ class TaskLawSettings(LawSettings):
         """Diagonal of -P in SI [1/s] (conversion in controllers.laws.units)."""
         return tuple(units.gains_from_paper(self.P)) if self.units == "paper" else self.P
 
-    def speed_limit_si(self) -> float | tuple[float, ...] | None:
-        """The speed limit for the controller [m/s], None when off."""
+    def speed_limit_si(self) -> tuple[float, float, float, float] | None:
+        """The largest |qdot_i| of each actuator [m/s], None when off."""
         v = self.speed_limit
         if isinstance(v, tuple):
             return v if any(v) else None
-        return v or None
-
-    def controller_settings(self) -> dict[str, Any]:
-        """gains (SI), feedforward, damping and speed_limit (None when off)."""
-        return {
-            "gains": self.gains_si(),
-            "feedforward": self.feedforward,
-            "damping": self.damping,
-            "speed_limit": self.speed_limit_si(),
-        }
+        return (v,) * 4 if v else None
 
 
 @dataclass(frozen=True)
@@ -287,9 +270,9 @@ class WithCost(LawSettings):
         """The chosen cost's settings."""
         return self.cost_settings
 
-    def cost_kwargs(self) -> dict[str, Any]:
-        """``cost`` (name) and ``cost_settings`` (dict) for ``make_controller``."""
-        return {"cost": self.cost, "cost_settings": self.cost_settings.to_dict()}
+    def build_cost(self, params: Params) -> Any:
+        """The chosen cost object, ``registry.make_cost(cost, params, **its settings)``."""
+        return registry.make_cost(self.cost, params, **self.cost_settings.values())
 
 
 @dataclass(frozen=True)
@@ -315,7 +298,3 @@ class NullSpaceSettings(WithCost, TaskLawSettings):
         k = "0" if self.k == 0 else (f"{mant}e{int(exp)}" if abs(int(exp)) >= 3 else f"{self.k:g}")
         paper, si = registry.cost_entry(self.cost).cost.k_units
         return f"k = {k} {paper if self.units == 'paper' else si}"
-
-    def controller_settings(self) -> dict[str, Any]:
-        """The task settings, k in SI and the cost."""
-        return super().controller_settings() | {"k": self.k_si(), **self.cost_kwargs()}

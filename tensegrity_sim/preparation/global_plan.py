@@ -28,6 +28,7 @@ tracks it in the null space of J while Eq. 13 keeps the task.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -420,17 +421,15 @@ def plan_scenario(scenario: Scenario, **overrides: Any) -> Plan:
 
 
 def planned_controller_settings(scenario: Scenario, plan: Plan, k_q: float | None = None) -> dict:
-    """Settings for ``make_controller("global_plan", params, **settings)`` from a scenario.
+    """Arguments for ``make_controller("global_plan", params, **arguments)`` from a scenario.
 
-    The task gains (converted to SI once, as for Eqs. 13-14), feed-forward, damping and speed
-    limit of the scenario, the plan arrays, and the null-space tracking gain k_q [1/s] (the
-    scenario's ``k_q`` if present, else 2 1/s).
+    ``settings``: the scenario's ``[controller]`` read as the plan's settings (task gains,
+    feed-forward, damping, speed limit; ``k_q`` [1/s] replaced when given), and the plan arrays.
     """
     c = scenario.settings_as("global_plan")
-    kw = c.controller_settings() | plan.controller_settings()
     if k_q is not None:
-        kw["k_q"] = float(k_q)
-    return kw
+        c = dataclasses.replace(c, k_q=float(k_q))
+    return {"settings": c, **plan.controller_settings()}
 
 
 register_preparation("global_plan", plan_scenario)

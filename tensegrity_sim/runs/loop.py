@@ -71,7 +71,7 @@ def build_controller(scenario: Scenario, plan: Preparation | None = None) -> Con
     c = scenario.controller
     prep = plan if plan is not None else prepare(scenario)
     extra = prep.controller_settings() if prep is not None else {}
-    return registry.make_controller(c.law, scenario.params, **c.controller_settings(), **extra)
+    return registry.make_controller(c.law, scenario.params, c, **extra)
 
 
 def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -> np.ndarray:

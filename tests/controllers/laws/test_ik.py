@@ -213,7 +213,7 @@ def test_gradient_projection_flow_settles_on_the_optimum():
     _, n = projected_slope(q_opt, P, cost)
     q = project_to_pose(q_opt + 0.01 * n, x_target, P)  # 10 mm away along the manifold
     assert kinematics.is_admissible(q, P) and cost.value(q) > cost.value(q_opt)
-    c = GradientProjectionController(P, k=1.0, cost=cost)
+    c = GradientProjectionController(P)  # k = 1 m^2/s on h_a, the paper's
     dt = 1e-3
     for _ in range(3000):  # 3 s, explicit Euler on the analytic model
         q = q + dt * c.velocity(q, forward(q, P), x_target)

@@ -16,9 +16,10 @@ import time
 import numpy as np
 import pytest
 from scipy.optimize import linprog
+from support import si_settings
 
 from controllers.errors import ConfigError
-from controllers.laws.limits import DEFAULT_SPEED, SnsController, solve_scaled_task
+from controllers.laws.limits import DEFAULT_SPEED, SnsController, SnsSettings, solve_scaled_task
 from controllers.laws.redundancy import CONTROLLERS, make_controller
 from controllers.model import kinematics
 from controllers.model.params import Params
@@ -111,7 +112,7 @@ def test_velocity_list_matches_numpy_reference(ff):
     """On 300 random states near the limits, velocity_list and its task scale equal the numpy
     reference (vertex enumeration); both feasible and infeasible tasks occur."""
     rng = np.random.default_rng(SEED + int(ff))
-    ctl = SnsController(P, k=1.0, feedforward=ff, margin=1e-3, horizon=0.02)
+    ctl = SnsController(P, si_settings("sns", k=1.0, feedforward=ff, margin=1e-3, horizon=0.02))
     scales = []
     for _ in range(300):
         q, x, xr, xdr = random_case(rng)
@@ -128,7 +129,7 @@ def test_scales_the_task_only_when_it_is_infeasible():
     """last_scale < 1 exactly when scipy's linprog finds no qdot with J qdot = v inside the
     bounds (the lambda = 1 problem), and the counters count those ticks."""
     rng = np.random.default_rng(SEED + 2)
-    ctl = SnsController(P, k=1.0)
+    ctl = SnsController(P, si_settings("sns", k=1.0))
     n_inf = 0
     for _ in range(200):
         q, x, xr, xdr = random_case(rng)
@@ -147,7 +148,7 @@ def test_commands_respect_the_velocity_bounds_and_the_task_when_feasible():
     """qdot stays inside [lo, hi] (actuator limits over the horizon, speed limit); when the
     task is feasible J qdot = P (x - x*) + xdot* to 1e-9; far from every limit it is Eq. 14."""
     rng = np.random.default_rng(SEED + 3)
-    ctl = SnsController(P, k=1.0, feedforward=True, speed_limit=0.03)
+    ctl = SnsController(P, si_settings("sns", k=1.0, feedforward=True, speed_limit=0.03))
     for _ in range(300):
         q, x, xr, xdr = random_case(rng)
         qd = np.array(ctl.velocity_list(q.tolist(), x.tolist(), xr.tolist(), xdr.tolist()))
@@ -159,8 +160,9 @@ def test_commands_respect_the_velocity_bounds_and_the_task_when_feasible():
             np.testing.assert_allclose(kinematics.jacobian(q, P) @ qd, v, atol=1e-9)
         ctl.reset_stats()
     # no bound active (joints > 40 mm from their limits, |qdot| < the speed bound): Eq. 14
-    sns = SnsController(P, k=0.01, feedforward=True)
-    eq14 = make_controller("gradient_projection", P, k=0.01, feedforward=True)
+    sns = SnsController(P, si_settings("sns", k=0.01, feedforward=True))
+    eq14 = make_controller("gradient_projection", P, si_settings("gradient_projection", k=0.01,
+                                                                 feedforward=True))  # fmt: skip
     q = np.array([0.30, 0.32, 0.09, 0.10])
     x = kinematics.forward(q, P)
     xr, xdr = x + np.array([1e-3, -1e-3, 0.01]), np.array([2e-3, 1e-3, 0.0])
@@ -207,12 +209,12 @@ def test_kinematic_loop_on_the_normal_path_keeps_the_margin():
     Eq. 14 in the same loop clips."""
     s = load_scenario(NORMAL)
     q0 = initial_configuration(s)
-    ctl = make_controller("sns", P, k=1.0, margin=1e-3)
+    ctl = make_controller("sns", P, si_settings("sns", k=1.0, margin=1e-3))
     Q, clipped = kinematic_sns_loop(ctl, s.path, q0, 0.004, s.path.end_time)
     assert clipped == 0 and ctl.infeasible_ticks == 0 and ctl.relaxed_ticks == 0
     assert joint_margin(Q, P).min() >= 1e-3 - 1e-12
     assert joint_margin(Q, P).min() < 1.01e-3  # the margin is active: a bar rides on it
-    _, clipped14 = kinematic_sns_loop(Clock(make_controller("gradient_projection", P, k=1.0)),
+    _, clipped14 = kinematic_sns_loop(Clock(make_controller("gradient_projection", P)),
                                       s.path, q0, 0.004, s.path.end_time)  # fmt: skip
     assert clipped14 > 1000
 
@@ -229,7 +231,7 @@ def test_infeasible_task_is_reported_where_the_workspace_says():
     bad = t_pts[pc.stats.best_margin < 6e-3]
     assert len(bad) and bad.min() < 25.0  # the first stretch is on AB
     for margin, expect in ((6e-3, True), (5e-3, False)):
-        ctl = make_controller("sns", P, k=1.0, margin=margin)
+        ctl = make_controller("sns", P, si_settings("sns", k=1.0, margin=margin))
         kinematic_sns_loop(ctl, s.path, q0, 0.004, 40.0)
         rep = ctl.report()
         assert (rep["infeasible_ticks"] > 0) == expect
@@ -243,7 +245,7 @@ def test_relaxes_bounds_inside_the_margin_band():
     """Starting inside the margin band with three joints near their stops, no qdot meets
     every bound (three joints must move inwards at full speed with two unknowns): the tick is
     counted as relaxed, and no joint moves further out."""
-    ctl = SnsController(P, margin=5e-3, horizon=0.02)
+    ctl = SnsController(P, si_settings("sns", margin=5e-3, horizon=0.02))
     q = np.array([0.2010, 0.2030, 0.0210, 0.09])  # b1, b2, c1 1-3 mm from their stops
     assert kinematics.is_admissible(q, P)
     x = kinematics.forward(q, P)
@@ -266,7 +268,7 @@ def test_solve_scaled_task_on_hand_made_problems():
 
 def test_velocity_list_is_fast():
     """velocity_list costs < 30 us per call (best of 5 x 2000 calls, pure floats)."""
-    ctl = make_controller("sns", P, k=1.0)
+    ctl = make_controller("sns", P)
     q = [0.2393, 0.2393, 0.0558, 0.0558]
     x = kinematics.forward(np.array(q), P).tolist()
     xr = [x[0] + 1e-3, x[1] - 1e-3, x[2] + 0.01]
@@ -280,17 +282,25 @@ def test_velocity_list_is_fast():
 
 
 def test_make_controller_builds_sns_with_compatible_settings():
-    """make_controller("sns") takes the settings of Eq. 14 (cost by name with cost_settings)
-    plus margin and horizon; bad values are ConfigErrors; the default speed bound is finite."""
-    ctl = make_controller("sns", P, gains=(1.0, 1.0, 3.0), k=0.5, cost="joint_limits",
-                          cost_settings={"p1": 2.0}, feedforward=True, damping=0.0,
-                          speed_limit=None, margin=2e-3, horizon=0.05)  # fmt: skip
+    """make_controller("sns") takes the keys of Eq. 14 (the cost by name with its keys) plus
+    margin, horizon and spring_limits; bad values, and margins that leave nothing of a stroke
+    or a spring range for this robot, are ConfigErrors; the default speed bound is finite."""
+    ctl = make_controller("sns", P, {"units": "si", "P": [1.0, 1.0, 3.0], "k": 0.5,
+                                     "cost": "joint_limits", "p1": 2.0, "feedforward": True,
+                                     "margin": 2e-3, "horizon": 0.05})  # fmt: skip
     assert CONTROLLERS["sns"] is SnsController and ctl.cost.p1 == 2.0
     assert ctl.speed_limit == (DEFAULT_SPEED,) * 4 and ctl.margin == 2e-3
     for bad in ({"margin": -1.0}, {"margin": 0.1}, {"horizon": 0.0}, {"k": -1.0},
                 {"spring_limits": 1}, {"spring_margin": 0.06}):  # fmt: skip
-        with pytest.raises(ConfigError):
-            make_controller("sns", P, **bad)
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            make_controller("sns", P, bad)
+    narrow = P.replace(rho_c_min=0.06, rho_c_max=0.1)  # a 40 mm stroke: margin < 20 mm
+    with pytest.raises(ConfigError, match=r"margin = 0\.03 .*\[0, 0\.02\) m \(half the shortest"):
+        SnsController(narrow, SnsSettings(margin=0.03))
+    s = load_scenario(NORMAL, {"controller.law": "sns", "controller.spring_limits": False})
+    assert s.controller.spring_limits is False and make_controller("sns", P, s.controller)
+    assert s.to_dict()["controller"]["spring_limits"] is False
+    assert "spring_limits" not in load_scenario(NORMAL).to_dict()["controller"]
 
 
 @pytest.mark.slow

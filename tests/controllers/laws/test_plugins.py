@@ -14,7 +14,6 @@ import os
 import subprocess
 import sys
 import tomllib
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -101,21 +100,18 @@ class QuarticCentreSettings(CostSettings):
 
 class DampedDescent(Controller):
     """qdot = J^T (J J^T + lam^2 I)^-1 P (x - x*) - k_h n n^T grad h, written with numpy
-    (``velocity``; the base class derives ``velocity_list``) and counting its ticks."""
+    (``velocity``; the base class derives ``velocity_list``) and counting its ticks.
 
-    def __init__(
-        self,
-        params: Params,
-        gains: Sequence[float] = PAPER_GAINS_SI,
-        lam: float = 0.01,
-        k_h: float = 0.0,
-        cost: Any = None,
-    ) -> None:
-        self.params = params
-        self.gains = np.asarray(checks.vector(gains, "gains", 3, lo=0.0, lo_open=True))
-        self.lam = checks.nonnegative(lam, "lam")
-        self.k_h = checks.nonnegative(k_h, "k_h", unit="m^2/s")
-        self.cost = cost if cost is not None else QuarticCentreCost(params)
+    Built as ``DampedDescent(params, settings)``: the base class keeps both (and checks the
+    settings' class); the law reads its values from its frozen settings."""
+
+    def __init__(self, params: Params, settings: DampedDescentSettings | None = None) -> None:
+        super().__init__(params, settings)
+        s = self.settings
+        self.gains = np.asarray(s.gains)
+        self.lam = s.lam
+        self.k_h = s.k_h
+        self.cost = s.build_cost(params)  # the chosen cost, with its keys
         self.ticks = 0
 
     def velocity(self, q, x, x_ref, xdot_ref=None) -> np.ndarray:
@@ -142,10 +138,6 @@ class DampedDescentSettings(WithCost, LawSettings):
     )
     lam: float = setting(0.01, Setting.number(lo=0.0, hi=0.5, doc="DLS factor [-]"))
     k_h: float = setting(0.0, Setting.number(lo=0.0, hi=10.0, unit="m^2/s", doc="null gain"))
-
-    def controller_settings(self) -> dict[str, Any]:
-        """Constructor arguments of ``DampedDescent``."""
-        return {"gains": self.gains, "lam": self.lam, "k_h": self.k_h, **self.cost_kwargs()}
 
     def label(self) -> str:
         """E.g. "damped descent, lambda = 0.02, h_4"."""
@@ -328,15 +320,18 @@ def test_bad_plugins_and_registrations_are_config_errors(tmp_path, plugin):
 
 
 def test_make_controller_and_paper_units_see_the_plugin(plugin):
-    """make_controller builds the plug-in law by name (cost by name too), and the paper-unit
-    conversion of k knows the plug-in cost (its h_paper_to_si)."""
+    """make_controller builds the plug-in law by name from a table of its keys (the cost by
+    name with its own keys), and the paper-unit conversion of k knows the plug-in cost (its
+    h_paper_to_si)."""
     p = Params()
-    ctl = make_controller("damped_descent", p, lam=0.1, cost="quartic_centre",
-                          cost_settings={"w": 3.0})  # fmt: skip
+    ctl = make_controller("damped_descent", p, {"lam": 0.1, "cost": "quartic_centre", "w": 3.0})
     assert ctl.lam == 0.1 and ctl.cost == QuarticCentreCost(p, 3.0)
+    assert ctl.settings == DampedDescentSettings.from_mapping({"lam": 0.1, "cost": "quartic_centre",
+                                                               "w": 3.0})  # fmt: skip
     assert k_from_paper(1e6, "quartic_centre") == k_from_paper(1e6, "joint_limits")
-    with pytest.raises(ConfigError, match=r"'lambda'.*valid settings: gains, lam, k_h, cost"):
-        make_controller("damped_descent", p, **{"lambda": 0.1})
+    with pytest.raises(ConfigError, match=r"controller\.lambda: unknown key; valid keys: law, "
+                       r"cost, gains, lam, k_h, p1, p2"):  # fmt: skip
+        make_controller("damped_descent", p, {"lambda": 0.1})
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])

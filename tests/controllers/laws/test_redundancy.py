@@ -17,6 +17,8 @@ from controllers.laws.redundancy import (
     CONTROLLERS,
     Controller,
     GradientProjectionController,
+    GradientProjectionSettings,
+    PinvSettings,
     PseudoInverseController,
     make_controller,
     null_vector,
@@ -58,6 +60,16 @@ def cases(n: int = N_CONFIGS, seed: int = SEED):
 def rel(a: np.ndarray, b: np.ndarray) -> float:
     """Norm-wise relative difference |a - b| / |b|."""
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+def eq13(**keys) -> PseudoInverseController:
+    """Eq. 13 from SI scenario keys (the paper's gains unless P is given)."""
+    return PseudoInverseController(P, support.si_settings("pinv", **keys))
+
+
+def eq14(**keys) -> GradientProjectionController:
+    """Eq. 14 from SI scenario keys (k in m^2/s for h_a; the paper's gains unless P is given)."""
+    return GradientProjectionController(P, support.si_settings("gradient_projection", **keys))
 
 
 # --- closed-form pseudo-inverse -----------------------------------------------------------------
@@ -184,8 +196,8 @@ def test_laws_match_a_numpy_reference(feedforward, cost_cls):
     cost = cost_cls(P)
     k = 1.0 if cost_cls is JointLimitCost else 1e-3
     ctrl = {
-        0.0: PseudoInverseController(P, feedforward=feedforward),
-        k: GradientProjectionController(P, k=k, cost=cost, feedforward=feedforward),
+        0.0: eq13(feedforward=feedforward),
+        k: eq14(k=k, cost=cost.name, feedforward=feedforward),
     }
     for q, x, x_ref, xdot_ref in cases():
         for kk, c in ctrl.items():
@@ -196,7 +208,7 @@ def test_laws_match_a_numpy_reference(feedforward, cost_cls):
 def test_zero_error_without_null_term_gives_zero_velocity():
     """Eq. 13 with x = x* (no feed-forward): qdot = 0 exactly."""
     c = PseudoInverseController(P)
-    g = GradientProjectionController(P, k=0.0)
+    g = eq14(k=0.0)
     for q, x, _, _ in cases():
         assert np.all(c.velocity(q, x, x) == 0.0)
         assert np.all(g.velocity(q, x, x) == 0.0)
@@ -207,7 +219,7 @@ def test_null_space_term_leaves_the_task_and_decreases_h(cost_cls):
     """Eq. 14 with x = x*: J qdot = 0 and grad h . qdot = -k (n . grad h)^2 <= 0."""
     cost = cost_cls(P)
     k = 1.0 if cost_cls is JointLimitCost else 1e-3
-    c = GradientProjectionController(P, k=k, cost=cost)
+    c = eq14(k=k, cost=cost.name)
     for q, x, _, _ in cases():
         qd = c.velocity(q, x, x)
         J = jacobian(q, P)
@@ -223,11 +235,9 @@ def test_task_velocity_is_the_commanded_one(damping):
     """J qdot = P (x - x*) (+ xdot* with feed-forward), whatever k; exactly without damping."""
     for ff in (False, True):
         laws = [
-            PseudoInverseController(P, feedforward=ff, damping=damping),
-            GradientProjectionController(P, k=1.0, feedforward=ff, damping=damping),
-            GradientProjectionController(
-                P, k=2e-3, cost=SpringEnergyCost(P), feedforward=ff, damping=damping
-            ),
+            eq13(feedforward=ff, damping=damping),
+            eq14(k=1.0, feedforward=ff, damping=damping),
+            eq14(k=2e-3, cost="spring_energy", feedforward=ff, damping=damping),
         ]
         for q, x, x_ref, xdot_ref in cases():
             target = -np.asarray(PAPER_GAINS_SI) * (x - x_ref) + (xdot_ref if ff else 0.0)
@@ -243,7 +253,7 @@ def test_task_velocity_is_the_commanded_one(damping):
 
 def test_pinv_velocity_has_no_null_space_component():
     """Eq. 13 gives the minimum-norm qdot: n . qdot = 0."""
-    c = PseudoInverseController(P, feedforward=True)
+    c = eq13(feedforward=True)
     for q, x, x_ref, xdot_ref in cases():
         qd = c.velocity(q, x, x_ref, xdot_ref)
         assert abs(null_vector(jacobian(q, P)) @ qd) <= 1e-14 * np.linalg.norm(qd)
@@ -254,7 +264,7 @@ def test_controller_dls_tends_to_pinv():
     for q, x, x_ref, _ in cases(50):
         ref = GradientProjectionController(P).velocity(q, x, x_ref)
         errs = [
-            np.linalg.norm(GradientProjectionController(P, damping=lam).velocity(q, x, x_ref) - ref)
+            np.linalg.norm(eq14(damping=lam).velocity(q, x, x_ref) - ref)
             for lam in (1e-1, 1e-2, 1e-3, 1e-4)
         ]
         assert all(e1 > e2 for e1, e2 in itertools.pairwise(errs))
@@ -265,8 +275,8 @@ def test_controller_dls_tends_to_pinv():
 def test_speed_limit_scales_uniformly(limit):
     """With a speed limit, |qdot_i| <= limit_i and qdot is the free one scaled by c in (0, 1]."""
     vmax = np.broadcast_to(np.asarray(limit, dtype=float), (4,))
-    free = GradientProjectionController(P, k=1.0)
-    capped = GradientProjectionController(P, k=1.0, speed_limit=limit)
+    free = eq14(k=1.0)
+    capped = eq14(k=1.0, speed_limit=limit)
     active = 0
     for q, x, x_ref, _ in cases():
         a = free.velocity(q, x, x_ref)
@@ -290,20 +300,20 @@ def test_speed_limit_scales_uniformly(limit):
         {"feedforward": True},
         {"damping": 0.01},
         {"speed_limit": 1e-3},
-        {"gains": (1.0, 3.0, 2.0)},
+        {"P": (1.0, 3.0, 2.0)},
     ],
 )
 def test_zero_k_gradient_projection_is_pinv_bit_for_bit(settings):
     """GradientProjectionController(k=0) returns exactly PseudoInverseController's qdot."""
-    a = PseudoInverseController(P, **settings)
-    b = GradientProjectionController(P, k=0.0, cost=SpringEnergyCost(P), **settings)
+    a = eq13(**settings)
+    b = eq14(k=0.0, cost="spring_energy", **settings)
     for q, x, x_ref, xdot_ref in cases():
         assert np.array_equal(a.velocity(q, x, x_ref, xdot_ref), b.velocity(q, x, x_ref, xdot_ref))
 
 
 def test_velocity_list_equals_velocity():
     """The pure-float entry point returns the same numbers as velocity()."""
-    c = GradientProjectionController(P, feedforward=True)
+    c = eq14(feedforward=True)
     for q, x, x_ref, xdot_ref in cases(50):
         fast = c.velocity_list(q.tolist(), x.tolist(), x_ref.tolist(), xdot_ref.tolist())
         assert all(type(v) is float for v in fast)
@@ -313,7 +323,7 @@ def test_velocity_list_equals_velocity():
 def test_closed_loop_converges_exponentially():
     """Integrating Eq. 14 on the model, each task error decays like exp(-g t)."""
     gains = (2.0, 3.0, 5.0)
-    c = GradientProjectionController(P, gains=gains, k=1.0)
+    c = eq14(P=gains, k=1.0)
     q = np.array([0.30, 0.28, 0.09, 0.10])
     x_ref = forward(q, P) + np.array([2e-3, -1e-3, math.radians(1.0)])
     e0 = forward(q, P) - x_ref
@@ -330,7 +340,7 @@ def test_feedforward_needs_xdot_ref():
     """With feedforward=True, a missing xdot_ref is an error, not a silent zero."""
     q, x, x_ref, _ = next(cases(1))
     with pytest.raises(ValueError, match="xdot_ref"):
-        PseudoInverseController(P, feedforward=True).velocity(q, x, x_ref)
+        eq13(feedforward=True).velocity(q, x, x_ref)
 
 
 def test_outside_the_model_domain_raises_inadmissible():
@@ -353,14 +363,19 @@ def test_controllers_satisfy_the_protocol():
 
 
 def test_make_controller_builds_both_laws():
-    """make_controller maps "pinv" to Eq. 13 and "gradient_projection" to Eq. 14."""
-    a = make_controller("pinv", P, gains=(1.0, 1.0, 1.0), speed_limit=0.01)
+    """make_controller maps "pinv" to Eq. 13 and "gradient_projection" to Eq. 14, from a table
+    of scenario keys or from a settings object (kept as given), and the defaults otherwise."""
+    a = make_controller("pinv", P, {"units": "si", "P": (1.0, 1.0, 1.0), "speed_limit": 0.01})
     assert type(a) is PseudoInverseController and a.gains == (1.0, 1.0, 1.0)
+    assert a.speed_limit == (0.01,) * 4 and a.k == 0.0 and a.cost is None
     b = make_controller(
-        "gradient_projection", P, k=0.5, cost="joint_limits", cost_settings={"p1": 2.0}
+        "gradient_projection", P, {"units": "si", "k": 0.5, "cost": "joint_limits", "p1": 2.0}
     )
     assert type(b) is GradientProjectionController
     assert b.k == 0.5 and b.cost == JointLimitCost(P, p1=2.0)
+    paper = GradientProjectionSettings(k=5e5)  # mm^2/s
+    c = make_controller("gradient_projection", P, paper)
+    assert c.settings is paper and c.k == 0.5
     assert make_controller("gradient_projection", P).cost == JointLimitCost(P)
     assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns", "shape_lag"}
 
@@ -373,35 +388,46 @@ def test_make_controller_unknown_name_lists_valid_names():
 
 
 def test_make_controller_unknown_setting_lists_valid_settings():
-    """An unknown setting raises ConfigError naming it and listing the valid ones."""
+    """An unknown key or input raises ConfigError naming it and listing the valid ones."""
     with pytest.raises(ConfigError) as err:
-        make_controller("pinv", P, k=1.0)
+        make_controller("pinv", P, {"k": 1.0})
     msg = str(err.value)
-    assert "'k'" in msg
-    for name in ("gains", "feedforward", "damping", "speed_limit"):
+    assert "controller.k: unknown key" in msg
+    for name in ("units", "P", "feedforward", "damping", "speed_limit"):
         assert name in msg
-    with pytest.raises(ConfigError, match=r"'gain'.*k, cost"):
-        make_controller("gradient_projection", P, gain=1.0)
-    with pytest.raises(ConfigError, match="valid costs"):
-        make_controller("gradient_projection", P, cost="nope")
+    with pytest.raises(ConfigError, match=r"controller\.gain: unknown key.*cost, k, p1, p2"):
+        make_controller("gradient_projection", P, {"gain": 1.0})
+    with pytest.raises(ConfigError, match=r"controller\.cost = 'nope'.*'joint_limits'"):
+        make_controller("gradient_projection", P, {"cost": "nope"})
+    with pytest.raises(ConfigError, match=r"unknown input\(s\) 'k'.*keys go in settings"):
+        make_controller("pinv", P, k=1.0)
+    with pytest.raises(ConfigError, match="expected a GradientProjectionSettings"):
+        make_controller("gradient_projection", P, PinvSettings())
+    with pytest.raises(ConfigError, match="expected a GradientProjectionSettings"):
+        GradientProjectionController(P, PinvSettings())
 
 
 @pytest.mark.parametrize(
     "settings",
     [
-        {"gains": (2.0, 2.0)},
-        {"gains": (2.0, -2.0, 1.0)},
-        {"gains": (2.0, math.nan, 1.0)},
+        {"P": (2.0, 2.0)},
+        {"P": (2.0, -2.0, 1.0)},
+        {"P": (2.0, math.nan, 1.0)},
         {"damping": -0.1},
-        {"speed_limit": 0.0},
+        {"speed_limit": -1.0},
         {"speed_limit": (1.0, 1.0, 1.0)},
+        {"speed_limit": (1.0, 0.0, 1.0, 1.0)},
         {"feedforward": 1},
         {"k": -1.0},
         {"k": math.inf},
-        {"cost": "joint_limits"},
+        {"cost": "nope"},
     ],
 )
 def test_bad_settings_raise_config_error(settings):
-    """Out-of-range or mistyped settings raise ConfigError naming the setting."""
-    with pytest.raises(ConfigError, match=next(iter(settings))):
-        GradientProjectionController(P, **settings)
+    """Out-of-range or mistyped keys raise ConfigError naming the key, whether the settings
+    are read from a table or built in code (frozen settings validate themselves)."""
+    key = next(iter(settings))
+    with pytest.raises(ConfigError, match=rf"controller\.{key} = "):
+        GradientProjectionSettings.from_mapping(settings)
+    with pytest.raises(ConfigError, match=rf"^{key} = "):
+        GradientProjectionSettings(**settings)

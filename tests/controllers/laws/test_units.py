@@ -11,9 +11,11 @@ import pytest
 import support
 
 from controllers.errors import ConfigError
-from controllers.laws.costs import COSTS, JointLimitCost, SpringEnergyCost
+from controllers.laws.costs import COSTS
 from controllers.laws.redundancy import (
     GradientProjectionController,
+    GradientProjectionSettings,
+    PinvSettings,
     PseudoInverseController,
     null_vector,
 )
@@ -86,9 +88,10 @@ def paper_jacobian(q_mm: np.ndarray) -> np.ndarray:
 
 
 def test_gains_reproduce_the_paper_reading():
-    """qdot_mm = J_mm^+ P (e_mm, e_mm, e_deg) equals 1e3 times the SI controller's qdot."""
+    """qdot_mm = J_mm^+ P (e_mm, e_mm, e_deg) equals 1e3 times the qdot of the controller
+    built from settings in the paper's units."""
     rng = np.random.default_rng(SEED + 1)
-    c = PseudoInverseController(P, gains=gains_from_paper(PAPER_GAINS))
+    c = PseudoInverseController(P, PinvSettings(units="paper", P=PAPER_GAINS))
     for q in draw_admissible(P, 200):
         x = forward(q, P)
         x_ref = x + rng.normal(size=3) * np.array([5e-3, 5e-3, math.radians(3)])
@@ -125,9 +128,10 @@ def fd(f, q: np.ndarray, step: float) -> np.ndarray:
     [("joint_limits", h_a_paper, 1e6), ("spring_energy", energy_paper, 0.7)],
 )
 def test_k_reproduces_the_paper_units(cost_name, h_paper, k_paper):
-    """-k_paper (I - J^+ J) dh_paper/dq_mm [mm/s] is 1e3 times the SI null-space velocity."""
-    cost = {"joint_limits": JointLimitCost(P), "spring_energy": SpringEnergyCost(P)}[cost_name]
-    c = GradientProjectionController(P, k=k_from_paper(k_paper, cost_name), cost=cost)
+    """-k_paper (I - J^+ J) dh_paper/dq_mm [mm/s] is 1e3 times the null-space velocity of the
+    controller built from k in the paper's units."""
+    c = GradientProjectionController(P, GradientProjectionSettings(k=k_paper, cost=cost_name))
+    assert c.k == k_from_paper(k_paper, cost_name)
     for q in draw_admissible(P, 200):
         q_mm = q / MM
         Jm = paper_jacobian(q_mm)

@@ -215,8 +215,8 @@ def test_gravity_aware_law_without_load_is_eq14():
     q = draw_admissible(p, 1)[0]
     x = kinematics.forward(q, p)
     ref = x + np.array([1e-3, -2e-3, 0.01])
-    a = GravityAwareController(p, k=1.0).velocity_list(q.tolist(), x.tolist(), ref.tolist())
-    b = GradientProjectionController(p, k=1.0).velocity_list(q.tolist(), x.tolist(), ref.tolist())
+    a = GravityAwareController(p).velocity_list(q.tolist(), x.tolist(), ref.tolist())
+    b = GradientProjectionController(p).velocity_list(q.tolist(), x.tolist(), ref.tolist())
     assert np.allclose(a, b, rtol=1e-7, atol=1e-12)
 
 

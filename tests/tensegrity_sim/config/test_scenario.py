@@ -150,7 +150,7 @@ def test_speed_limit_is_one_value_or_one_per_actuator():
     assert load_scenario(PAPER).controller.speed_limit_si() is None
     one = load_scenario(PAPER, {"controller.speed_limit": 0.01}).controller
     four = load_scenario(PAPER, {"controller.speed_limit": [0.01, 0.01, 0.02, 0.02]}).controller
-    assert one.speed_limit_si() == 0.01 and four.speed_limit_si() == (0.01, 0.01, 0.02, 0.02)
+    assert one.speed_limit_si() == (0.01,) * 4 and four.speed_limit_si() == (0.01, 0.01, 0.02, 0.02)
     with pytest.raises(ConfigError, match=r"controller\.speed_limit"):
         load_scenario(PAPER, {"controller.speed_limit": [0.01, 0.0, 0.02, 0.02]})
 

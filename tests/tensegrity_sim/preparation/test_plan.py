@@ -14,11 +14,12 @@ import math
 
 import numpy as np
 import pytest
+from support import si_settings
 
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws.costs import JointLimitCost
 from controllers.laws.ik import self_motion_optimum
-from controllers.laws.planned import PlannedController
+from controllers.laws.planned import PlannedController, PlanSettings
 from controllers.laws.redundancy import CONTROLLERS, make_controller
 from controllers.model import kinematics
 from controllers.model.params import Params
@@ -186,7 +187,8 @@ def test_dp_cost_is_below_eq14_and_eq13_trajectories(paper_path, paper_plan):
     T = paper_path.end_time
     out = {}
     for k in (1.0, 0.0):
-        ctl = make_controller("gradient_projection", P, k=k, feedforward=True)
+        ctl = make_controller("gradient_projection", P, si_settings("gradient_projection", k=k,
+                                                                    feedforward=True))  # fmt: skip
         t, Q, _ = kinematic_loop(ctl, paper_path, q0, 0.02, T)
         Qs = np.stack([np.interp(paper_plan.t, t, Q[:, i]) for i in range(4)], axis=1)
         out[k] = cost_integral(paper_plan.t, Qs, h)
@@ -252,7 +254,8 @@ def test_planned_controller_matches_numpy_reference(ff):
     computed with numpy, at random states and times (inside and outside the plan)."""
     rng = np.random.default_rng(SEED + int(ff))
     plan = random_plan(rng)
-    ctl = PlannedController(P, *plan, k_q=3.0, feedforward=ff)
+    ctl = PlannedController(P, PlanSettings(k_q=3.0, feedforward=ff), plan_t=plan[0],
+                            plan_q=plan[1], plan_qdot=plan[2])  # fmt: skip
     for _ in range(40):
         q = np.array([0.25, 0.28, 0.07, 0.1]) + rng.uniform(-0.02, 0.02, 4)
         x = kinematics.forward(q, P)
@@ -269,7 +272,7 @@ def test_planned_controller_keeps_the_task_velocity_of_eq13():
     """The null-space pull leaves J qdot = P (x - x*) to 1e-9: the task term is Eq. 13's."""
     rng = np.random.default_rng(SEED + 5)
     plan = random_plan(rng)
-    ctl = make_controller("global_plan", P, plan_t=plan[0], plan_q=plan[1], k_q=5.0)
+    ctl = make_controller("global_plan", P, {"k_q": 5.0}, plan_t=plan[0], plan_q=plan[1])
     eq13 = make_controller("pinv", P)
     for _ in range(20):
         q = np.array([0.25, 0.28, 0.07, 0.1]) + rng.uniform(-0.02, 0.02, 4)
@@ -288,7 +291,7 @@ def test_set_time_interpolates_and_holds_the_ends():
     t = np.array([0.0, 1.0, 3.0])
     q = np.array([[0.25, 0.25, 0.06, 0.06], [0.26, 0.24, 0.07, 0.05], [0.30, 0.22, 0.07, 0.05]])
     qd = np.arange(12.0).reshape(3, 4) * 1e-3
-    ctl = PlannedController(P, t, q, qd)
+    ctl = PlannedController(P, plan_t=t, plan_q=q, plan_qdot=qd)
     ctl.set_time(2.0)
     np.testing.assert_allclose(ctl.reference[0], 0.5 * (q[1] + q[2]), rtol=1e-15)
     np.testing.assert_allclose(ctl.reference[1], 0.5 * (qd[1] + qd[2]), rtol=1e-15)
@@ -304,13 +307,13 @@ def test_planned_controller_rejects_bad_plans():
     ConfigErrors naming the setting."""
     t, q = np.array([0.0, 1.0]), np.full((2, 4), 0.1)
     with pytest.raises(ConfigError, match="plan_t"):
-        PlannedController(P, [1.0, 1.0], q)
+        PlannedController(P, plan_t=[1.0, 1.0], plan_q=q)
     with pytest.raises(ConfigError, match="plan_q"):
-        PlannedController(P, t, q[:, :3])
+        PlannedController(P, plan_t=t, plan_q=q[:, :3])
     with pytest.raises(ConfigError, match="plan_qdot"):
-        PlannedController(P, t, q, np.full((2, 4), np.nan))
+        PlannedController(P, plan_t=t, plan_q=q, plan_qdot=np.full((2, 4), np.nan))
     with pytest.raises(ConfigError, match="k_q"):
-        PlannedController(P, t, q, k_q=-1.0)
+        make_controller("global_plan", P, {"k_q": -1.0}, plan_t=t, plan_q=q)
     with pytest.raises(ConfigError, match="plan_t"):
         make_controller("global_plan", P, plan_t=[0.0], plan_q=q[:1])
 
@@ -368,7 +371,7 @@ def test_planned_controller_closed_loop_with_the_plant_where_eq14_saturates():
         def velocity_list(self, *a):
             return self.c.velocity_list(*a)
 
-    eq14 = WithClock(make_controller("gradient_projection", P, k=1.0))
+    eq14 = WithClock(make_controller("gradient_projection", P))
     log14 = mujoco_driver(eq14, path, plan.q[0], path.end_time)
     assert log14[:, -1].sum() > 100  # ticks with a clipped command
 

@@ -44,10 +44,9 @@ def test_shape_lag_settings_are_validated(key, value, needle):
 def test_shape_lag_is_registered_and_defaults_feed_forward():
     assert "shape_lag" in registry.law_names()
     s = ShapeLagSettings()
-    kw = s.controller_settings()
-    assert kw["feedforward"] is True and kw["compensation"] == (0.8, 1.0, 1.0)
-    c = registry.make_controller("shape_lag", Params(), **kw)
-    assert isinstance(c, ShapeLagController)
+    assert s.feedforward is True and s.compensation == (0.8, 1.0, 1.0)
+    c = registry.make_controller("shape_lag", Params(), s)
+    assert isinstance(c, ShapeLagController) and c.feedforward is True
 
 
 def test_compensation_zero_is_eq14_with_feedforward():
@@ -59,8 +58,8 @@ def test_compensation_zero_is_eq14_with_feedforward():
     x = kinematics.forward(np.array(q), p).tolist()
     xr = [x[0] + 1e-3, x[1] - 2e-3, x[2] + 0.01]
     xd = [0.01, -0.02, 0.05]
-    eq14 = registry.make_controller("gradient_projection", p, feedforward=True)
-    sl = ShapeLagController(p, compensation=0.0)
+    eq14 = registry.make_controller("gradient_projection", p, {"feedforward": True})
+    sl = ShapeLagController(p, ShapeLagSettings(compensation=0.0))
     sl.set_time(0.0)
     np.testing.assert_allclose(sl.velocity(q, x, xr, xd), eq14.velocity(q, x, xr, xd), atol=1e-12)
 
