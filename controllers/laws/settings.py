@@ -214,11 +214,13 @@ class Settings:
     """The scenario section the keys live in (for messages: ``controller.k``)."""
 
     def __post_init__(self) -> None:
-        defaults = type(self)._defaults()
-        for name, spec in type(self).specs().items():
+        cls = type(self)
+        defaults = cls._defaults()
+        for name in cls.specs():
             value = getattr(self, name)
             if value is None and defaults[name] is None:  # "not set"
                 continue
+            spec = cls.spec_for(name, self.__dict__)
             object.__setattr__(self, name, spec.check(value, name))
 
     @classmethod
@@ -229,6 +231,13 @@ class Settings:
     def specs(cls) -> dict[str, Setting]:
         """The declared settings, in declaration order: key -> spec."""
         return {f.name: f.metadata[_META] for f in dataclasses.fields(cls) if _META in f.metadata}
+
+    @classmethod
+    def spec_for(cls, name: str, values: Mapping[str, Any]) -> Setting:
+        """The spec of key ``name`` given the values of the keys declared before it (in
+        ``values``). Default: as declared; override where a range depends on another key
+        (e.g. a control rate of at most 1/timestep)."""
+        return cls.specs()[name]
 
     @classmethod
     def keys(cls, mapping: Mapping[str, Any] | None = None) -> tuple[str, ...]:
@@ -270,8 +279,9 @@ class Settings:
         data = dict(mapping)
         wanted = set(cls.keys(mapping))
         defaults = cls._defaults()
-        kw = {}
-        for name, spec in cls.specs().items():
+        kw: dict[str, Any] = {}
+        for name in cls.specs():
+            spec = cls.spec_for(name, defaults | kw)
             if name in data and name in wanted:
                 kw[name] = spec.check(data.pop(name), cls.qualified(name, sec), where)
             elif defaults[name] is REQUIRED:
@@ -298,14 +308,16 @@ class Settings:
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain TOML-ready data (tuples as lists, nested settings as tables),
-        keys as in a scenario; an ``omit_default`` key only when it differs from its default
-        and a key that is not set (None) never."""
+        keys as in a scenario: those ``keys`` reads, an ``omit_default`` key only when it
+        differs from its default, a key that is not set (None) never."""
         omit = {f.name for f in dataclasses.fields(self) if f.metadata.get(_OMIT)}
         defaults = type(self)._defaults()
+        values = self.values()
+        wanted = set(type(self).keys(values))  # what from_mapping reads back
         return {
             k: _plain(v)
-            for k, v in self.values().items()
-            if v is not None and not (k in omit and v == defaults[k])
+            for k, v in values.items()
+            if k in wanted and v is not None and not (k in omit and v == defaults[k])
         }
 
 

@@ -14,13 +14,16 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from controllers.errors import ConfigError
+from controllers.laws.settings import Setting, setting
 from controllers.model import checks
+from tensegrity_sim.config.section import Section
 
 __all__ = [
     "CONVENTIONS",
@@ -113,16 +116,18 @@ def _sign(convention: str) -> float:
 
 
 @dataclass(frozen=True)
-class Excitation:
-    """A test reference about the first waypoint instead of the path: a step or a chirp.
+class Excitation(Section):
+    """The scenario's ``[reference]``: the path (``kind = "path"``, the default) or a test
+    reference about the first waypoint instead of it, a step or a chirp.
 
     The offset (dR0, dphi) = (R0_amplitude, phi_amplitude) * w(tau), tau = t - start [s]
     (from the path's start time): a step, w = 1 for tau >= 0; a chirp,
     w = sin(2 pi (f0 tau + (f1 - f0) tau^2 / (2 duration))), a sine whose frequency sweeps
-    linearly from f0 to f1 over ``duration``, 0 outside [0, duration].
+    linearly from f0 to f1 over ``duration``, 0 outside [0, duration]. With ``kind = "path"``
+    no other key is allowed, and the section is written back only for a step or a chirp.
 
     Attributes:
-        kind: ``"step"`` or ``"chirp"``.
+        kind: ``"path"``, ``"step"`` or ``"chirp"``.
         R0_amplitude: Amplitude on R0 [m].
         phi_amplitude: Amplitude on phi [rad].
         start: Delay of the step / the chirp's start after the path's start time [s].
@@ -131,13 +136,39 @@ class Excitation:
         f1: Chirp end frequency [Hz].
     """
 
-    kind: str
-    R0_amplitude: float = 0.0
-    phi_amplitude: float = 0.0
-    start: float = 0.5
-    duration: float = 3.0
-    f0: float = 0.1
-    f1: float = 5.0
+    section: ClassVar[str] = "reference"
+    omit_default: ClassVar[bool] = True
+
+    kind: str = setting("path", Setting.choice(("path", *EXCITATIONS), doc="the reference"))
+    R0_amplitude: float = setting(
+        0.0, Setting.number(lo=-0.05, hi=0.05, unit="m", doc="amplitude on R0")
+    )
+    phi_amplitude: float = setting(
+        0.0, Setting.number(lo=-0.5, hi=0.5, unit="rad", doc="amplitude on phi")
+    )
+    start: float = setting(
+        0.5, Setting.number(lo=0.0, hi=600.0, unit="s", doc="delay after the path's start")
+    )
+    duration: float = setting(
+        3.0, Setting.number(lo=0.0, hi=600.0, lo_open=True, unit="s", doc="its length")
+    )
+    f0: float = setting(
+        0.1, Setting.number(lo=0.0, hi=50.0, lo_open=True, unit="Hz", doc="chirp's start")
+    )
+    f1: float = setting(
+        5.0, Setting.number(lo=0.0, hi=50.0, lo_open=True, unit="Hz", doc="chirp's end")
+    )
+
+    @classmethod
+    def keys(cls, mapping: Mapping[str, Any] | None = None) -> tuple[str, ...]:
+        """``kind`` alone for the path; every key for a step or a chirp."""
+        return ("kind",) if (mapping or {}).get("kind", "path") == "path" else super().keys()
+
+    def check(self, sections: Mapping[str, Section], where: str) -> None:
+        """A step or a chirp moves R0 or phi."""
+        if self.kind != "path" and not (self.R0_amplitude or self.phi_amplitude):
+            raise checks.fail("reference.R0_amplitude", 0.0,
+                              "an amplitude != 0 on R0 or phi (phi_amplitude)", where)  # fmt: skip
 
     def offset(self, tau: float) -> tuple[float, float, float, float]:
         """(dR0 [m], dphi [rad], their rates [m/s], [rad/s]) at tau [s] after the start."""
@@ -169,7 +200,8 @@ class RcmPath:
         rcm: O_RCM in the base frame [m].
         convention: ``"paper"`` or ``"normal"``.
         start_time: Time the reference starts moving; before it, x* = first waypoint [s].
-        excitation: A step or chirp about the first waypoint replacing the path, or None.
+        excitation: A step or chirp about the first waypoint replacing the path, or None
+            (``kind = "path"`` is None too).
     """
 
     waypoints: tuple[Waypoint, ...]
@@ -181,6 +213,8 @@ class RcmPath:
 
     def __post_init__(self) -> None:
         _sign(self.convention)
+        if self.excitation is not None and self.excitation.kind == "path":
+            object.__setattr__(self, "excitation", None)
         if len(self.waypoints) < 2:
             raise ConfigError("path.waypoint: at least two waypoints are needed")
         checks.positive(self.speed, "path.speed", unit="m/s")
