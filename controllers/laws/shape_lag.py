@@ -176,7 +176,7 @@ class ShapeLagController(TaskController):
         ff = np.asarray(xdot_ref, float) if self._ff else np.zeros(3)
         w = ff - c * (m.Cf @ xi) - g * (y_model - np.asarray(x_ref))
         J = kinematics.jacobian(q, self._params)
-        Jd = J - c[:, None] * (m.Cf @ m.G)
+        Jd = self.dynamic_jacobian(J)
         qd_n = np.zeros(4)
         if self._k:  # the static self-motion (J's null vector), as in Eq. 14
             n = null_vector(J)
@@ -184,6 +184,17 @@ class ShapeLagController(TaskController):
         # the task part also cancels the null motion's kick on the free coordinates
         qd = qd_n + pinv_3x4(Jd, self._lam) @ (w - Jd @ qd_n)
         return np.asarray(self.limit_speed(qd.tolist()))
+
+    def dynamic_jacobian(self, J: np.ndarray) -> np.ndarray:
+        """J_d = J - diag(c) C_f G of the current linearisation, shape (3, 4) ([m/m], [rad/m]):
+        the pose rate right after a jump of the actuator velocity; the law solves
+        J_d qdot = xdot* - C_f xi + P (y_hat - x*) around the null-space motion.
+
+        Args:
+            J: The kinematic Jacobian at the measured q (Eqs. 8-12), shape (3, 4).
+        """
+        m = self._model
+        return J - self._c[:, None] * (m.Cf @ m.G)
 
     def _tracker_correction(self, x: np.ndarray, y_model: np.ndarray, dt: float) -> np.ndarray:
         """Low-passed (tracker pose - the model's estimate of ``latency`` ago) [m, m, rad]."""
