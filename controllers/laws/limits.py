@@ -61,6 +61,15 @@ _sqrt = math.sqrt
 _EPS = 1e-12  # |beta| below this: the constraint does not involve s
 
 
+def _lam_bounds(c: float, r: float, lo: float, hi: float) -> tuple[float, float] | None:
+    """[lo, hi] narrowed by the constraint c lam <= r; None when no lam meets it."""
+    if c > _EPS:
+        return lo, min(hi, r / c)
+    if c < -_EPS:
+        return max(lo, r / c), hi
+    return None if r < -1e-15 else (lo, hi)
+
+
 def solve_scaled_task(
     rows: Sequence[tuple[float, float, float]], s_pref: float
 ) -> tuple[float, float, bool]:
@@ -97,21 +106,16 @@ def solve_scaled_task(
             ups.append((ga / be, al / be))
         elif be < -_EPS:
             lows.append((ga / be, al / be))
-        elif al > _EPS:
-            lam_hi = min(lam_hi, ga / al)
-        elif al < -_EPS:
-            lam_lo = max(lam_lo, ga / al)
-        elif ga < -1e-15:
+        elif (bounds := _lam_bounds(al, ga, lam_lo, lam_hi)) is None:
             return 0.0, s_pref, False
+        else:
+            lam_lo, lam_hi = bounds
     for gl, a_l in lows:
         for gu, a_u in ups:
-            c, r = a_u - a_l, gu - gl  # (a_u - a_l) lam <= g_u - g_l
-            if c > _EPS:
-                lam_hi = min(lam_hi, r / c)
-            elif c < -_EPS:
-                lam_lo = max(lam_lo, r / c)
-            elif r < -1e-15:
+            # (a_u - a_l) lam <= g_u - g_l
+            if (bounds := _lam_bounds(a_u - a_l, gu - gl, lam_lo, lam_hi)) is None:
                 return 0.0, s_pref, False
+            lam_lo, lam_hi = bounds
     if lam_lo > lam_hi + 1e-12:
         return 0.0, s_pref, False
     lam = max(lam_hi, 0.0)
@@ -207,11 +211,6 @@ class SnsController(TaskController):
             "min_scale": self.min_scale,
             "infeasible_intervals_s": [list(iv) for iv in self.infeasible_intervals],
         }
-
-    @property
-    def speed_limit(self) -> tuple[float, float, float, float]:
-        """Largest |qdot_i| per actuator [m/s] (hard bounds)."""
-        return self._vmax
 
     @property
     def margin(self) -> float:

@@ -113,6 +113,18 @@ def _claim(cls: type, attr: str, value: Any) -> None:
         setattr(cls, attr, value)
 
 
+def _check_entry(table: Mapping[str, Any], kind: str, entry: Any, base: type) -> None:
+    """The entry's settings class derives from ``base``, and its name is free (or taken by
+    the same classes: registering again is harmless)."""
+    if not (isinstance(entry.settings, type) and issubclass(entry.settings, base)):
+        raise ConfigError(f"{kind} {entry.name!r}: {entry.settings!r} is not a "
+                          f"controllers.laws.settings.{base.__name__}")  # fmt: skip
+    have = table.get(entry.name, entry)
+    if have != entry:
+        cls = have.controller if kind == "law" else have.cost
+        raise ConfigError(f"{kind} {entry.name!r} is already registered ({cls!r})")
+
+
 def _check_name(name: Any, what: str) -> None:
     if not isinstance(name, str) or not name.isidentifier():
         raise ConfigError(f"{what} name {name!r}: expected an identifier (letters, digits, _)")
@@ -135,13 +147,8 @@ def register_law(name: str, controller: type[Controller], settings: type[LawSett
         raise ConfigError(f"law {name!r}: {controller!r} is not a controllers.laws.base.Controller")
     if not controller.defines_velocity():
         raise ConfigError(f"law {name!r}: {controller!r} defines no velocity_list or velocity")
-    if not (isinstance(settings, type) and issubclass(settings, LawSettings)):
-        raise ConfigError(
-            f"law {name!r}: {settings!r} is not a controllers.laws.settings.LawSettings"
-        )
     entry = LawEntry(name, controller, settings)
-    if _LAWS.get(name, entry) != entry:
-        raise ConfigError(f"law {name!r} is already registered ({_LAWS[name].controller!r})")
+    _check_entry(_LAWS, "law", entry, LawSettings)
     _claim(controller, "name", name)
     _claim(controller, "settings_class", settings)
     _claim(settings, "law", name)
@@ -169,13 +176,8 @@ def register_cost(name: str, cost: type, settings: type[CostSettings]) -> None:
     for attr in ("unit", "h_paper_to_si", "k_units"):
         if not hasattr(cost, attr):
             raise ConfigError(f"cost {name!r}: {cost!r} has no class attribute {attr}")
-    if not (isinstance(settings, type) and issubclass(settings, CostSettings)):
-        raise ConfigError(
-            f"cost {name!r}: {settings!r} is not a controllers.laws.settings.CostSettings"
-        )
     entry = CostEntry(name, cost, settings)
-    if _COSTS.get(name, entry) != entry:
-        raise ConfigError(f"cost {name!r} is already registered ({_COSTS[name].cost!r})")
+    _check_entry(_COSTS, "cost", entry, CostSettings)
     _claim(cost, "name", name)
     _claim(settings, "cost", name)
     _COSTS[name] = entry
@@ -201,24 +203,23 @@ def cost_names() -> tuple[str, ...]:
     return tuple(sorted(_COSTS))
 
 
+def _lookup(table: Mapping[str, Any], name: str, what: str) -> Any:
+    """``table[name]``, or ConfigError listing the valid names."""
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        valid = ", ".join(sorted(table))
+        raise ConfigError(f"unknown {what} {name!r}; valid {what}s: {valid}") from None
+
+
 def law_entry(name: str) -> LawEntry:
     """The registered law, or ConfigError listing the valid names."""
-    try:
-        return _LAWS[name]
-    except (KeyError, TypeError):
-        raise ConfigError(
-            f"unknown controller {name!r}; valid controllers: {', '.join(law_names())}"
-        ) from None
+    return _lookup(_LAWS, name, "controller")
 
 
 def cost_entry(name: str) -> CostEntry:
     """The registered cost, or ConfigError listing the valid names."""
-    try:
-        return _COSTS[name]
-    except (KeyError, TypeError):
-        raise ConfigError(
-            f"unknown cost {name!r}; valid costs: {', '.join(cost_names())}"
-        ) from None
+    return _lookup(_COSTS, name, "cost")
 
 
 def _unknown(what: str, name: str, given: Mapping[str, Any], valid: list[str]) -> None:

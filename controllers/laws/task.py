@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any
 
 from controllers.errors import ConfigError, InadmissibleError
@@ -39,6 +40,11 @@ _sqrt = math.sqrt
 
 MARGIN = Setting.number(lo=0.0, hi=0.05, unit="m", doc="distance kept from the joint limits")
 """Scenario key ``margin`` of the limit-aware laws (SNS, the global plan) [m]."""
+
+
+def _slot(name: str, doc: str) -> property:
+    """A read-only property giving the attribute ``name``."""
+    return property(attrgetter(name), doc=doc)
 
 
 class TaskController(Controller):
@@ -71,35 +77,13 @@ class TaskController(Controller):
         else:
             self._k, self._cost = 0.0, None
 
-    @property
-    def gains(self) -> tuple[float, float, float]:
-        """Diagonal of -P [1/s]."""
-        return self._gains
-
-    @property
-    def feedforward(self) -> bool:
-        """Whether xdot* is added to the task velocity (J^+ xdot*)."""
-        return self._ff
-
-    @property
-    def damping(self) -> float:
-        """DLS factor lambda [-]."""
-        return self._lam
-
-    @property
-    def speed_limit(self) -> tuple[float, float, float, float] | None:
-        """Largest |qdot_i| per actuator [m/s], or None for no limit."""
-        return self._vmax
-
-    @property
-    def k(self) -> float:
-        """Null-space gain k [m^2 / (s [h])] in SI (0: no null-space term, Eq. 13)."""
-        return self._k
-
-    @property
-    def cost(self) -> Any:
-        """The secondary objective h (a registered cost), or None without a null-space term."""
-        return self._cost
+    # the settings as the law uses them (SI), read-only
+    gains = _slot("_gains", "Diagonal of -P [1/s], 3 floats.")
+    feedforward = _slot("_ff", "Whether xdot* is added to the task velocity (J^+ xdot*).")
+    damping = _slot("_lam", "DLS factor lambda [-].")
+    speed_limit = _slot("_vmax", "Largest |qdot_i| per actuator [m/s], 4 floats, or None.")
+    k = _slot("_k", "Null-space gain k [m^2 / (s [h])] in SI (0: no null-space term, Eq. 13).")
+    cost = _slot("_cost", "The secondary objective h (a registered cost), or None without k.")
 
     # --- pieces of every law, on Python floats --------------------------------------------
     def task_velocity(

@@ -76,6 +76,11 @@ __all__ = [
 ]
 
 
+def _section(name: str, doc: str) -> property:
+    """A read-only property giving ``Scenario.sections[name]``."""
+    return property(lambda self: self.sections[name], doc=doc)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A complete, validated scenario (every setting as used).
@@ -106,25 +111,10 @@ class Scenario:
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", build_path(self.sections, self.source))
 
-    @property
-    def sim(self) -> SimSettings:
-        """How the physics and the control loop run (``[sim]``)."""
-        return self.sections["sim"]
-
-    @property
-    def initial(self) -> InitialSettings:
-        """The initial configuration rule (``[initial]``)."""
-        return self.sections["initial"]
-
-    @property
-    def feedback(self) -> FeedbackSettings:
-        """Pose feedback (``[feedback]``)."""
-        return self.sections["feedback"]
-
-    @property
-    def load_settings(self) -> LoadSettings:
-        """Payload and tool loads (``[load]``)."""
-        return self.sections["load"]
+    sim = _section("sim", "How the physics and the control loop run: a SimSettings.")
+    initial = _section("initial", "The initial configuration rule: an InitialSettings.")
+    feedback = _section("feedback", "Pose feedback: a FeedbackSettings.")
+    load_settings = _section("load", "Payload and tool loads: a LoadSettings.")
 
     def mass_model(self) -> MassModel:
         """The mass table's figures: the defaults and the payload."""

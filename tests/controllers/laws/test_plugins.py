@@ -107,20 +107,17 @@ class DampedDescent(Controller):
 
     def __init__(self, params: Params, settings: DampedDescentSettings | None = None) -> None:
         super().__init__(params, settings)
-        s = self.settings
-        self.gains = np.asarray(s.gains)
-        self.lam = s.lam
-        self.k_h = s.k_h
-        self.cost = s.build_cost(params)  # the chosen cost, with its keys
+        self.cost = self.settings.build_cost(params)  # the chosen cost, with its keys
         self.ticks = 0
 
     def velocity(self, q, x, x_ref, xdot_ref=None) -> np.ndarray:
         """The law on ndarrays (module docstring), q [m], poses ([m], [m], [rad])."""
+        s = self.settings  # frozen and validated: read where needed
         J = jacobian(q, self.params)
-        qd = pinv_3x4(J, self.lam) @ (-self.gains * (np.asarray(x) - np.asarray(x_ref)))
+        qd = pinv_3x4(J, s.lam) @ (-np.asarray(s.gains) * (np.asarray(x) - np.asarray(x_ref)))
         n = null_vector(J)
         self.ticks += 1
-        return qd - self.k_h * n * (n @ self.cost.gradient(q))
+        return qd - s.k_h * n * (n @ self.cost.gradient(q))
 
     def report(self) -> dict[str, Any]:
         """The number of ticks."""
@@ -325,7 +322,7 @@ def test_make_controller_and_paper_units_see_the_plugin(plugin):
     h_paper_to_si)."""
     p = Params()
     ctl = make_controller("damped_descent", p, {"lam": 0.1, "cost": "quartic_centre", "w": 3.0})
-    assert ctl.lam == 0.1 and ctl.cost == QuarticCentreCost(p, 3.0)
+    assert ctl.settings.lam == 0.1 and ctl.cost == QuarticCentreCost(p, 3.0)
     assert ctl.settings == DampedDescentSettings.from_mapping({"lam": 0.1, "cost": "quartic_centre",
                                                                "w": 3.0})  # fmt: skip
     assert k_from_paper(1e6, "quartic_centre") == k_from_paper(1e6, "joint_limits")
