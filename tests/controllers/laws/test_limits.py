@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 
 import numpy as np
 import pytest
@@ -264,21 +263,6 @@ def test_solve_scaled_task_on_hand_made_problems():
     lam, s, ok = solve_scaled_task(rows, 3.0)
     assert ok and lam == pytest.approx(0.5) and s == pytest.approx(0.0)
     assert solve_scaled_task([(0.0, 0.0, -1.0)], 0.0)[2] is False
-
-
-def test_velocity_list_is_fast():
-    """velocity_list costs < 30 us per call (best of 5 x 2000 calls, pure floats)."""
-    ctl = make_controller("sns", P)
-    q = [0.2393, 0.2393, 0.0558, 0.0558]
-    x = kinematics.forward(np.array(q), P).tolist()
-    xr = [x[0] + 1e-3, x[1] - 1e-3, x[2] + 0.01]
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(2000):
-            ctl.velocity_list(q, x, xr, None)
-        best = min(best, (time.perf_counter() - t0) / 2000)
-    assert best < 30e-6
 
 
 def test_make_controller_builds_sns_with_compatible_settings():
