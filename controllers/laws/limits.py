@@ -48,6 +48,7 @@ from controllers.laws.registry import register_law
 from controllers.laws.settings import Setting, setting
 from controllers.laws.task import MARGIN, NullSpaceSettings, TaskController
 from controllers.model import checks
+from controllers.model.kinematics import bar_cross_side, cable_cross_spring
 from controllers.model.linalg import null_terms, pinv_apply_terms
 from controllers.model.params import Params
 
@@ -302,12 +303,12 @@ class SnsController(TaskController):
         rb1, rb2, rc1, rc2 = q
         T = self._T
         smin, smax, amin, amax = self._srange
-        sb = 0.5 * _sqrt(rb1 * rb1 + rb2 * rb2)  # Eq. 1
+        sb = bar_cross_side(rb1, rb2)  # Eq. 1
         c0, c1 = rb1 / (4.0 * sb), rb2 / (4.0 * sb)  # ds/drho_b
         al, be = c0 * p[0] + c1 * p[1], c0 * n[0] + c1 * n[1]
         rows.append((al, be, (smax - sb) / T))
         rows.append((-al, -be, (sb - smin) / T))
-        a = _sqrt(L * L - rc1 * rc2)  # Eq. 2
+        a = cable_cross_spring(rc1, rc2, L)  # Eq. 2
         d2, d3 = -rc2 / (2.0 * a), -rc1 / (2.0 * a)  # da/drho_c
         al, be = d2 * p[2] + d3 * p[3], d2 * n[2] + d3 * n[3]
         rows.append((al, be, (amax - a) / T))
