@@ -3,10 +3,20 @@
 Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
 plug-ins: each registers itself in ``controllers.laws.registry`` when its module is imported; the
 built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``,
-``shape_lag``).
+``shape_lag``, ``tension_qp``).
 """
 
-from controllers.laws import costs, ik, limits, planned, redundancy, registry, shape_lag, units
+from controllers.laws import (
+    costs,
+    ik,
+    limits,
+    planned,
+    redundancy,
+    registry,
+    shape_lag,
+    tension_qp,
+    units,
+)
 from controllers.laws.base import Controller
 from controllers.laws.costs import (
     DistanceToLimitsCost,
@@ -54,5 +64,6 @@ __all__ = [
     "self_motion_optimum",
     "shape_lag",
     "statics",
+    "tension_qp",
     "units",
 ]

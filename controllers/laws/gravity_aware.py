@@ -7,32 +7,27 @@ term) whose model is ``controllers.model.equilibrium`` instead of Eqs. 5-12: wit
 pose fed back is ``forward_loaded(measured q)`` and the Jacobian ``jacobian_loaded`` (implicit-
 function theorem); with pose feedback the measured pose is kept and only the Jacobian changes.
 The load and the masses are the scenario's: the plant side hands them over
-(``tensegrity_sim.preparation.loaded``, a law preparation). Each tick warm-starts Newton's method
-from the previous tick's passive coordinates, with chord steps on a Hessian renewed every
-``HESSIAN_EVERY`` ticks. Where the loaded model has no equilibrium at the measured lengths (a
-slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in ``report()``.
+(``tensegrity_sim.preparation.loaded``, a law preparation). The equilibrium is tracked tick by
+tick by ``controllers.laws.loaded.LoadedTracker`` (warm starts, chord steps on a Hessian renewed
+every ``HESSIAN_EVERY`` ticks). Where the loaded model has no equilibrium at the measured
+lengths (a slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in
+``report()``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from controllers.errors import TensegrityError
 from controllers.laws.base import Floats
+from controllers.laws.loaded import HESSIAN_EVERY, LoadedTracker
 from controllers.laws.redundancy import GradientProjectionController, GradientProjectionSettings
 from controllers.laws.registry import register_law
-from controllers.model.equilibrium import equilibrium_loaded, jacobian_from
+from controllers.model.equilibrium import jacobian_from
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
 
 __all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings", "register"]
-
-# Ticks between fresh Hessians: in between, chord steps with the last one (the pose is exact
-# to the gradient tolerance either way; the Jacobian lags by at most this many ticks).
-HESSIAN_EVERY = 25
 
 
 class GravityAwareController(GradientProjectionController):
@@ -47,7 +42,7 @@ class GravityAwareController(GradientProjectionController):
         model_pose: Feed back ``forward_loaded(q)`` (joint feedback) instead of the given x.
     """
 
-    __slots__ = ("_eq_load", "_eq_mass", "_fallback", "_h", "_j", "_model_pose", "_ticks", "_z")
+    __slots__ = ("_j", "_model_pose", "_tracker")
 
     def __init__(
         self,
@@ -58,13 +53,8 @@ class GravityAwareController(GradientProjectionController):
         model_pose: bool = True,
     ) -> None:
         super().__init__(params, settings)
-        self._eq_load = load or Load()
-        self._eq_mass = mass
+        self._tracker = LoadedTracker(params, load, mass)
         self._model_pose = bool(model_pose)
-        self._z = None
-        self._h = None
-        self._ticks = 0
-        self._fallback = 0
         self._j: tuple[float, ...] = ()
 
     def velocity_list(
@@ -72,22 +62,12 @@ class GravityAwareController(GradientProjectionController):
     ) -> list[float]:
         """Eq. 14 with x = forward_loaded(q) (when model_pose) and J = jacobian_loaded(q), on
         Python floats (arguments and result in ``Controller.velocity_list``)."""
-        self._ticks += 1
-        try:
-            eq = equilibrium_loaded(np.asarray(q, dtype=float), self._params, self._eq_load,
-                                    self._eq_mass, self._z, hessian=self._h)  # fmt: skip
-        except TensegrityError:
+        eq = self._tracker.update(q)
+        if eq is None:
             # no loaded equilibrium at the measured lengths (e.g. a cable went slack, which
             # the model's fixed lengths cannot describe): this tick uses Eqs. 5-12
-            self._fallback += 1
-            self._z = self._h = None
             self._j = ()
             return super().velocity_list(q, x, x_ref, xdot_ref)
-        if self._ticks % HESSIAN_EVERY == 0 or eq.iterations > 3:
-            self._h = None  # the next tick computes a fresh one
-        else:
-            self._h = eq.hessian
-        self._z = eq.z
         self._j = tuple(jacobian_from(eq, self._params).ravel().tolist())
         fb = eq.pose.tolist() if self._model_pose else x
         return super().velocity_list(q, fb, x_ref, xdot_ref)
@@ -99,7 +79,7 @@ class GravityAwareController(GradientProjectionController):
 
     def report(self) -> dict[str, int]:
         """Ticks run, and ticks on which the loaded model had no equilibrium (Eqs. 5-12 used)."""
-        return {"ticks": self._ticks, "model_fallback_ticks": self._fallback}
+        return {"ticks": self._tracker.ticks, "model_fallback_ticks": self._tracker.fallback}
 
 
 @dataclass(frozen=True)

@@ -149,6 +149,22 @@ class ShapeLagController(TaskController):
         Raises:
             ValueError: xdot_ref missing.
         """
+        Jd, w, qd_n = self.dynamic_task(q, x, x_ref, xdot_ref)
+        # the task part also cancels the null motion's kick on the free coordinates
+        qd = qd_n + pinv_3x4(Jd, self._lam) @ (w - Jd @ qd_n)
+        return np.asarray(self.limit_speed(qd.tolist()))
+
+    def dynamic_task(self, q, x, x_ref, xdot_ref=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One tick of the model and the law's task: (J_d (3, 4), w (3,), qdot_n (4,)).
+
+        Advances the shape-lag filter to this tick with the measured rate, re-linearises when
+        due, and returns the task J_d qdot = w = xdot* - C_f xi + P (y_hat - x*) and Eq. 14's
+        static self-motion qdot_n [m/s] (module docstring); ``velocity`` solves it around
+        qdot_n, law ``tension_qp`` (``task = "shape_lag"``) under its limits.
+
+        Raises:
+            ValueError: xdot_ref missing.
+        """
         if xdot_ref is None and self._ff:
             raise ValueError("feedforward=True needs xdot_ref")
         q = np.asarray(q, dtype=float)
@@ -181,9 +197,7 @@ class ShapeLagController(TaskController):
         if self._k:  # the static self-motion (J's null vector), as in Eq. 14
             n = null_vector(J)
             qd_n = -self._k * n * float(n @ np.asarray(self._cost.gradient_list(q.tolist())))
-        # the task part also cancels the null motion's kick on the free coordinates
-        qd = qd_n + pinv_3x4(Jd, self._lam) @ (w - Jd @ qd_n)
-        return np.asarray(self.limit_speed(qd.tolist()))
+        return Jd, w, qd_n
 
     def dynamic_jacobian(self, J: np.ndarray) -> np.ndarray:
         """J_d = J - diag(c) C_f G of the current linearisation, shape (3, 4) ([m/m], [rad/m]):

@@ -15,6 +15,7 @@ import numpy as np
 
 from controllers.model.kinematics import _as_q, cross_sides
 from controllers.model.params import Params
+from controllers.model.tension import pull_terms
 
 __all__ = [
     "Tensions",
@@ -159,8 +160,9 @@ def tensions(q: np.ndarray, params: Params) -> Tensions:
 
     Force densities of the self-stressed rhombus and isosceles trapezoid (the rails carry no
     load): bar cross T = K (s - l0b) in the four springs, -T rho_bi / s in bar i; cable cross
-    T_c = K (a - l0c) in the two springs, T_c rho_c2 / a in cable c1, T_c rho_c1 / a in c2 and
-    -T_c L / a in each fixed bar.
+    T_c = K (a - l0c) in the two springs, T_c rho_c2 / a in cable c1, T_c rho_c1 / a in c2
+    (``tension.pull_terms``) and -T_c L / a in each fixed bar. Their Jacobian dT/dq is
+    ``tension.tension_jacobian``.
 
     Args:
         q: Actuator lengths [m], shape (4,) or (n, 4).
@@ -171,7 +173,8 @@ def tensions(q: np.ndarray, params: Params) -> Tensions:
     T = params.K * (s - params.l0b)
     Tc = params.K * (a - params.l0c)
     springs = np.stack([T, T, T, T, Tc, Tc], axis=-1)
-    cables = np.stack([Tc * q[..., 3] / a, Tc * q[..., 2] / a], axis=-1)
+    c1, c2, *_ = pull_terms(q[..., 2], q[..., 3], params.K, params.l0c, params.L, np.sqrt)
+    cables = np.stack([c1, c2], axis=-1)
     bars = np.stack(
         [-T * q[..., 0] / s, -T * q[..., 1] / s, -Tc * params.L / a, -Tc * params.L / a], axis=-1
     )

@@ -6,7 +6,7 @@ given in the paper's units, converted once by ``controllers.laws.units``)::
     name, description, seed, plugins = ["module", "module:function"]
     [robot]             Params fields (Table 1 unless overridden)
     [rcm] [path] [[path.waypoint]] [reference] [sim] [initial] [feedback] [load]
-                        the declared sections (``tensegrity_sim.config.sections``: each key's
+    [tension] [drive]   the declared sections (``tensegrity_sim.config.sections``: each key's
                         type, default, range, unit and meaning, and the checks between keys)
     [controller]        law = a registered law; the rest are that law's keys (its settings
                         class; ``tensegrity_sim.config.controller_table``)
@@ -115,6 +115,8 @@ class Scenario:
     initial = _section("initial", "The initial configuration rule: an InitialSettings.")
     feedback = _section("feedback", "Pose feedback: a FeedbackSettings.")
     load_settings = _section("load", "Payload and tool loads: a LoadSettings.")
+    tension = _section("tension", "The least and largest cable pulls: a TensionSettings.")
+    drive = _section("drive", "How the actuators follow their set-points: a DriveSettings.")
 
     def mass_model(self) -> MassModel:
         """The mass table's figures: the defaults and the payload."""
@@ -332,8 +334,10 @@ def check_scenario(scenario: Scenario) -> None:
     """Checks that need the kinematics: the path is reachable and a given q0 is admissible."""
     from controllers.model import kinematics
     from tensegrity_sim.config.reachability import check_path_reachable
+    from tensegrity_sim.config.tension import check_tension_feasible
 
     check_path_reachable(scenario.path, scenario.params, scenario.source)
+    check_tension_feasible(scenario)
     ex = scenario.path.excitation
     if ex is not None:
         w = scenario.path.waypoints[0]

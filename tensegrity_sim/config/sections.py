@@ -1,4 +1,5 @@
-"""The declared sections of a scenario: rcm, path, reference, sim, initial, feedback, load.
+"""The declared sections of a scenario: rcm, path, reference, sim, initial, feedback, load,
+tension, drive (the last two in ``tensegrity_sim.config.tension``).
 
 Each section is one frozen class (``tensegrity_sim.config.section.Section``) whose fields
 declare the table's keys with type, default, range, unit and meaning; its ``check`` holds the
@@ -25,6 +26,7 @@ from controllers.laws.settings import REQUIRED, Setting, Settings, setting
 from controllers.model import checks
 from tensegrity_sim.config.path import CONVENTIONS, Excitation, RcmPath, Waypoint
 from tensegrity_sim.config.section import Section
+from tensegrity_sim.config.tension import DriveSettings, TensionSettings
 
 __all__ = [
     "DEFAULT_LAW",
@@ -319,6 +321,8 @@ SECTIONS: tuple[type[Section], ...] = (
     InitialSettings,
     FeedbackSettings,
     LoadSettings,
+    TensionSettings,
+    DriveSettings,
 )
 """The sections a scenario reads, in order (a section's ``check`` sees those before it)."""
 

@@ -71,6 +71,10 @@ class ModelOptions:
         bar_force_max: Largest force of a bar servo, either way [N].
         kv_bar: Velocity gain of the bar position servos [N s/m].
         kv_cable: Velocity gain of the cable length servos [N s/m].
+        drive: ``"hold"``: position servos whose set-point (ctrl) is held between control
+            ticks; ``"ramp"``: the same servos with the set-point in an integrator activation
+            (act, ``dyntype="integrator"`` as MuJoCo's ``intvelocity``) that moves at the rate
+            ctrl every physics step, clamped to the stroke (``actrange``).
 
     The servo gains' defaults are ``controllers.model.dynamics.ServoGains()``, which the analytic
     dynamics model uses too; the bodies' masses are ``controllers.model.inertia``'s.
@@ -84,6 +88,7 @@ class ModelOptions:
     bar_force_max: float = 200.0
     kv_bar: float = ServoGains.kv_bar
     kv_cable: float = ServoGains.kv_cable
+    drive: str = "hold"
 
 
 def reference_q(params: Params) -> np.ndarray:
@@ -174,7 +179,9 @@ def _closures(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> N
 
 
 def _actuators(root: mjcf.RootElement, p: Params, o: ModelOptions) -> None:
-    """Position servos on the bars' slides and, pulling only, on the cables' lengths."""
+    """Position servos on the bars' slides and, pulling only, on the cables' lengths (``ramp``:
+    the set-point is the activation, integrating the rate in ctrl; force kp (act - length) -
+    kv rate, the same as a position servo's with act as its ctrl)."""
     bar_force = [-o.bar_force_max, o.bar_force_max] if o.bar_force_max else None
     cable_force = [-o.cable_force_max, 0.0]
     # (actuator, drives a joint or a tendon, named, kp, kv, ctrlrange, forcerange or None)
@@ -183,6 +190,15 @@ def _actuators(root: mjcf.RootElement, p: Params, o: ModelOptions) -> None:
         ("c", "tendon", "cable_c", o.kp_cable, o.kv_cable, [p.rho_c_min, p.rho_c_max], cable_force),
     ):
         for i in (1, 2):
+            if o.drive == "ramp":
+                act = root.actuator.add(
+                    "general", name=f"act_{kind}{i}", dyntype="integrator", gainprm=[kp],
+                    biastype="affine", biasprm=[0.0, -kp, -kv], actlimited=True,
+                    actrange=ctrlrange, **{drives: f"{target}{i}"},
+                )  # fmt: skip
+                if forcerange is not None:
+                    act.forcerange = forcerange
+                continue
             act = root.actuator.add(
                 "position", name=f"act_{kind}{i}", kp=kp, ctrlrange=ctrlrange,
                 **{drives: f"{target}{i}"},

@@ -124,7 +124,7 @@ class Plant:
             ctrl = self.preloaded_command(q)
         for name, value in joints.items():
             self.data.qpos[self.ids.qpos[name]] = value
-        self.data.ctrl[:] = ctrl
+        self.command(ctrl.tolist())
         self._apply_load()
         mujoco.mj_forward(self.model, self.data)
         self._mid_step = False
@@ -141,6 +141,8 @@ class Plant:
         self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
         self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)
         self._m_force, self._m_ctrl = _flat(d.actuator_force), _flat(d.ctrl)
+        ramp = self.options.drive == "ramp"  # the set-points: ctrl (hold) or act (ramp)
+        self._m_set = _flat(d.act) if ramp else self._m_ctrl
         self._b_qpos, self._b_ten = memoryview(d.qpos).cast("B"), memoryview(d.ten_length).cast("B")
         self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
         self._rec_end = self._rec_split + len(self._b_ten)
@@ -224,14 +226,18 @@ class Plant:
         out[offset:mid] = self._b_qpos
         out[mid:end] = self._b_ten
 
-    def command(self, q: Sequence[float]) -> None:
-        """Set the four actuator set-points ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m]."""
-        c = self._m_ctrl
+    def command(self, q: Sequence[float], rate: Sequence[float] | None = None) -> None:
+        """Set the four actuator set-points ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m] and, with
+        ``ramp`` drives, the rate [m/s] they move at from now on (None: held)."""
+        c = self._m_set
         c[0], c[1], c[2], c[3] = q
+        if self._m_set is not self._m_ctrl:  # ramp: ctrl is the rate
+            c = self._m_ctrl
+            c[0], c[1], c[2], c[3] = rate or (0.0, 0.0, 0.0, 0.0)
 
     def commanded(self) -> list[float]:
         """The set-points in force ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m], 4 floats."""
-        return self._m_ctrl.tolist()
+        return self._m_set.tolist()
 
     def advance(self, n: int = 1, *, check: bool | None = None) -> list[float]:
         """Finish the current step under the current command, n physics steps in all.

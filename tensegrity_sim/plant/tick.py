@@ -95,9 +95,12 @@ class ClosedLoop:
 
     Per tick: ``observe()`` (measure at t: mj_step1, feedback, reference), then
     ``step(qdot)``: cmd += qdot dt clipped to the joint box (a clipped set-point is
-    saturation), command, advance ``substeps`` physics steps, check. A diverged tick
-    returns its record with ``error`` set instead of raising, so the caller can log it; the
-    loop must then be reset.
+    saturation; qdot clamped first to ``drive.velocity_limit`` when set), command, advance
+    ``substeps`` physics steps, check. With ``drive.model = "ramp"`` the set-point starts the
+    period at that same cmd and moves on at qdot, cmd + qdot (t - t_k), every physics step
+    (MuJoCo integrates it: ``plant.mjcf.ModelOptions.drive``); with ``"hold"`` it stays. A
+    diverged tick returns its record with ``error`` set instead of raising, so the caller can
+    log it; the loop must then be reset.
 
     Args:
         scenario: Supplies the robot, time step, gravity, control rate, path, feedback kind and
@@ -115,16 +118,19 @@ class ClosedLoop:
     """
 
     __slots__ = ("_L", "_box", "_cmd", "_delay", "_fb_pose", "_hi", "_lo", "_lp", "_obs",
-                 "_reference", "_rng", "_sig_a", "_sig_p", "_tracker", "dt", "log", "plant",
-                 "substeps", "ticks")  # fmt: skip
+                 "_ramp", "_reference", "_rng", "_sig_a", "_sig_p", "_tracker", "_vmax", "dt",
+                 "log", "plant", "substeps", "ticks")  # fmt: skip
 
     def __init__(self, scenario: Scenario, *, log: bool = False,
                  log_rows: int | None = None) -> None:  # fmt: skip
-        sim = scenario.sim
+        sim, drv = scenario.sim, scenario.drive
         p = scenario.params
-        self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                           check_every_step=False, mass=scenario.mass_model(),
+        opt = ModelOptions(timestep=sim.timestep, gravity=sim.gravity, drive=drv.model,
+                           bar_force_max=drv.bar_force_limit,
+                           cable_force_max=drv.cable_force_limit)  # fmt: skip
+        self.plant = Plant(p, opt, check_every_step=False, mass=scenario.mass_model(),
                            load=scenario.load() if scenario.has_load() else None)  # fmt: skip
+        self._ramp, self._vmax = drv.model == "ramp", drv.velocity_limit
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
@@ -201,7 +207,7 @@ class ClosedLoop:
         self._obs = None
         dt = self.dt
         p0, p1, p2, p3 = self._cmd
-        v0, v1, v2, v3 = qdot
+        v0, v1, v2, v3 = qdot if self._vmax is None else self._limited(qdot)
         c0, c1, c2, c3 = p0 + v0 * dt, p1 + v1 * dt, p2 + v2 * dt, p3 + v3 * dt
         l0, l1, l2, l3, h0, h1, h2, h3 = self._box
         if l0 <= c0 <= h0 and l1 <= c1 <= h1 and l2 <= c2 <= h2 and l3 <= c3 <= h3:
@@ -216,7 +222,7 @@ class ClosedLoop:
                 raise TensegrityError(f"ClosedLoop: the log holds {log.capacity} ticks; reset")
             plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
-            plant.command(cmd)
+            plant.command(cmd, (v0, v1, v2, v3) if self._ramp else None)
             force = plant.advance(self.substeps)
             rec = _new(TickRecord, (obs, qdot, cmd, sat, force, plant.failure()))
         else:
@@ -225,6 +231,11 @@ class ClosedLoop:
         if log is not None:
             log.append(rec)
         return rec
+
+    def _limited(self, qdot: Sequence[float]) -> list[float]:
+        """qdot [m/s] clamped to the drives' set-point rate limit (``drive.velocity_limit``)."""
+        v = self._vmax
+        return [min(max(a, -v), v) for a in qdot]
 
 
 class TickBuffer:

@@ -23,6 +23,7 @@ from tensegrity_sim.plant.plant import Plant
 from tensegrity_sim.plant.runlog import COLUMNS, RunLog, column, group
 from tensegrity_sim.plant.tick import ClosedLoop, TickBuffer, TickRecord
 from tensegrity_sim.preparation import global_plan as _plan  # noqa: F401  (registers global_plan's preparation)
+from tensegrity_sim.preparation import tension as _tension  # noqa: F401  (registers tension_qp's)
 from tensegrity_sim.preparation.loaded import loaded_initial_q  # (and registers gravity_aware's)
 from tensegrity_sim.preparation.registry import Preparation, prepare
 

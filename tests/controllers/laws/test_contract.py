@@ -78,6 +78,7 @@ INVARIANTS = {
     "sns": _scaled_rate,
     "shape_lag": _dynamic_rate,
     "gravity_aware": _loaded_rate,
+    "tension_qp": _jacobian_rate,  # the task is an equality while it is feasible
 }
 """Each law's stated invariant: (lhs, rhs) that must be equal when no limit is active."""
 

@@ -377,7 +377,8 @@ def test_make_controller_builds_both_laws():
     c = make_controller("gradient_projection", P, paper)
     assert c.settings is paper and c.k == 0.5
     assert make_controller("gradient_projection", P).cost == JointLimitCost(P)
-    assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns", "shape_lag"}
+    assert set(CONTROLLERS) == {"pinv", "gradient_projection", "global_plan", "sns", "shape_lag",
+                                "tension_qp"}  # fmt: skip
 
 
 def test_make_controller_unknown_name_lists_valid_names():
