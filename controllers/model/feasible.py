@@ -8,11 +8,13 @@ Every configuration reaching a pose x is q(a) for one cable-cross spring length 
 
 a union of intervals of a. It is found exactly up to the resolution of a grid: the predicate
 "a in F" is evaluated on ``n_a`` points of a, and every change of it between two neighbours is
-bisected to ``_BISECTIONS`` halvings (1e-16 m for Table 1 at n_a = 801); an excursion of a
-condition narrower than one grid step is missed. ``best_min_pull`` is the largest
-min(c1, c2) over the admissible self-motion (the pulls set aside), refined by golden-section
-search around the best grid point and compared with the admissible interval's ends: no
-self-motion at x keeps both cables above it, so a T_min beyond it is infeasible at x.
+bisected to ``_BISECTIONS`` halvings (1e-16 m for Table 1 at n_a = 801); the point of the
+best min pull (below) joins the grid, so a feasible set narrower than a grid step about it is
+found too; another excursion of a condition narrower than one grid step would be missed.
+``best_min_pull`` is the largest min(c1, c2) over the admissible self-motion (the pulls set
+aside), refined by golden-section search around the best grid point and compared with the
+admissible interval's ends: no self-motion at x keeps both cables above it, so a T_min beyond
+it is infeasible at x.
 
 With a load (gravity, payload, tool loads) the pulls and spring forces are those of the loaded
 equilibrium (``equilibrium``) and q(a) is the free q(a) projected onto the loaded pose
@@ -30,6 +32,7 @@ import numpy as np
 
 from controllers.errors import TensegrityError
 from controllers.model import kinematics, statics, tension
+from controllers.model.coordinates import tendon_lengths
 from controllers.model.equilibrium import equilibrium_loaded, jacobian_from
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
@@ -45,6 +48,7 @@ __all__ = [
 ]
 
 _BISECTIONS = 44
+_WIDEN = 0.015  # [m] of a about the free admissible range, for the loaded model
 _BISECTIONS_LOADED = 20  # 2.5 mm / 2^20: 2.4 nm at the loaded map's 41 points
 _NEWTON = 12
 _GOLDEN = 40
@@ -81,19 +85,20 @@ class SelfMotionModel:
         params: Robot parameters.
         load: Gravity and tool loads; None (or no load and no payload): the free model.
         mass: Mass table figures (the payload).
+        springs: Loaded model: the equivalent springs (two halves of a split side summed) must
+            be in [l0, l0 + delta] too (False: only the strokes and a stable equilibrium; under
+            a load no self-motion may keep every spring in range at some poses).
     """
 
     def __init__(self, params: Params, load: Load | None = None,
-                 mass: MassModel | None = None) -> None:  # fmt: skip
+                 mass: MassModel | None = None, springs: bool = True) -> None:  # fmt: skip
         self.params = params
         loaded = (load is not None and not load.is_none()) or (mass is not None and mass.payload)
         self.load = load if loaded else None
         self.mass = mass
+        self.springs = springs
         self._cache: dict[tuple[float, ...], dict[float, tuple]] = {}
-        # a spring in [l0, l0 + delta] pulls between 0 and K delta (halves: 2K, delta/2)
-        self._spring_cap = params.K * np.array(
-            [params.delta_eb] * 4 + [params.delta_ec] * 4 + [params.delta_eb] * 2
-        )
+        self._ranges = kinematics.spring_ranges(params)
 
     @property
     def loaded(self) -> bool:
@@ -153,9 +158,13 @@ class SelfMotionModel:
                 return nan
         except (TensegrityError, ValueError, np.linalg.LinAlgError):
             return nan
-        k = self._spring_cap
-        ok = (eq.stable and not kinematics.admissibility(q, p)
-              and bool(np.all((eq.spring_tensions >= 0) & (eq.spring_tensions <= k))))  # fmt: skip
+        strokes = bool(np.all((q >= p.q_min) & (q <= p.q_max)))
+        ok = eq.stable and strokes
+        if ok and self.springs:
+            ell = tendon_lengths(eq.z, p)
+            eqv = np.array([ell[0] + ell[1], ell[2] + ell[3], ell[8], ell[9], ell[4] + ell[5],
+                            ell[6] + ell[7]])  # kinematics.SPRING_NAMES' order  # fmt: skip
+            ok = bool(np.all((eqv >= self._ranges[:, 0]) & (eqv <= self._ranges[:, 1])))
         out = (q, eq.actuator_tensions[2:].copy(), bool(ok))
         seen[a] = (*out, q, z)
         return out
@@ -217,6 +226,21 @@ def _grid(params: Params, P: int, n: int) -> np.ndarray:
     return np.broadcast_to(np.linspace(params.l0c, params.l0c + params.delta_ec, n), (P, n))
 
 
+def _window(X: np.ndarray, params: Params, n: int) -> np.ndarray:
+    """The loaded model's grid of a (P, n): over the free model's admissible range at each
+    pose widened by ``_WIDEN`` on both sides (the load shifts the admissible window, which may
+    be a few mm wide near the workspace's boundary), the whole range where the free model
+    admits nothing."""
+    lo_a, hi_a = params.l0c, params.l0c + params.delta_ec
+    free = SelfMotionModel(params)
+    a = _grid(params, len(X), 801)
+    ok = free.evaluate(X, a)[2]
+    lo = np.where(ok.any(axis=1), a[0, np.argmax(ok, axis=1)] - _WIDEN, lo_a)
+    hi = np.where(ok.any(axis=1), a[0, 800 - np.argmax(ok[:, ::-1], axis=1)] + _WIDEN, hi_a)
+    lo, hi = np.maximum(lo, lo_a), np.minimum(hi, hi_a)
+    return lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, n)
+
+
 def best_min_pulls(X: np.ndarray, params: Params, model: SelfMotionModel | None = None,
                    n_a: int | None = None, ends: bool = True) -> BestPull:  # fmt: skip
     """max over the admissible self-motion of min(c1, c2) at each pose (module docstring).
@@ -236,7 +260,8 @@ def best_min_pulls(X: np.ndarray, params: Params, model: SelfMotionModel | None 
     model = model or SelfMotionModel(params)
     X = np.atleast_2d(np.asarray(X, dtype=float))
     P, n = len(X), n_a or (41 if model.loaded else 801)
-    a, rows = _grid(params, P, n), np.arange(P)
+    a = _window(X, params, n) if model.loaded else _grid(params, P, n)
+    rows = np.arange(P)
     _, T, ok = model.evaluate(X, a)
     m = np.where(ok, np.min(np.nan_to_num(T, nan=-np.inf), axis=-1), -np.inf)
     j = np.argmax(m, axis=1)
@@ -284,7 +309,7 @@ def feasible_along(
     model = model or SelfMotionModel(params)
     X = np.atleast_2d(np.asarray(X, dtype=float))
     P, n = len(X), n_a or (41 if model.loaded else 801)
-    a = _grid(params, P, n)
+    a = _window(X, params, n) if model.loaded else _grid(params, P, n)
     hi_T = math.inf if max_pull is None else max_pull
 
     def feasible(A, k=None):  # at A (P', m) of the poses k
@@ -293,8 +318,12 @@ def feasible_along(
             return ok & (T.min(axis=-1) >= min_pull) & (T.max(axis=-1) <= hi_T)
 
     nb = _BISECTIONS_LOADED if model.loaded else _BISECTIONS
-    feas = _intervals(feasible, a, feasible(a), nb)
     best = best_min_pulls(X, params, model, n)
+    # the best point joins the grid: a feasible set narrower than a grid step about the
+    # pulls' maximum (T_min just below the best) is then found too
+    extra = np.where(np.isfinite(best.a), best.a, a[:, 0])
+    a = np.sort(np.concatenate([a, extra[:, None]], axis=1), axis=1)
+    feas = _intervals(feasible, a, feasible(a), nb)
     out = []
     for i in range(P):
         ab = best.a[i]

@@ -20,8 +20,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "workspace",
         help="map the reachable workspace and the self-motion range about the RCM",
         description="Writes workspace.png, workspace.svg and workspace.json for the "
-        "scenario's robot, RCM and convention (and the other convention for comparison), and "
-        "prints where the scenario's path comes closest to the workspace boundary.",
+        "scenario's robot, RCM and convention (and the other convention for comparison), "
+        "tension.png/.svg (where some self-motion keeps both cables pulling at least "
+        "tension.min_pull, with the scenario's gravity and loads), and prints where the "
+        "scenario's path comes closest to the workspace boundary and to slack cables.",
     )
     common.add_scenario(p, "scenario TOML (or a run folder)")
     common.add_out(p, "output folder (default results/<name>-workspace)")
@@ -33,6 +35,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="grid points over the self-motion parameter a, 3 to 10^6 (default 401)",
     )
     p.add_argument("--no-compare", action="store_true", help="do not map the other RCM convention")
+    p.add_argument(
+        "--tension-grid",
+        type=common.int_option(2, 1000),
+        nargs=2,
+        metavar=("N_R0", "N_PHI"),
+        default=None,
+        help="grid of the tension-feasible map (default: the map's grid; 9 11 with loads, "
+        "where each pose costs about 1.5 s of loaded equilibria)",
+    )
+    p.add_argument("--no-tension", action="store_true", help="do not map the tension region")
     common.add_set(p)
     p.set_defaults(func=run)
     return p
@@ -78,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         "path": clearance_to_json(pc, conv),
     }
     closest = data["path"]["closest"]
+    if not args.no_tension:
+        data["tension"] = _tension(scenario, args, R0, phi, out)
     atomic_write_json(out / "workspace.json", data)
     print(
         f"workspace {scenario.name}: R0 {'..'.join(f'{v:g}' for v in args.R0_range)} mm x phi "
@@ -104,5 +118,50 @@ def run(args: argparse.Namespace) -> int:
             f"    {label:46s} {v:>10s} at R0 = {c['R0_mm']:.1f} mm, phi = "
             f"{c['phi_deg']:+.1f} deg ({c['segment']})"
         )
-    print(f"wrote {out}/workspace.png, workspace.svg, workspace.json")
+    if not args.no_tension:
+        _print_tension(data["tension"])
+    tfiles = "" if args.no_tension else ", tension.png, tension.svg"
+    print(f"wrote {out}/workspace.png, workspace.svg{tfiles}, workspace.json")
     return 0
+
+
+def _tension(scenario, args, R0, phi, out) -> dict:
+    """The tension-feasible map and path (``analyses.tension_map``), its figure, as JSON."""
+    import numpy as np
+
+    from tensegrity_sim.analyses import tension_map as tm
+
+    if args.tension_grid is not None or scenario.has_load():
+        n_R0, n_phi = args.tension_grid or (9, 11)
+        R0 = np.linspace(R0[0], R0[-1], n_R0)
+        phi = np.linspace(phi[0], phi[-1], n_phi)
+    m = tm.tension_map(scenario, R0, phi)
+    pt = tm.path_tension(scenario)
+    title = f"{scenario.name}: where some self-motion keeps both cables pulling"
+    tm.plot_tension(m, pt, [out / "tension.png", out / "tension.svg"], title)
+    out = {"map": tm.tension_map_to_json(m), "path": tm.path_tension_to_json(pt)}
+    if scenario.has_load():  # the load may push the springs out of range at every self-motion
+        out["path_strokes_only"] = tm.path_tension_to_json(tm.path_tension(scenario, None, False))
+    return out
+
+
+def _print_tension(t: dict) -> None:
+    """The tension lines of the report: the region's share, the path's worst point."""
+    m, p = t["map"], t["path"]
+    model = "loaded model" if m["loaded_model"] else "free model"
+    print(f"  tension ({model}, T_min = {m['min_pull_N']:g} N): some self-motion holds T_min on "
+          f"{100 * m['fraction_feasible']:.1f} % of the {len(m['R0_mm'])} x {len(m['phi_deg'])} "
+          "poses")  # fmt: skip
+    w = p["worst"]
+    at = w["at"]
+    print(f"    largest T_min the path admits {w['largest_feasible_min_pull_N']:10.3f} N at R0 = "
+          f"{at['R0_mm']:.1f} mm, phi = {at['phi_deg']:+.1f} deg ({at['segment']})")  # fmt: skip
+    for seg, v in p["by_segment"].items():
+        print(f"    {seg:>8s}: least best min pull {v['best_min_pull_N']:.3f} N, at R0 = "
+              f"{v['R0_mm']:.1f} mm, phi = {v['phi_deg']:+.1f} deg")  # fmt: skip
+    if "path_strokes_only" in t:
+        w = t["path_strokes_only"]["worst"]
+        at = w["at"]
+        print(f"    the springs' ranges set aside: largest T_min "
+              f"{w['largest_feasible_min_pull_N']:.3f} N at R0 = {at['R0_mm']:.1f} mm, phi = "
+              f"{at['phi_deg']:+.1f} deg ({at['segment']})")  # fmt: skip

@@ -120,10 +120,12 @@ def _points(scenario: Scenario, step: float) -> list[tuple[str, float, float]]:
 def path_best_pulls(scenario: Scenario) -> tuple[list[tuple[str, float, float]], np.ndarray]:
     """The path's points (label, R0 [m], phi [rad]) and the best min pull at each [N].
 
-    Free model: every 2 mm. Loaded: every 20 mm, with the free model's best configuration as
-    a witness first (its loaded pulls are a lower bound of the best) and the loaded search
-    (``best_min_pulls``, 11 values of a and golden-section refinement) only where the witness
-    falls below ``tension.min_pull``; the values are then lower bounds where the witness held.
+    Free model: every 2 mm. Loaded: every 20 mm, the self-motion within the strokes (the
+    springs' ranges set aside: a load may push them out at every self-motion), with the free
+    model's best configuration as a witness first (its loaded pulls are a lower bound of the
+    best) and the loaded search (``best_min_pulls``, 11 values of a and golden-section
+    refinement) only where the witness falls below ``tension.min_pull``; the values are then
+    lower bounds where the witness held.
     """
     loaded = scenario.has_load()
     pts = _points(scenario, _STEP_LOADED if loaded else _STEP_FREE)
@@ -149,7 +151,9 @@ def _free_best(params, points, rcm, convention) -> np.ndarray:
 def _loaded_best(params, points, rcm, convention, load, mass, need) -> np.ndarray:
     X = _poses(points, rcm, convention)
     free = best_min_pulls(X, params, n_a=401)
-    model = SelfMotionModel(params, load, mass)
+    # the strokes only: under a load no self-motion may keep every spring in its range at
+    # some poses (then a T_min is not what makes the scenario infeasible)
+    model = SelfMotionModel(params, load, mass, springs=False)
     out = np.full(len(X), -np.inf)
     for i, (x, a) in enumerate(zip(X, free.a, strict=True)):
         if np.isfinite(a):  # the witness: the free optimum's self-motion under the load

@@ -90,7 +90,10 @@ class StepResult(NamedTuple):
         terminated: The plant diverged (``info["error"]`` says how).
         truncated: The scenario's duration is over.
         info: ``t`` [s] (of the observation), ``radius_error`` [m], ``angle_error`` [rad],
-            ``saturated`` and ``slack`` (counts), ``error`` (str or None).
+            ``saturated`` and ``slack`` (counts), ``pull_margin`` (the smaller cable pull of the
+            step minus ``tension.min_pull`` [N]), ``constraint_cost`` (max(-pull_margin, 0)
+            [N]: a safe-RL cost, 0 while both cables pull at least T_min), ``error`` (str or
+            None).
     """
 
     observation: np.ndarray
@@ -162,6 +165,7 @@ class RcmTracking:
         self._hi = self.high.tolist()
         act = self.loop.plant.ids.actuator
         self._cables = (int(act[2]), int(act[3]))  # servo forces of c1, c2: minus their pulls
+        self._t_min = scenario.tension.min_pull
         self._first_reset = True
         self._count = 0
         self._done = True
@@ -212,6 +216,8 @@ class RcmTracking:
         self._count += 1
         f, (c1, c2) = rec.actuator_force, self._cables
         slack = is_slack(-f[c1]) + is_slack(-f[c2])  # servo forces: minus the pulls
+        margin = min(-f[c1], -f[c2]) - self._t_min  # the pull margin over T_min [N]
+        pull = {"pull_margin": margin, "constraint_cost": max(-margin, 0.0)}
         sat = rec.sat
         saturated = int(sat[0] + sat[1] + sat[2] + sat[3])
         w = self.weights
@@ -220,7 +226,7 @@ class RcmTracking:
             self._done, self._error = True, rec.error
             self._t_end = time.perf_counter()
             info = {"t": rec.obs.reading.t, "radius_error": math.nan, "angle_error": math.nan,
-                    "saturated": saturated, "slack": slack, "error": rec.error}  # fmt: skip
+                    "saturated": saturated, "slack": slack, **pull, "error": rec.error}  # fmt: skip
             return StepResult(self._vector(rec.obs), -(cost + w.failure), True, False, info)
         obs = self.loop.observe()
         x, y, phi = obs.reading.pose
@@ -232,7 +238,7 @@ class RcmTracking:
         if truncated:
             self._done, self._t_end = True, time.perf_counter()
         info = {"t": obs.reading.t, "radius_error": radius, "angle_error": angle,
-                "saturated": saturated, "slack": slack, "error": None}  # fmt: skip
+                "saturated": saturated, "slack": slack, **pull, "error": None}  # fmt: skip
         return StepResult(self._vector(obs), -cost, False, truncated, info)
 
     def _vector(self, obs) -> np.ndarray:

@@ -32,7 +32,8 @@ from tensegrity_sim.envs.core import OBSERVATION, RcmTracking, RewardWeights, lo
 
 __all__ = ["INFO_KEYS", "RcmTrackingVector"]
 
-INFO_KEYS = ("t", "radius_error", "angle_error", "saturated", "slack")
+INFO_KEYS = ("t", "radius_error", "angle_error", "saturated", "slack", "pull_margin",
+             "constraint_cost")  # fmt: skip
 """The per-environment entries of a step's info (arrays of num_envs; ``_key``: all True)."""
 
 

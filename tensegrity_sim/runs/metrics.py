@@ -18,6 +18,7 @@ from controllers.model import kinematics, statics
 from controllers.model.params import Params
 from controllers.model.quadrature import trapezoid_weights
 from tensegrity_sim.config.path import rcm_from_pose, tool_axis
+from tensegrity_sim.runs.health import SLACK_N
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -40,6 +41,7 @@ __all__ = [
 ]
 
 ACT = ("b1", "b2", "c1", "c2")
+CABLES = ("c1", "c2")
 
 
 class RcmErrors(NamedTuple):
@@ -88,6 +90,7 @@ def summary_metrics(
     q: np.ndarray | None = None,
     t: np.ndarray | None = None,
     t_start: float | None = None,
+    min_pull: float = 0.0,
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
@@ -113,6 +116,9 @@ def summary_metrics(
             h_a and of U1 + U2 (trapezoidal rule, with ``q``).
         t_start: When the run began [s] (the samples may be a later part of it, as when a run
             is written in chunks); None: ``t[0]``.
+        min_pull: T_min [N] (``tension.min_pull``): with ``t``, adds per cable the least pull
+            (and after the first second), the time below T_min (below ``SLACK_N`` when T_min
+            is 0: slack) and the tension margin, least pull after 1 s - T_min.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
     ranges = kinematics.spring_ranges(params)
@@ -140,6 +146,7 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         out |= _timed(t, t[0] if t_start is None else t_start, saturated, cable_tension)
+        out |= _pulls(t, t[0] if t_start is None else t_start, cable_tension, min_pull)
     if q is not None:
         out |= _of_configuration(np.asarray(x, dtype=float), q, params, t)
     return out
@@ -158,6 +165,32 @@ def _timed(t: np.ndarray, start: float, saturated: np.ndarray,
             [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
         ),
     }  # fmt: skip
+
+
+def _pulls(t: np.ndarray, start: float, cable_tension: np.ndarray,
+           min_pull: float) -> dict[str, Any]:  # fmt: skip
+    """Per cable (c1, c2): least pull, least after 1 s, time below T_min, margin [N, s]."""
+    T = np.asarray(cable_tension, dtype=float)
+    late = t >= start + 1.0
+    floor = max(min_pull, SLACK_N)
+    below = ~(floor <= T)  # NaN (a diverged run) counts as below
+    w = trapezoid_weights(t)
+    least = T.min(axis=0)
+    after = T[late].min(axis=0) if late.any() else [None, None]
+    return {
+        "min_pull_setting_N": float(min_pull),
+        "cable_min_pull_N": {c: float(v) for c, v in zip(CABLES, least, strict=True)},
+        "cable_min_pull_after_1s_N": {
+            c: None if v is None else float(v) for c, v in zip(CABLES, after, strict=True)
+        },
+        "cable_time_below_min_pull_s": {
+            c: float(np.sum(w * below[:, i])) for i, c in enumerate(CABLES)
+        },
+        "tension_margin_N": {
+            c: None if v is None else float(v) - min_pull
+            for c, v in zip(CABLES, after, strict=True)
+        },
+    }
 
 
 def _of_configuration(x: np.ndarray, q: np.ndarray, params: Params,
@@ -233,6 +266,11 @@ COMBINE: Mapping[str, Combine] = MappingProxyType({
     "t_min_joint_margin_s": at_min("min_joint_margin_mm"),
     "h_a_integral_s": INTEGRAL,
     "spring_energy_integral_Js": INTEGRAL,
+    "min_pull_setting_N": MIN,
+    "cable_min_pull_N": MIN,
+    "cable_min_pull_after_1s_N": MIN,
+    "cable_time_below_min_pull_s": INTEGRAL,
+    "tension_margin_N": MIN,
 })  # fmt: skip
 """The rule of every key of ``summary_metrics`` (with q and t), in its order."""
 
@@ -265,10 +303,17 @@ def combine_metrics(parts: Sequence[tuple[int, Mapping[str, Any]]],
                 spans = [v for v in values if v is not None]
                 out[key] = [min(s[0] for s in spans), max(s[1] for s in spans)] if spans else None
             case "integral":
-                out[key] = float(sum(values) + sum(s[key] for s in seams))
+                out[key] = _summed([*values, *(s[key] for s in seams)])
             case _:
                 out[key] = _elementwise(rule.how, values, weights)
     return out
+
+
+def _summed(values: list[Any]) -> Any:
+    """The sum of the values, key by key in tables (the integrals of the chunks and seams)."""
+    if isinstance(values[0], Mapping):
+        return {k: _summed([v[k] for v in values]) for k in values[0]}
+    return float(sum(values))
 
 
 def _elementwise(how: str, values: list[Any], weights: np.ndarray) -> Any:
@@ -296,5 +341,5 @@ def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -
         log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
         log.group("cable_tension"), log.group("spring"), scenario.params,
         scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
-        t_start=t_start,
+        t_start=t_start, min_pull=scenario.tension.min_pull,
     )  # fmt: skip

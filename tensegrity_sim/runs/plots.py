@@ -246,9 +246,13 @@ def _fig_tensions(runs: Sequence[ComparedRun]) -> Figure:
             ax.plot(ts["t"], ts[f"tension_{c}"], label=f"{c}: {_label(name, s)}", alpha=alpha,
                     **style)  # fmt: skip
     ax.axhline(0, color="k", lw=1)
+    t_mins = sorted({r.scenario.tension.min_pull for r in runs} - {0.0})
+    for t_min in t_mins:  # the scenarios' T_min (tension.min_pull), where set
+        ax.axhline(t_min, color="tab:red", lw=1, ls="--", label=f"T_min = {t_min:g} N")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("cable tension [N]")
-    ax.set_title("Cable tensions (a cable must stay taut: > 0)")
+    ax.set_title("Cable tensions (a cable must stay taut: > 0"
+                 + (", and pull at least T_min)" if t_mins else ")"))  # fmt: skip
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     return fig

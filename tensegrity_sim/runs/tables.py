@@ -13,7 +13,15 @@ from typing import Any
 
 from tensegrity_sim.runs.health import finished
 
-__all__ = ["METRICS", "PLOT_METRICS", "flat_metrics", "rows_csv", "summary_markdown", "sweep_rows"]
+__all__ = [
+    "METRICS",
+    "PLOT_METRICS",
+    "TENSION_METRICS",
+    "flat_metrics",
+    "rows_csv",
+    "summary_markdown",
+    "sweep_rows",
+]
 
 METRICS = (
     ("mean_radius_error_mm", "mean radius error [mm]"),
@@ -31,8 +39,22 @@ METRICS = (
 )
 
 
+TENSION_METRICS = (
+    ("min_pull_setting_N", "T_min (tension.min_pull) [N]"),
+    ("min_pull_after_1s_c1_N", "min pull c1 after 1 s [N]"),
+    ("min_pull_after_1s_c2_N", "min pull c2 after 1 s [N]"),
+    ("tension_margin_N", "tension margin: min pull after 1 s - T_min [N]"),
+    ("time_below_min_pull_c1_s", "time c1 below T_min (slack if T_min = 0) [s]"),
+    ("time_below_min_pull_c2_s", "time c2 below T_min (slack if T_min = 0) [s]"),
+    ("qp_infeasible_ticks", "tension_qp: task infeasible, least-violating [ticks]"),
+    ("qp_pull_relaxed_ticks", "tension_qp: pulls relaxed [ticks]"),
+    ("qp_fallback_ticks", "tension_qp: solver fallback [ticks]"),
+)
+"""The rows on the cables' pulls (summary.md shows them after the saturation rows)."""
+
 PLOT_METRICS = (
     *(k for k, _ in METRICS),
+    *(k for k, _ in TENSION_METRICS),
     *(f"saturation_{a}" for a in ("b1", "b2", "c1", "c2")),
     "spring_violation_fraction",
     "task_infeasible_fraction",
@@ -56,9 +78,26 @@ def flat_metrics(summary: Mapping[str, Any]) -> dict[str, Any]:
     )
     report = summary.get("controller_report") or {}
     row["task_infeasible_fraction"] = report.get("infeasible_fraction")
+    row |= _tension_row(summary, report)
     for k in ("sim_time_s", "wall_time_s", "real_time_factor"):
         row[k] = summary.get(k)
     return row
+
+
+def _tension_row(summary: Mapping[str, Any], report: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``TENSION_METRICS`` of a run summary (None where a run lacks them)."""
+    after = summary.get("cable_min_pull_after_1s_N") or {}
+    below = summary.get("cable_time_below_min_pull_s") or {}
+    margins = [v for v in (summary.get("tension_margin_N") or {}).values() if v is not None]
+    qp = "qp_ticks" in report  # a tension_qp run's report
+    return {
+        "min_pull_setting_N": summary.get("min_pull_setting_N"),
+        **{f"min_pull_after_1s_{c}_N": after.get(c) for c in ("c1", "c2")},
+        "tension_margin_N": min(margins) if margins else None,
+        **{f"time_below_min_pull_{c}_s": below.get(c) for c in ("c1", "c2")},
+        **{f"qp_{k}": report.get(f"{k}") if qp else None
+           for k in ("infeasible_ticks", "pull_relaxed_ticks", "fallback_ticks")},
+    }  # fmt: skip
 
 
 def _cell(v: Any, pct: bool = False) -> str:
@@ -66,7 +105,8 @@ def _cell(v: Any, pct: bool = False) -> str:
         return "—"
     if pct:
         return f"{100 * v:.2f} %"
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+    # + 0.0 turns -0.0 (a slack cable's pull, minus a servo force of 0) into 0
+    return f"{v + 0.0:.4g}" if isinstance(v, float) else str(v)
 
 
 def summary_markdown(index: Mapping[str, Any]) -> str:
@@ -83,6 +123,7 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
     rows = [(k, label, False) for k, label in METRICS]
     rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True)
              for a in ("b1", "b2", "c1", "c2")]  # fmt: skip
+    rows += [(k, label, False) for k, label in TENSION_METRICS]
     rows += [("spring_violation_fraction", "spring-range violations [% of ticks]", True),
              ("task_infeasible_fraction", "task infeasible, scaled (sns) [% of ticks]", True),
              ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip

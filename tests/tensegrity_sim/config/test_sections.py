@@ -18,19 +18,20 @@ from controllers.model import tomlio
 from tensegrity_sim.config import sections
 from tensegrity_sim.config.scenario import load_scenario
 from tensegrity_sim.config.section import Section
+from tensegrity_sim.config.tension import DriveSettings, TensionSettings
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = ROOT / "scenarios" / "paper_fig3.toml"
 
 
 @dataclass(frozen=True)
-class TensionSettings(Section):
+class ProbeSettings(Section):
     """A section as a coming issue adds it: one class, written only when set."""
 
-    section: ClassVar[str] = "tension"
+    section: ClassVar[str] = "probe"
     omit_default: ClassVar[bool] = True
 
-    min_pull: float = setting(0.0, Setting.number(lo=0.0, hi=50.0, unit="N", doc="least pull"))
+    gain: float = setting(0.0, Setting.number(lo=0.0, hi=50.0, unit="1/s", doc="a probe gain"))
 
 
 @pytest.mark.parametrize("cls", sections.SECTIONS, ids=lambda c: c.section)
@@ -59,21 +60,36 @@ def test_a_new_section_is_one_class_and_keeps_old_hashes(monkeypatch, tmp_path):
     """A section added to SECTIONS with omit_default leaves an existing scenario's resolved
     file and hash as they were; set, it is read, validated, written back and hashed."""
     before = load_scenario(PAPER)
-    monkeypatch.setattr(sections, "SECTIONS", (*sections.SECTIONS, TensionSettings))
+    monkeypatch.setattr(sections, "SECTIONS", (*sections.SECTIONS, ProbeSettings))
     same = load_scenario(PAPER)
     assert same.to_toml() == before.to_toml() and same.hash() == before.hash()
-    assert same.sections["tension"] == TensionSettings()
-    pulled = load_scenario(PAPER, {"tension.min_pull": 2.0})
-    assert pulled.sections["tension"].min_pull == 2.0
-    assert pulled.to_dict()["tension"] == {"min_pull": 2.0} and pulled.hash() != before.hash()
+    assert same.sections["probe"] == ProbeSettings()
+    probed = load_scenario(PAPER, {"probe.gain": 2.0})
+    assert probed.sections["probe"].gain == 2.0
+    assert probed.to_dict()["probe"] == {"gain": 2.0} and probed.hash() != before.hash()
+    f = tmp_path / "probed.toml"
+    f.write_text(probed.to_toml())
+    assert load_scenario(f).to_dict() == probed.to_dict()
+    with pytest.raises(ConfigError) as e:
+        load_scenario(PAPER, {"probe.gain": 80.0})
+    msg = str(e.value)
+    assert str(PAPER) in msg and "probe.gain = 80.0 is out of range" in msg
+    assert "a finite value in [0, 50] 1/s" in msg
+
+
+def test_tension_and_drive_are_written_only_when_set(tmp_path):
+    """[tension] and [drive] (the sections of the tension issue) leave every bundled scenario's
+    file and hash as they were; set, they are read, written back and change the hash."""
+    before = load_scenario(PAPER)
+    assert "tension" not in before.to_dict() and "drive" not in before.to_dict()
+    assert before.tension == TensionSettings() and before.drive == DriveSettings()
+    pulled = load_scenario(PAPER, {"tension.min_pull": 2.0, "drive.model": "ramp"})
+    d = pulled.to_dict()
+    assert d["tension"] == {"min_pull": 2.0} and d["drive"]["model"] == "ramp"
+    assert list(d)[-2:] == ["tension", "drive"] and pulled.hash() != before.hash()
     f = tmp_path / "pulled.toml"
     f.write_text(pulled.to_toml())
-    assert load_scenario(f).to_dict() == pulled.to_dict()
-    with pytest.raises(ConfigError) as e:
-        load_scenario(PAPER, {"tension.min_pull": 80.0})
-    msg = str(e.value)
-    assert str(PAPER) in msg and "tension.min_pull = 80.0 is out of range" in msg
-    assert "a finite value in [0, 50] N" in msg
+    assert load_scenario(f).to_dict() == d
 
 
 def test_keys_declared_omit_default_are_written_only_when_set():
