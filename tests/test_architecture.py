@@ -73,3 +73,15 @@ def test_a_figure_is_one_registered_function(tmp_path):
     assert (tmp_path / "h_against_time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ConfigError, match="already registered"):
         plots.register_figure("fig3_paths", h_against_time)
+
+
+def test_a_qp_law_is_limit_classes_and_a_lazily_imported_solver():
+    """Only controllers/laws/qp.py names the QP solver, inside a function: importing the
+    package imports no solver (docs/architecture.md, "a QP law")."""
+    names = [p for p in (ROOT / "controllers").rglob("*.py") if "daqp" in p.read_text()]
+    assert [p.relative_to(ROOT).as_posix() for p in names] == ["controllers/laws/qp.py"]
+    src = (ROOT / "controllers" / "laws" / "qp.py").read_text()
+    assert "\nimport daqp" not in src and "        import daqp" in src
+    code = "import sys, controllers, tensegrity_sim.runs.loop; print('daqp' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.stdout.strip() == "False", out.stderr

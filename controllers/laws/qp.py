@@ -123,36 +123,39 @@ def solve_task_qp(
     v, qd = np.asarray(v, dtype=float), np.asarray(qdot_d, dtype=float)
     m, n = J.shape
     r = len(G)
-    lo_b = np.clip(np.asarray(lo, dtype=float), -_BIG, _BIG)
-    hi_b = np.clip(np.asarray(hi, dtype=float), -_BIG, _BIG)
+    lo_b = np.maximum(np.asarray(lo, dtype=float), -_BIG)
+    hi_b = np.minimum(np.asarray(hi, dtype=float), _BIG)
     h = np.asarray(h, dtype=float)
+    w = np.asarray(weights, dtype=float)
     # stage 1: the task as equality rows after the inequality rows
-    A1 = np.vstack([G, J])
-    sense = np.r_[np.full(n + r, _INEQ), np.full(m, _EQ)].astype(np.int32)
-    x, _ = _solve((1.0 + lam2) * np.eye(n), -qd, A1, np.r_[hi_b, h, v],
-                  np.r_[lo_b, np.full(r, -_BIG), v], sense)  # fmt: skip
+    sense = np.zeros(n + r + m, dtype=np.int32)
+    sense[n + r :] = _EQ
+    x, _ = _solve((1.0 + lam2) * np.identity(n), -qd, np.concatenate([G, J]),
+                  np.concatenate([hi_b, h, v]),
+                  np.concatenate([lo_b, np.full(r, -_BIG), v]), sense)  # fmt: skip
     if x is not None:
-        return QpResult(x, 1, float(np.linalg.norm(np.asarray(weights) * (J @ x - v))), 0.0, "ok")
+        e = w * (J @ x - v)
+        return QpResult(x, 1, math.sqrt(float(e @ e)), 0.0, "ok")
     # stages 2-3: variables (qdot, s) with s the soft rows' slacks
     soft = np.asarray(soft, dtype=bool)
     k = int(soft.sum())
-    D2 = np.asarray(weights, dtype=float) ** 2
+    D2 = w * w
     H = np.zeros((n + k, n + k))
     H[:n, :n] = (1.0 + lam2) * np.eye(n) + TASK_WEIGHT * (J.T * D2) @ J
     H[n:, n:] = TASK_WEIGHT * SLACK_WEIGHT * np.eye(k)
-    f = np.r_[-qd - TASK_WEIGHT * (J.T * D2) @ v, np.zeros(k)]
+    f = np.concatenate([-qd - TASK_WEIGHT * (J.T * D2) @ v, np.zeros(k)])
     A2 = np.hstack([G, np.zeros((r, k))])
     A2[np.flatnonzero(soft), n + np.arange(k)] = -1.0
     for stage, (lo2, hi2, h2) in enumerate(
         ((lo_b, hi_b, h), (np.minimum(lo_b, 0.0), np.maximum(hi_b, 0.0), np.maximum(h, 0.0))),
         start=2,
     ):
-        up = np.r_[hi2, np.full(k, _BIG), h2]
-        low = np.r_[lo2, np.zeros(k), np.full(r, -_BIG)]
+        up = np.concatenate([hi2, np.full(k, _BIG), h2])
+        low = np.concatenate([lo2, np.zeros(k), np.full(r, -_BIG)])
         x, flag = _solve(H, f, A2, up, low, np.zeros(n + k + r, dtype=np.int32))
         if x is not None:
             q = x[:n]
-            res = float(np.linalg.norm(np.asarray(weights) * (J @ q - v)))
+            res = float(np.linalg.norm(w * (J @ q - v)))
             slack = float(x[n:].max()) if k else 0.0
             return QpResult(q, stage, res, max(slack, 0.0), "ok" if stage == 2 else "relaxed")
     return QpResult(np.zeros(n), 0, math.inf, math.inf, f"failed (DAQP exit flag {flag})")

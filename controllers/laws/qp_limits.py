@@ -9,7 +9,8 @@ gamma of its margin,
     -(df/dq) qdot <= gamma (f - f_min) / dt,
 
 so that, to first order, f approaches its bound geometrically and never crosses it (and, from
-beyond it, returns at that rate):
+beyond it, returns at that rate). ``holds(state, qdot)`` checks a candidate without building
+rows (the law's fast path, when nothing is active):
 
 * ``ActuatorLimit``: the strokes less a margin, q_min + m <= q <= q_max - m (bounds);
 * ``RateLimit``: |qdot_i| <= v_max,i, the law's ``speed_limit`` (bounds);
@@ -40,6 +41,16 @@ __all__ = [
     "SpringRangeLimit",
     "TickState",
 ]
+
+
+_new = tuple.__new__  # a NamedTuple without its Python-level __new__ (the tick's fast path)
+_PULL_NAMES = ((0, "pull c1 >= T_min", "pull c1 <= T_max"), (1, "pull c2 >= T_min",
+                                                            "pull c2 <= T_max"))  # fmt: skip
+_TOL = 1e-9  # a row g qdot <= h holds when g qdot <= h + _TOL (1 + |h|)
+
+
+def _ok(lhs: float, h: float) -> bool:
+    return lhs <= h + _TOL * (1.0 + abs(h))
 
 
 class TickState(NamedTuple):
@@ -92,6 +103,14 @@ class ActuatorLimit:
         self._hi = tuple(v - margin for v in params.q_max)
         self._gain = gain
 
+    def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
+        """Whether qdot [m/s] is within the bounds (the fast path: no lists built)."""
+        c = self._gain / st.dt
+        for lo, hi, q, v in zip(self._lo, self._hi, st.q, qdot, strict=True):
+            if not c * (lo - q) - _TOL <= v <= c * (hi - q) + _TOL:
+                return False
+        return True
+
     def bounds(self, st: TickState) -> tuple[list[float], list[float]]:
         """(lo, hi) [m/s], 4 floats each."""
         c = self._gain / st.dt
@@ -113,6 +132,10 @@ class RateLimit:
         self._hi = [float(v) for v in vmax]
         self._lo = [-v for v in self._hi]
 
+    def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
+        """Whether |qdot_i| <= v_max,i [m/s]."""
+        return all(abs(v) <= h + _TOL for v, h in zip(qdot, self._hi, strict=True))
+
     def bounds(self, st: TickState) -> tuple[list[float], list[float]]:
         """(lo, hi) [m/s], 4 floats each."""
         return self._lo, self._hi
@@ -130,6 +153,12 @@ class RateChangeLimit:
     def __init__(self, amax: float) -> None:
         self._a = float(amax)
         self.prev: Sequence[float] | None = None  # the last tick's qdot (set by the law)
+
+    def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
+        """Whether |qdot_i - qdot_prev,i| <= a_max dt (always on the first tick)."""
+        p = self.prev
+        d = self._a * st.dt + _TOL
+        return p is None or all(abs(v - w) <= d for v, w in zip(qdot, p, strict=True))
 
     def bounds(self, st: TickState) -> tuple[list[float], list[float]] | None:
         """(lo, hi) [m/s], 4 floats each; None on the first tick."""
@@ -159,6 +188,21 @@ class SpringRangeLimit:
         self._range = (params.l0b + margin, params.l0b + params.delta_eb - margin,
                        params.l0c + margin, params.l0c + params.delta_ec - margin)  # fmt: skip
 
+    def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
+        """Whether qdot [m/s] satisfies the four rows (the fast path: no rows built)."""
+        rb1, rb2, rc1, rc2 = st.q
+        c = self._gain / st.dt
+        smin, smax, amin, amax = self._range
+        s = bar_cross_side(rb1, rb2)  # Eq. 1
+        ds = (rb1 * qdot[0] + rb2 * qdot[1]) / (4.0 * s)
+        a = cable_cross_spring(rc1, rc2, self._L)  # Eq. 2
+        da = -(rc2 * qdot[2] + rc1 * qdot[3]) / (2.0 * a)
+        for lhs, h in ((ds, c * (smax - s)), (-ds, c * (s - smin)), (da, c * (amax - a)),
+                       (-da, c * (a - amin))):  # fmt: skip
+            if lhs > h + _TOL * (1.0 + (h if h > 0.0 else -h)):
+                return False
+        return True
+
     def rows(self, st: TickState) -> list[Row]:
         """Four rows: s below its maximum and above its minimum, then a likewise."""
         rb1, rb2, rc1, rc2 = st.q
@@ -168,51 +212,56 @@ class SpringRangeLimit:
         gs = (rb1 / (4.0 * s), rb2 / (4.0 * s), 0.0, 0.0)
         a = cable_cross_spring(rc1, rc2, self._L)  # Eq. 2
         ga = (0.0, 0.0, -rc2 / (2.0 * a), -rc1 / (2.0 * a))
+        ns = (-gs[0], -gs[1], 0.0, 0.0)
+        na = (0.0, 0.0, -ga[2], -ga[3])
         return [
-            Row(gs, c * (smax - s), False, "bar-cross spring <= l0b + delta_eb"),
-            Row(tuple(-v for v in gs), c * (s - smin), False, "bar-cross spring >= l0b"),
-            Row(ga, c * (amax - a), False, "cable-cross spring <= l0c + delta_ec"),
-            Row(tuple(-v for v in ga), c * (a - amin), False, "cable-cross spring >= l0c"),
+            _new(Row, (gs, c * (smax - s), False, "bar-cross spring <= l0b + delta_eb")),
+            _new(Row, (ns, c * (s - smin), False, "bar-cross spring >= l0b")),
+            _new(Row, (ga, c * (amax - a), False, "cable-cross spring <= l0c + delta_ec")),
+            _new(Row, (na, c * (a - amin), False, "cable-cross spring >= l0c")),
         ]
 
 
 class PullLimit:
     """Each cable's pull as a discrete barrier (soft rows):
-
-        -(dT_i/dq) qdot + (Z/dt) (qdot_i - qdot_prev,i) <= gamma (T_i - T_min)/dt,
-
-    and the mirror row (dT_i/dq) qdot - (Z/dt) (...) <= gamma (T_max - T_i)/dt when T_max is
-    set. With Z = 0 this is the static pull's barrier; Z [N s/m] adds the drives' transient: a
-    step of a cable's commanded rate by d costs about Z d of pull while its servo catches up
-    (the light nodes must be accelerated through the cable; measured on the plant in
-    docs/tension-study.md).
+    -(dT_i/dq) qdot <= gamma (T_i - T_min)/dt, and (dT_i/dq) qdot <= gamma (T_max - T_i)/dt
+    when T_max is set.
 
     Args:
         min_pull: T_min [N].
         max_pull: T_max [N], or None.
         gain: gamma in (0, 1].
-        impedance: Z [N s/m] (0: the static barrier).
     """
 
-    __slots__ = ("_gain", "_max", "_min", "_z", "prev")
+    __slots__ = ("_gain", "_max", "_min")
 
-    def __init__(self, min_pull: float, max_pull: float | None, gain: float,
-                 impedance: float = 0.0) -> None:  # fmt: skip
-        self._min, self._max, self._gain, self._z = min_pull, max_pull, gain, impedance
-        self.prev: Sequence[float] | None = None  # the last tick's qdot (set by the law)
+    def __init__(self, min_pull: float, max_pull: float | None, gain: float) -> None:
+        self._min, self._max, self._gain = min_pull, max_pull, gain
+
+    def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
+        """Whether qdot [m/s] satisfies the rows (the fast path: no rows built)."""
+        c = self._gain / st.dt
+        d, T = st.pull_jacobian, st.pulls
+        for i in (0, 1):
+            r = 4 * i
+            rate = d[r] * qdot[0] + d[r + 1] * qdot[1] + d[r + 2] * qdot[2] + d[r + 3] * qdot[3]
+            h = c * (T[i] - self._min)
+            if -rate > h + _TOL * (1.0 + (h if h > 0.0 else -h)):
+                return False
+            if self._max is not None and not _ok(rate, c * (self._max - T[i])):
+                return False
+        return True
 
     def rows(self, st: TickState) -> list[Row]:
         """Two rows (the pulls above T_min), four with T_max."""
         c = self._gain / st.dt
-        z = self._z / st.dt if self.prev is not None else 0.0
         d = st.pull_jacobian
         out = []
-        for i, name in ((0, "c1"), (1, "c2")):
-            g, T = list(d[4 * i : 4 * i + 4]), st.pulls[i]
-            g[2 + i] -= z  # d(pull)/d(qdot) of the transient
-            zp = z * self.prev[2 + i] if z else 0.0
-            low = c * (T - self._min) + zp
-            out.append(Row(tuple(-v for v in g), low, True, f"pull {name} >= T_min"))
+        for i, low_name, high_name in _PULL_NAMES:
+            r, T = 4 * i, st.pulls[i]
+            g = (d[r], d[r + 1], d[r + 2], d[r + 3])
+            out.append(_new(Row, ((-g[0], -g[1], -g[2], -g[3]), c * (T - self._min), True,
+                                  low_name)))  # fmt: skip
             if self._max is not None:
-                out.append(Row(tuple(g), c * (self._max - T) - zp, True, f"pull {name} <= T_max"))
+                out.append(_new(Row, (g, c * (self._max - T), True, high_name)))
         return out

@@ -10,9 +10,13 @@ with lambda the ``damping`` key (on the secondary term only: the task stays exac
 are discrete barriers -(dT_i/dq) qdot <= gamma (T_i - T_min)/dt (``barrier_gain`` gamma,
 ``tension.min_pull`` T_min, the control period dt). When no limit is active at the
 unconstrained solution qdot* = J^+ v - k/(1 + lambda^2) n n^T grad h, that is the answer and no
-QP is solved: qdot* is Eq. 14's, float for float (lambda = 0, no speed limit). Otherwise DAQP
-solves it; when the task is infeasible the least-violating task (then, as a last resort, the
-pulls relaxed, then every barrier relaxed to "do not go further out") is taken and counted;
+QP is solved: qdot* is Eq. 14's, float for float (lambda = 0, no speed limit). Otherwise, with
+one redundant degree of freedom (this robot), stage 1 is solved in closed form: every solution
+of the task is qdot* + s n, so the optimum is s = 0 clipped to the interval the rows allow (the
+tests show it equal to DAQP's to 1e-9 m/s); DAQP solves the other stages, and every stage for
+more redundant degrees of freedom (``controllers.laws.qp``). When the task is infeasible the
+least-violating task (then, as a last resort, the pulls relaxed, then every barrier relaxed to
+"do not go further out") is taken and counted;
 if the solver fails, the tick falls back to qdot* clipped into the rate bounds (counted in
 ``report()``: ``fallback_ticks``). A run never stops for the QP.
 
@@ -33,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from controllers.laws.base import Floats
+from controllers.laws.limits import solve_scaled_task
 from controllers.laws.loaded import LoadedTracker
 from controllers.laws.qp import solve_task_qp
 from controllers.laws.qp_limits import (
@@ -60,6 +65,7 @@ DEFAULT_PERIOD = 1.0 / 250.0
 """Control period assumed when none is handed over [s] (the paper set-up's 250 Hz)."""
 _sqrt = math.sqrt
 _ACT = ("b1", "b2", "c1", "c2")
+_new = tuple.__new__  # a NamedTuple without its Python-level __new__ (the tick's fast path)
 _LAG = ShapeLagSettings
 TASKS = ("eq13", "shape_lag")
 _TOL = 1e-9  # a row holds at qdot* when g qdot* <= h + _TOL (1 + |h|)
@@ -70,7 +76,7 @@ class TensionQpController(TaskController):
 
     Args:
         params: Robot parameters.
-        settings: ``TensionQpSettings`` (None: Eq. 14's defaults, gamma = 0.5, 1 mm margins).
+        settings: ``TensionQpSettings`` (None: Eq. 14's defaults, gamma = 0.1, 1 mm margins).
         min_pull: T_min [N] (``tension.min_pull``).
         max_pull: T_max [N] or None (``tension.max_pull``).
         control_period: dt of the barriers [s].
@@ -79,8 +85,8 @@ class TensionQpController(TaskController):
         model_pose: With ``model = "loaded"``, feed back forward_loaded(q) (joint feedback).
     """
 
-    __slots__ = ("_accel", "_act", "_bad_tick", "_c", "_dt", "_lag", "_limits", "_model_pose",
-                 "_pull", "_rate", "_t", "_tracker", "stats")  # fmt: skip
+    __slots__ = ("_accel", "_act", "_bad_tick", "_c", "_checks", "_dt", "_lag", "_limits",
+                 "_model_pose", "_pull", "_rate", "_t", "_tracker", "stats")  # fmt: skip
 
     def __init__(self, params: Params, settings: TensionQpSettings | None = None,
                  min_pull: float = 0.0, max_pull: float | None = None,
@@ -95,8 +101,9 @@ class TensionQpController(TaskController):
         a = s.rate_change_limit
         self._accel = None if a is None else RateChangeLimit(a)
         self._lag = None if s.task == "eq13" else ShapeLagController(params, s.shape_lag())
-        self._limits = (SpringRangeLimit(params, s.margin, g),
-                        PullLimit(min_pull, max_pull, g, s.pull_impedance))  # fmt: skip
+        self._limits = (SpringRangeLimit(params, s.margin, g), PullLimit(min_pull, max_pull, g))
+        box = (self._act, self._rate, self._accel)
+        self._checks = (*(v for v in box if v is not None), *self._limits)  # the fast path's
         self._pull = (min_pull, max_pull)
         self._c = (params.K, params.l0c, params.L)
         self._tracker = LoadedTracker(params, load, mass) if s.model == "loaded" else None
@@ -141,7 +148,7 @@ class TensionQpController(TaskController):
         if eq is None:  # the free model (or no loaded equilibrium this tick)
             c1, c2, d11, d12, d21, d22 = pull_terms(q[2], q[3], *self._c)
             dT = (0.0, 0.0, d11, d12, 0.0, 0.0, d21, d22)
-            return x, self.jacobian_flat(q), TickState(q, self._dt, (c1, c2), dT)
+            return x, self.jacobian_flat(q), _new(TickState, (q, self._dt, (c1, c2), dT))
         j = tuple(jacobian_from(eq, self._params).ravel().tolist())
         dT = tuple(loaded_tension_jacobian(eq.hessian)[2:].ravel().tolist())
         fb = eq.pose.tolist() if self._model_pose else x
@@ -161,20 +168,30 @@ class TensionQpController(TaskController):
             raise ValueError("velocity_list needs q of 4, x and x_ref of 3 floats")
         self.stats["ticks"] += 1
         fb, j, st = self._state(q, x)
+        out = None
         if self._lag is None:
-            v, qd, qs = self._task(q, fb, j, x_ref, xdot_ref)
+            v, qd, qs = self._task(q, fb, j, x_ref, xdot_ref)  # qd: here grad h
         else:
             v, qd, qs, j = self._dynamic_task(q, fb, x_ref, xdot_ref)
-        lo, hi = self._bounds(st)
-        rows = [r for lim in self._limits for r in lim.rows(st)]
-        active = [f"bounds {_ACT[i]}" for i in range(4)
-                  if not lo[i] - _TOL <= qs[i] <= hi[i] + _TOL]  # fmt: skip
-        active += [r.name for r in rows if sum(a * b for a, b in zip(r.g, qs, strict=True)) >
-                   r.h + _TOL * (1.0 + abs(r.h))]  # fmt: skip
-        out = self._solve(j, v, qd, lo, hi, rows, qs, active) if active else qs
+        for lim in self._checks:
+            if not lim.holds(st, qs):
+                break
+        else:  # nothing active: qdot* (no QP)
+            out = qs
+        if out is None:
+            lo, hi = self._bounds(st)
+            rows = [r for lim in self._limits for r in lim.rows(st)]
+            q0, q1, q2, q3 = qs
+            gq = [r.g[0] * q0 + r.g[1] * q1 + r.g[2] * q2 + r.g[3] * q3 for r in rows]
+            active = [f"bounds {_ACT[i]}" for i in range(4)
+                      if not lo[i] - _TOL <= qs[i] <= hi[i] + _TOL]  # fmt: skip
+            active += [r.name for r, a in zip(rows, gq, strict=True)
+                       if a > r.h + _TOL * (1.0 + abs(r.h))]  # fmt: skip
+            if self._lag is None:  # qdot_d = -k grad h
+                qd = [-self._k * g for g in qd]
+            out = self._solve(j, v, qd, lo, hi, rows, gq, qs, active)
         if self._accel is not None:
             self._accel.prev = out
-        self._limits[1].prev = out
         return out
 
     def _task(self, q, x, j, x_ref, xdot_ref):
@@ -187,7 +204,7 @@ class TensionQpController(TaskController):
             n0, n1, n2, n3 = null_terms(j, _sqrt)
             s = self._k / (1.0 + self._lam2) * (n0 * gh[0] + n1 * gh[1] + n2 * gh[2] + n3 * gh[3])
             qs = [qs[0] - s * n0, qs[1] - s * n1, qs[2] - s * n2, qs[3] - s * n3]
-        return (v0, v1, v2), [-self._k * g for g in gh], qs
+        return (v0, v1, v2), gh, qs
 
     def _dynamic_task(self, q, x, x_ref, xdot_ref):
         """The shape-lag task J_d qdot = w about qdot_n (``ShapeLagController.dynamic_task``):
@@ -210,12 +227,15 @@ class TensionQpController(TaskController):
                 hi = [min(a, c) for a, c in zip(hi, b[1], strict=True)]
         return lo, hi
 
-    def _solve(self, j, v, qd, lo, hi, rows, qs, active) -> list[float]:
+    def _solve(self, j, v, qd, lo, hi, rows, gq, qs, active) -> list[float]:
         """The QP of a tick where some limit is active at qdot*; counted in ``stats``."""
         st = self.stats
         st["qp_ticks"] += 1
         for name in active:
             st["active_ticks"][name] = st["active_ticks"].get(name, 0) + 1
+        exact = self._along_null_vector(j, lo, hi, rows, gq, qs)
+        if exact is not None:
+            return exact
         J = np.array(j).reshape(3, 4)
         G = np.array([r.g for r in rows]) if rows else np.zeros((0, 4))
         res = solve_task_qp(J, v, qd, self._lam2, lo, hi, G, [r.h for r in rows],
@@ -236,6 +256,26 @@ class TensionQpController(TaskController):
         st["relaxed_ticks"] += res.stage == 3
         return res.qdot.tolist()
 
+    def _along_null_vector(self, j, lo, hi, rows, gq, qs) -> list[float] | None:
+        """Stage 1 in closed form for one redundant degree of freedom (J 3 x 4): every
+        solution of the task is qdot* + s n (n spanning ker J), the objective along it is
+        (1 + lambda^2)/2 s^2, so the optimum is s = 0 clipped to the interval the rows allow
+        (``limits.solve_scaled_task`` at full task scale, the SNS law's one definition); None
+        when the interval is empty (the task is infeasible: the QP's stages 2-3 then)."""
+        n = null_terms(j, _sqrt)
+        cons = []
+        for i in range(4):  # lo_i <= qs_i + s n_i <= hi_i
+            cons.append((0.0, n[i], hi[i] - qs[i]))
+            cons.append((0.0, -n[i], qs[i] - lo[i]))
+        n0, n1, n2, n3 = n
+        for r, a in zip(rows, gq, strict=True):  # g (qs + s n) <= h
+            g = r.g
+            cons.append((0.0, g[0] * n0 + g[1] * n1 + g[2] * n2 + g[3] * n3, r.h - a))
+        lam, s, ok = solve_scaled_task(cons, 0.0)
+        if not ok or lam < 1.0:
+            return None
+        return [qs[0] + s * n[0], qs[1] + s * n[1], qs[2] + s * n[2], qs[3] + s * n[3]]
+
 
 @dataclass(frozen=True)
 class TensionQpSettings(NullSpaceSettings):
@@ -254,15 +294,12 @@ class TensionQpSettings(NullSpaceSettings):
             its ``compensation`` and ``relinearize`` keys).
         compensation: As ``shape_lag``'s (``task = "shape_lag"``).
         relinearize: As ``shape_lag``'s [s] (``task = "shape_lag"``).
-        pull_impedance: Z of the pull barrier [N s/m] (``qp_limits.PullLimit``): the pull a
-            step of a cable's commanded rate costs while its servo catches up (0: the static
-            barrier).
         rate_change_limit: Largest change of an actuator's commanded rate per second
             [m/s^2] (a step of the rate is a step of a servo's force), None: none.
     """
 
     barrier_gain: float = setting(
-        0.5, Setting.number(lo=0.0, hi=1.0, lo_open=True, doc="barrier gain gamma")
+        0.1, Setting.number(lo=0.0, hi=1.0, lo_open=True, doc="barrier gain gamma")
     )
     margin: float = setting(1e-3, MARGIN)
     model: str = setting(
@@ -275,10 +312,6 @@ class TensionQpSettings(NullSpaceSettings):
         _LAG.default("compensation"), _LAG.specs()["compensation"]
     )
     relinearize: float = setting(_LAG.default("relinearize"), _LAG.specs()["relinearize"])
-    pull_impedance: float = setting(
-        0.0,
-        Setting.number(lo=0.0, unit="N s/m", doc="pull lost per m/s of step in a cable's rate"),
-    )
     rate_change_limit: float | None = setting(
         None,
         Setting.number(lo=0.0, lo_open=True, unit="m/s^2", doc="largest change of a rate per s"),

@@ -121,8 +121,8 @@ class PathTension(NamedTuple):
         i = int(np.argmin(self.best_pull))
         bad = np.flatnonzero(~(self.best_pull >= self.min_pull))
         first = None if not len(bad) else _point(self, int(bad[0]))
-        return {"largest_feasible_min_pull_N": float(self.best_pull[i]), "at": _point(self, i),
-                "first_infeasible": first}  # fmt: skip
+        return {"largest_feasible_min_pull_N": _finite(self.best_pull[i]),
+                "at": _point(self, i), "first_infeasible": first}  # fmt: skip
 
     def by_segment(self) -> dict[str, dict[str, Any]]:
         """Per segment, the least best min pull and where."""
@@ -130,8 +130,13 @@ class PathTension(NamedTuple):
         for seg in dict.fromkeys(self.segment):
             idx = [i for i, s in enumerate(self.segment) if s == seg]
             i = idx[int(np.argmin(self.best_pull[idx]))]
-            out[seg] = {"best_min_pull_N": float(self.best_pull[i]), **_point(self, i)}
+            out[seg] = {"best_min_pull_N": _finite(self.best_pull[i]), **_point(self, i)}
         return out
+
+
+def _finite(v: float) -> float | None:
+    """v as a float, None when not finite (no admissible self-motion: JSON has no -inf)."""
+    return float(v) if np.isfinite(v) else None
 
 
 def _point(pt: PathTension, i: int) -> dict[str, Any]:

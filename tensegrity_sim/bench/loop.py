@@ -10,7 +10,14 @@ from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.plant.tick import ClosedLoop
 from tensegrity_sim.runs.loop import initial_configuration, simulate
 
-__all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throughput"]
+__all__ = [
+    "BenchResult",
+    "LawBench",
+    "ThroughputResult",
+    "bench_closed_loop",
+    "bench_law",
+    "bench_throughput",
+]
 
 
 class BenchResult(NamedTuple):
@@ -60,6 +67,44 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
         closed.append(log.wall_time)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return BenchResult(steps * loop.plant.timestep, steps, min(bare), min(closed), min(total), rss)
+
+
+class LawBench(NamedTuple):
+    """The closed loop of another law against the scenario's own, alternating in one process.
+
+    Attributes:
+        base_law: The scenario's law.
+        law: The other law (the scenario with ``controller.law`` set to it).
+        base: Wall times of the scenario's closed loop [s], one per round.
+        other: Wall times of the other law's closed loop [s], one per round.
+        report: The other law's ``controller_report`` of its last run.
+    """
+
+    base_law: str
+    law: str
+    base: list[float]
+    other: list[float]
+    report: dict | None
+
+    @property
+    def ratio(self) -> float:
+        """median(other) / median(base)."""
+        import statistics
+
+        return statistics.median(self.other) / statistics.median(self.base)
+
+
+def bench_law(scenario: Scenario, law: str, repeat: int = 5) -> LawBench:
+    """Alternate ``repeat`` closed-loop runs of the scenario and of the scenario with
+    ``controller.law = law`` (the same simulated time), in this process."""
+    other = scenario.with_overrides({"controller.law": law})
+    base_t, other_t, report = [], [], None
+    for _ in range(repeat):
+        base_t.append(simulate(scenario, progress=False).wall_time)
+        log = simulate(other, progress=False)
+        other_t.append(log.wall_time)
+        report = log.controller_report
+    return LawBench(scenario.controller.law, law, base_t, other_t, report)
 
 
 class ThroughputResult(NamedTuple):

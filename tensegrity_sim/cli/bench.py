@@ -47,6 +47,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="instead: a compare folder's default video with one process and with one per "
         "core, against bare mujoco.Renderer frames of the same size",
     )
+    p.add_argument(
+        "--law",
+        metavar="NAME",
+        help="instead: this law's closed loop (controller.law = NAME) against the scenario's "
+        "own law, alternating --repeat runs of each, medians (e.g. tension_qp)",
+    )
     common.add_jobs(p)
     p.set_defaults(func=run)
     return p
@@ -64,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     if args.vector:
         return _vector(args)
     scenario = common.load_scenario_arg(args)
+    if args.law:
+        return _law(scenario, args.law, args.repeat)
     if args.env:
         return _env(scenario, args.repeat)
     if args.throughput:
@@ -100,6 +108,29 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+    return 0
+
+
+def _law(scenario, law: str, repeat: int) -> int:
+    import statistics
+
+    import mujoco
+
+    from controllers.laws import registry
+    from tensegrity_sim.bench.loop import bench_law
+
+    registry.law_entry(law)  # ConfigError listing the laws
+    b = bench_law(scenario, law, repeat)
+    print(f"bench {scenario.name}: closed loop of {b.law} against {b.base_law}, {repeat} "
+          f"alternating runs each (MuJoCo {mujoco.__version__})")  # fmt: skip
+    for name, ts in ((b.base_law, b.base), (b.law, b.other)):
+        print(f"  {name:20s} median {statistics.median(ts):7.3f} s  "
+              f"({', '.join(f'{t:.3f}' for t in ts)})")  # fmt: skip
+    rep = b.report or {}
+    if "qp_ticks" in rep:
+        print(f"  {b.law}: a limit active on {rep['qp_ticks']} of {rep['ticks']} ticks "
+              f"(QP solved), fallbacks {rep['fallback_ticks']}")  # fmt: skip
+    print(f"  ratio {b.law} / {b.base_law} = {b.ratio:.3f}  (target <= 1.15)")
     return 0
 
 

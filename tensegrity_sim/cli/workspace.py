@@ -154,14 +154,19 @@ def _print_tension(t: dict) -> None:
           "poses")  # fmt: skip
     w = p["worst"]
     at = w["at"]
-    print(f"    largest T_min the path admits {w['largest_feasible_min_pull_N']:10.3f} N at R0 = "
+    print(f"    largest T_min the path admits {_pull(w['largest_feasible_min_pull_N'])} at R0 = "
           f"{at['R0_mm']:.1f} mm, phi = {at['phi_deg']:+.1f} deg ({at['segment']})")  # fmt: skip
     for seg, v in p["by_segment"].items():
-        print(f"    {seg:>8s}: least best min pull {v['best_min_pull_N']:.3f} N, at R0 = "
+        print(f"    {seg:>8s}: least best min pull {_pull(v['best_min_pull_N'])}, at R0 = "
               f"{v['R0_mm']:.1f} mm, phi = {v['phi_deg']:+.1f} deg")  # fmt: skip
     if "path_strokes_only" in t:
         w = t["path_strokes_only"]["worst"]
         at = w["at"]
         print(f"    the springs' ranges set aside: largest T_min "
-              f"{w['largest_feasible_min_pull_N']:.3f} N at R0 = {at['R0_mm']:.1f} mm, phi = "
+              f"{_pull(w['largest_feasible_min_pull_N'])} at R0 = {at['R0_mm']:.1f} mm, phi = "
               f"{at['phi_deg']:+.1f} deg ({at['segment']})")  # fmt: skip
+
+
+def _pull(v: float | None) -> str:
+    """A best pull for the report: N, or that no self-motion is admissible there."""
+    return "(no admissible self-motion)" if v is None else f"{v:.3f} N"

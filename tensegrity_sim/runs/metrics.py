@@ -257,6 +257,11 @@ COMBINE: Mapping[str, Combine] = MappingProxyType({
     "spring_range_violations": MEAN,
     "min_cable_tension_after_1s_N": MIN,
     "saturation_t_range_s": SPAN,
+    "min_pull_setting_N": MIN,
+    "cable_min_pull_N": MIN,
+    "cable_min_pull_after_1s_N": MIN,
+    "cable_time_below_min_pull_s": INTEGRAL,
+    "tension_margin_N": MIN,
     "mean_dynamic_deviation_mm": MEAN,
     "max_dynamic_deviation_mm": MAX,
     "mean_dynamic_deviation_deg": MEAN,
@@ -266,11 +271,6 @@ COMBINE: Mapping[str, Combine] = MappingProxyType({
     "t_min_joint_margin_s": at_min("min_joint_margin_mm"),
     "h_a_integral_s": INTEGRAL,
     "spring_energy_integral_Js": INTEGRAL,
-    "min_pull_setting_N": MIN,
-    "cable_min_pull_N": MIN,
-    "cable_min_pull_after_1s_N": MIN,
-    "cable_time_below_min_pull_s": INTEGRAL,
-    "tension_margin_N": MIN,
 })  # fmt: skip
 """The rule of every key of ``summary_metrics`` (with q and t), in its order."""
 

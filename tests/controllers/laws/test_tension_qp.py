@@ -107,10 +107,12 @@ def _law(t_min, gain, vmax, **keys):
 
 
 def test_qp_equals_the_independent_solution_with_one_redundant_dof():
-    """Damping 0: on 300 seeded states the law's qdot equals J^+ v plus the desired
-    self-motion clipped to the interval the same linearised rows allow, to 1e-9 m/s; at
-    least a third of the states have a limit active (the test is not vacuous)."""
+    """Damping 0: on 300 seeded states the law's qdot, and DAQP's solution of the same QP
+    (``qp.solve_task_qp``), equal J^+ v plus the desired self-motion clipped to the interval the
+    same linearised rows allow, to 1e-9 m/s; at least a third of the states have a limit
+    active (the test is not vacuous)."""
     k = si_settings("tension_qp").k_si()
+    gains = np.array(si_settings("tension_qp").gains_si())
     clipped = feasible = 0
     for q, x, xr, xdr, t_min, gain, vmax in _states(300, SEED):
         want, was_clipped = _independent(q, x, xr, xdr, t_min, gain, 1e-3, vmax, k)
@@ -120,6 +122,11 @@ def test_qp_equals_the_independent_solution_with_one_redundant_dof():
         clipped += was_clipped
         got = np.array(_law(t_min, gain, vmax).velocity(q, x, xr, xdr))
         assert np.abs(got - want).max() < 1e-9, (got, want)
+        lo, hi, G, h = _rows(q, t_min, gain, 1e-3, vmax)
+        v = -gains * (x - xr) + xdr
+        qd = -k * JointLimitCost(P).gradient(q)
+        res = qp.solve_task_qp(kinematics.jacobian(q, P), v, qd, 0.0, lo, hi, G, h, [True] * 6)
+        assert res.stage == 1 and np.abs(res.qdot - want).max() < 1e-9, (res, want)
     assert feasible > 150 and clipped > feasible / 3, (feasible, clipped)
 
 
@@ -165,14 +172,16 @@ def test_a_solver_failure_falls_back_and_never_raises(monkeypatch):
 
 
 def test_the_solver_is_imported_only_when_a_qp_is_solved(monkeypatch):
-    """Without DAQP the law runs while no limit is active, and the first QP raises a
-    ConfigError naming the extra that brings it."""
+    """Without DAQP the law runs while the task is feasible (nothing active, or one redundant
+    degree of freedom clipped in closed form), and the first tick that needs the QP's later
+    stages raises a ConfigError naming the extra that brings it."""
     monkeypatch.setitem(sys.modules, "daqp", None)  # import daqp raises ImportError
     q = np.array([0.30, 0.26, 0.10, 0.07])
     x = kinematics.forward(q, P)
     _law(0.0, 0.5, 0.0).velocity(q, x, x, np.zeros(3))
+    law = _law(float(_pull(q).min()) + 1.0, 1.0, 0.005)  # infeasible: stage 2
     with pytest.raises(ConfigError, match=r"tensegrity-sim\[qp\]"):
-        _law(float(_pull(q).min()) + 0.5, 1.0, 0.0).velocity(q, x, x + 0.01, np.zeros(3))
+        law.velocity(q, x, x + np.array([5e-3, 0.0, 0.05]), np.zeros(3))
 
 
 def test_the_shape_lag_task_without_active_limits_is_shape_lag():

@@ -252,8 +252,9 @@ def test_study_scenarios_load(gravity_law):
     for f in ("gravity_study", "gravity_payload_025", "gravity_payload_05", "gravity_tissue"):
         s = load_scenario(ROOT / "scenarios" / f"{f}.toml")
         assert s.has_load() and s.load().gravity == (0.0, -GRAVITY)
+        tension = ["tension_qp", "tension_qp_hold"] if f == "gravity_tissue" else []
         assert [v.name for v in s.variants] == ["no_gravity", "free_model", "aware_model",
-                                                "pose_feedback"]  # fmt: skip
+                                                "pose_feedback", *tension]  # fmt: skip
 
 
 def test_cli_validate_gravity_exit_code():

@@ -135,7 +135,8 @@ def test_non_finite_metrics_of_a_finished_run_make_it_failed(short, tmp_path):
     data[2, COL["tension_c1"]] = -np.inf
     summary = write_run(tmp_path, s, log._replace(data=data))
     assert summary["status"] == "failed" and "non-finite metrics" in summary["error"]
-    assert summary["non_finite_metrics"] == ["min_cable_tension_N"]
+    # the least pull, overall and of cable c1 (its per-cable metric)
+    assert set(summary["non_finite_metrics"]) == {"min_cable_tension_N", "cable_min_pull_N.c1"}
     json.loads((tmp_path / "summary.json").read_text())  # valid JSON (no NaN, no Infinity)
 
 
