@@ -155,12 +155,16 @@ def _loaded_best(params, points, rcm, convention, load, mass, need) -> np.ndarra
     # some poses (then a T_min is not what makes the scenario infeasible)
     model = SelfMotionModel(params, load, mass, springs=False)
     out = np.full(len(X), -np.inf)
-    for i, (x, a) in enumerate(zip(X, free.a, strict=True)):
-        if np.isfinite(a):  # the witness: the free optimum's self-motion under the load
-            _, T, ok = model.evaluate(x[None], np.array([[a]]))
-            out[i] = T[0, 0].min() if ok[0, 0] else -np.inf
-        if not out[i] >= need:
-            out[i] = max(out[i], best_min_pulls(x[None], params, model, 11, ends=False).pull[0])
+    # the search probes lengths the cross cannot reach (NaN there: not admissible), quietly:
+    # the check's one line is its ConfigError
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for i, (x, a) in enumerate(zip(X, free.a, strict=True)):
+            if np.isfinite(a):  # the witness: the free optimum's self-motion under the load
+                _, T, ok = model.evaluate(x[None], np.array([[a]]))
+                out[i] = T[0, 0].min() if ok[0, 0] else -np.inf
+            if not out[i] >= need:
+                best = best_min_pulls(x[None], params, model, 11, ends=False).pull[0]
+                out[i] = max(out[i], best)
     return out
 
 

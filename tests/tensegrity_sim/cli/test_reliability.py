@@ -21,6 +21,7 @@ from tensegrity_sim.cli import validate as validate_cli
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = str(ROOT / "scenarios" / "paper_fig3.toml")
+TISSUE = str(ROOT / "scenarios" / "gravity_tissue.toml")
 TINY = ["--set", "sim.duration=0.01", "--quiet"]
 ESCAPE = "/".join(["..", "..", "escape"])  # a name that would write two folders up
 
@@ -107,6 +108,10 @@ CASES = [
     ("min-pull-nan", ["run", PAPER, "--set", "tension.min_pull=nan"], ["tension.min_pull = nan"]),
     ("min-pull-infeasible", ["run", PAPER, "--set", "tension.min_pull=4.6"],
      ["tension.min_pull = 4.6", "path segment 'A' -> 'B'", "R0 = 235.00 mm", "best 4.59 N"]),
+    ("min-pull-inf", ["run", PAPER, "--set", "tension.min_pull=inf"],
+     ["tension.min_pull = inf", "a finite value >= 0 N"]),
+    ("min-pull-infeasible-loaded", ["run", TISSUE, "--set", "tension.min_pull=4"],
+     ["tension.min_pull = 4", "(the loaded model)", "path segment 'A' -> 'B'", "best 3.66 N"]),
     ("max-pull-below-min", ["run", PAPER, "--set", "tension.min_pull=2", "--set",
      "tension.max_pull=1"], ["tension.max_pull = 1", "> tension.min_pull = 2 N"]),
     ("barrier-gain-0", ["run", PAPER, "--set", "controller.law=tension_qp", "--set",
@@ -119,6 +124,10 @@ CASES = [
      ["drive.velocity_limit = 0", "> 0 m/s"]),
     ("drive-force-negative", ["run", PAPER, "--set", "drive.cable_force_limit=-5"],
      ["drive.cable_force_limit = -5", "> 0 N"]),
+    ("drive-bar-force-0", ["run", PAPER, "--set", "drive.bar_force_limit=0"],
+     ["drive.bar_force_limit = 0", "> 0 N"]),
+    ("drive-velocity-negative", ["run", PAPER, "--set", "drive.velocity_limit=-0.01"],
+     ["drive.velocity_limit = -0.01", "> 0 m/s"]),
     ("waypoints-coincide", ["run", PAPER, "--set", "path.waypoint=[{R0=0.235,phi=0},"
      "{R0=0.235,phi=0}]"], ["paper_fig3.toml", "coincide"]),
     # --- options out of range or malformed
@@ -197,7 +206,14 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr("tensegrity_sim.analyses.compliance.compliance_map", reached)
 
 
-@pytest.mark.parametrize(("argv", "words"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+SLOW_CASES = {"min-pull-infeasible-loaded"}  # the loaded T_min check of a whole path: ~30 s
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [pytest.param(*c[1:], id=c[0], marks=[pytest.mark.slow] if c[0] in SLOW_CASES else [])
+     for c in CASES],
+)  # fmt: skip
 def test_bad_input_is_one_line_package_error_before_any_simulation(
     argv, words, files, no_simulation, capsys, tmp_path, monkeypatch
 ):

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.model.tension import pull_terms
 from tensegrity_sim.config.scenario import load_scenario
 from tensegrity_sim.plant.tick import ClosedLoop
 from tensegrity_sim.preparation.registry import prepare
@@ -89,12 +90,13 @@ def test_the_environment_reports_the_pull_margin_as_a_constraint_cost():
 
 
 def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
-    """Ramp drives, T_min = 4 N (the path admits 4.48 N; Eq. 14 keeps only 2.38 N): after every
-    tick the QP answered without relaxing, both plant pulls are >= T_min - 0.15 N over the
-    first 25 s of the paper's path. Measured: the model's pull at the measured lengths stays at
-    4.0000 N and the plant's is 0.111 N below it at worst: the cable servos' damping, kv rho_dot
-    (200 N s/m x 0.55 mm/s), which the static model does not hold (hold drives: 1.32 N,
-    kp rho_dot dt; docs/tension-study.md)."""
+    """Ramp drives, T_min = 4 N (the path admits 4.48 N; Eq. 14 keeps only 2.38 N), the default
+    gamma = 0.1, the first 25 s of the paper's path: after every tick the QP answered without
+    relaxing, the model's pulls at the next measured lengths are >= T_min - 1e-3 N (the
+    linearisation error; measured: >= T_min + 1.8e-5 N) and both plant pulls >= T_min - 0.05 N
+    (measured: 0.021 N below at worst, the model-plant gap at most 0.030 N: the cable servos'
+    damping on the cables' rates, which the static model does not hold; with hold drives the
+    gap is 1.32 N, kp rho_dot dt; docs/tension-study.md)."""
     s = load_scenario(PAPER, {"controller.law": "tension_qp", "tension.min_pull": 4.0,
                               "drive.model": "ramp", "sim.duration": 25.0})  # fmt: skip
     loop = ClosedLoop(s)
@@ -102,7 +104,8 @@ def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
     loop.reset(initial_configuration(s, plan))
     c = build_controller(s, plan)
     act = loop.plant.ids.actuator
-    ok, worst, active = False, np.inf, 0
+    p = s.params
+    worst, worst_model, active = np.inf, np.inf, 0
     for _ in range(loop.ticks):
         obs = loop.observe()
         r, ref = obs.reading, obs.ref
@@ -110,11 +113,13 @@ def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
         before = dict(c.stats)
         rec = loop.step(c.velocity_list(r.q, obs.feedback, ref.x, ref.xdot))
         assert rec.error is None
-        if ok and r.t >= 1.0:
-            worst = min(worst, -rec.actuator_force[act[2]], -rec.actuator_force[act[3]])
         relaxed = sum(c.stats[k] - before[k] for k in ("fallback_ticks", "relaxed_ticks",
                                                          "pull_relaxed_ticks"))  # fmt: skip
-        ok = relaxed == 0
+        if relaxed == 0 and r.t >= 1.0:
+            worst = min(worst, -rec.actuator_force[act[2]], -rec.actuator_force[act[3]])
+            q = loop.observe().reading.q  # the lengths the next tick measures
+            worst_model = min(worst_model, *pull_terms(q[2], q[3], p.K, p.l0c, p.L)[:2])
         active += c.stats["qp_ticks"] - before["qp_ticks"]
-    assert active > 1000  # the barrier was active on the arc
-    assert worst >= 4.0 - 0.15
+    assert active > 1000  # the barrier was active on the arc (measured: 2155 of 6251 ticks)
+    assert worst_model >= 4.0 - 1e-3
+    assert worst >= 4.0 - 0.05
