@@ -128,6 +128,9 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
              ("task_infeasible_fraction", "task infeasible, scaled (sns) [% of ticks]", True),
              ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip
     flat = {n: flat_metrics(runs[n]) for n in names if n in runs}
+    # the QP's rows only where some run is a QP law's (no rows of dashes elsewhere)
+    rows = [r for r in rows if not r[0].startswith("qp_")
+            or any(f.get(r[0]) is not None for f in flat.values())]  # fmt: skip
     for key, label, pct in rows:
         cells = [label]
         for n in names:

@@ -74,6 +74,19 @@ def test_summary_md_prints_a_slack_cable_as_0_never_minus_0():
     assert "| min cable tension [N] | 0 |" in md
 
 
+def test_summary_md_has_the_qp_rows_only_when_a_run_is_a_qp_laws():
+    """The QP's infeasible / relaxed / fallback rows appear when some run reports them (a
+    tension_qp run), with a dash for the other runs, and not at all otherwise."""
+    eq14 = {"status": "ok", "min_pull_setting_N": 0.0}
+    qp = {**eq14, "controller_report": {"qp_ticks": 5, "infeasible_ticks": 2,
+                                        "pull_relaxed_ticks": 0, "fallback_ticks": 1}}  # fmt: skip
+    md = summary_markdown({"scenario": "s", "variants": ["a"], "runs": {"a": eq14}})
+    assert "tension_qp:" not in md and "| T_min (tension.min_pull) [N] | 0 |" in md
+    md = summary_markdown({"scenario": "s", "variants": ["a", "b"], "runs": {"a": eq14, "b": qp}})
+    assert "| tension_qp: task infeasible, least-violating [ticks] | — | 2 |" in md
+    assert "| tension_qp: solver fallback [ticks] | — | 1 |" in md
+
+
 def test_the_environment_reports_the_pull_margin_as_a_constraint_cost():
     """info["pull_margin"] = the smaller pull - T_min and info["constraint_cost"] =
     max(0, -margin) at every step."""
