@@ -136,6 +136,7 @@ def test_with_no_limit_active_it_is_eq14():
     rng = np.random.default_rng(SEED + 1)
     eq14_keys = si_settings("gradient_projection", feedforward=True)
     eq14 = registry.make_controller("gradient_projection", P, eq14_keys)
+    checked = 0
     for q in kinematics.sample_admissible(P, 50, rng, margin=0.02):
         x = kinematics.forward(q, P)
         xr, xdr = x + rng.normal(0, [1e-4, 1e-4, 1e-3]), rng.normal(0, [1e-3, 1e-3, 1e-2])
@@ -144,6 +145,8 @@ def test_with_no_limit_active_it_is_eq14():
         if law.stats["qp_ticks"]:
             continue  # a limit is active here (rare this far in)
         assert np.abs(got - eq14.velocity(q, x, xr, xdr)).max() < 1e-15
+        checked += 1
+    assert checked >= 40, checked  # not vacuous
 
 
 def test_an_infeasible_task_takes_the_least_violating_rates_and_is_counted():
