@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -60,6 +61,7 @@ __all__ = [
     "BOUNDS",
     "DynamicsReport",
     "DynamicsSample",
+    "configurations",
     "format_report",
     "gains_of",
     "validate_dynamics",
@@ -173,6 +175,38 @@ def _sample(
     )
 
 
+def configurations(
+    params: Params,
+    samples: int,
+    seed: int,
+    options: ModelOptions,
+    skipped: list[tuple[np.ndarray, str]] | None = None,
+) -> Iterator[tuple[np.ndarray, LinearModel]]:
+    """The configurations ``validate_dynamics`` compares, with their linear models.
+
+    Configurations come from ``sample_admissible`` (1 mm from every bound, seeded); those
+    whose static servo loads lie outside the servos' force ranges are skipped (appended to
+    ``skipped`` with the reason), and drawing goes on until ``samples`` are given.
+    """
+    gains = gains_of(options)
+    lo, hi = _force_range(options)
+    rng = np.random.default_rng(seed)
+    n = 0
+    while n < samples:
+        for q in sample_admissible(params, samples, rng, margin=1e-3):
+            if n == samples:
+                break
+            lin = dynamics.linearize(q, params, gains=gains)
+            f0 = lin.force0
+            if np.any(f0 <= lo) or np.any(f0 >= hi):
+                if skipped is not None:
+                    skipped.append((q, f"static servo loads {np.round(f0, 2).tolist()} N "
+                                       "outside the force ranges"))  # fmt: skip
+                continue
+            n += 1
+            yield q, lin
+
+
 def validate_dynamics(
     params: Params | None = None,
     samples: int = 30,
@@ -216,25 +250,14 @@ def validate_dynamics(
     m = plant.model
     if m.dof_armature.any() or m.dof_frictionloss.any():
         raise ConfigError("the model has armature or friction loss, which the model lacks")
-    gains = gains_of(o)
     lo, hi = _force_range(o)
-    rng = np.random.default_rng(seed)
     out: list[DynamicsSample] = []
     skipped: list[tuple[np.ndarray, str]] = []
     with Progress(samples, "validate --dynamics", enabled=progress) as bar:
-        while len(out) < samples:
-            for q in sample_admissible(p, samples, rng, margin=1e-3):
-                if len(out) == samples:
-                    break
-                lin = dynamics.linearize(q, p, gains=gains)
-                f0 = lin.force0
-                if np.any(f0 <= lo) or np.any(f0 >= hi):
-                    skipped.append((q, f"static servo loads {np.round(f0, 2).tolist()} N "
-                                       "outside the force ranges"))  # fmt: skip
-                    continue
-                out.append(_sample(plant, q, lin, refine, duration, sample_dt, lo, hi))
-                worst = max(float(s.eigen_errors.max()) for s in out)
-                bar.update(len(out), f"max eigen err {100 * worst:.3f} %")
+        for q, lin in configurations(p, samples, seed, o, skipped):
+            out.append(_sample(plant, q, lin, refine, duration, sample_dt, lo, hi))
+            worst = max(float(s.eigen_errors.max()) for s in out)
+            bar.update(len(out), f"max eigen err {100 * worst:.3f} %")
     return DynamicsReport(
         params=p,
         samples=out,

@@ -32,6 +32,7 @@ from tensegrity_sim.cli import (
     compare,
     compliance,
     model,
+    physics_study,
     render,
     run,
     study,
@@ -49,7 +50,8 @@ EXIT_OS = 74
 """Exit code when the system refuses a read or write (disk full, I/O error): EX_IOERR."""
 _TRACE_ENV = "TENSEGRITY_SIM_TRACEBACK"
 
-COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, compliance, study)
+COMMANDS = (model, validate, run, compare, sweep, bench, render, workspace, compliance, study,
+            physics_study)  # fmt: skip
 """The sub-command modules, in the order ``--help`` lists them."""
 
 

@@ -135,7 +135,7 @@ def _env(scenario, repeat: int) -> int:
 def _vector(args: argparse.Namespace) -> int:
     from tensegrity_sim.bench.env import bench_vector
 
-    sets = {"sim.duration": 30.0, **common.overrides(args.set)}
+    sets = {"sim.duration": 30.0, **common.scenario_overrides(args)}
     sizes = tuple(sorted({2, 8, args.vector}))
     b = bench_vector(str(common.scenario_path(args.scenario)), sets, sizes)
     print(f"vector: environment steps per second, random actions, {b.steps} steps each")

@@ -26,6 +26,7 @@ __all__ = [
     "add_jobs",
     "add_out",
     "add_params",
+    "add_physics",
     "add_pose_grid",
     "add_quiet",
     "add_scenario",
@@ -41,6 +42,7 @@ __all__ = [
     "overrides",
     "pose_grid",
     "run_batch",
+    "scenario_overrides",
     "scenario_path",
 ]
 
@@ -94,13 +96,26 @@ def add_scenario(p: argparse.ArgumentParser, help: str = "scenario TOML", **kw: 
 
 
 def add_set(p: argparse.ArgumentParser) -> None:
-    """``--set KEY=VALUE`` (repeatable): a dotted scenario key overridden before validation."""
+    """``--set KEY=VALUE`` (repeatable): a dotted scenario key overridden before validation;
+    ``--physics NAME``: a named physics setting's keys, under the ``--set`` ones."""
     p.add_argument(
         "--set",
         action="append",
         metavar="KEY=VALUE",
         help="override a dotted scenario key, e.g. --set controller.k=0 (repeatable)",
     )
+    add_physics(p, "the scenario's physics (step, integrator...) replaced by a named setting")
+
+
+def add_physics(p: argparse.ArgumentParser, what: str, default: str | None = None) -> None:
+    """``--physics NAME``: a named physics setting (``tensegrity_sim.config.physics.NAMED``),
+    checked when used (an unknown name is one line, exit 2)."""
+    from tensegrity_sim.config.physics import NAMED
+
+    names = ", ".join(NAMED)
+    tail = f"; default {default}" if default else ""
+    p.add_argument("--physics", metavar="NAME", default=default,
+                   help=f"{what}: {names} (docs/integration.md{tail})")  # fmt: skip
 
 
 def add_out(p: argparse.ArgumentParser, help: str, metavar: str = "DIR", **kw: Any) -> None:
@@ -206,11 +221,19 @@ def overrides(items: list[str] | None) -> dict[str, Any]:
     return dict(parse_override(s) for s in items or [])
 
 
+def scenario_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The overrides of ``--physics`` (a named setting's keys) and ``--set`` (which win)."""
+    from tensegrity_sim.config.physics import named
+
+    name = getattr(args, "physics", None)
+    return (named(name) if name else {}) | overrides(args.set)
+
+
 def load_scenario_arg(args: argparse.Namespace) -> Scenario:
-    """The scenario of ``args.scenario`` with the ``--set`` overrides of ``args.set``."""
+    """The scenario of ``args.scenario`` with the overrides of ``--physics`` and ``--set``."""
     from tensegrity_sim.config.scenario import load_scenario
 
-    return load_scenario(scenario_path(args.scenario), overrides(args.set))
+    return load_scenario(scenario_path(args.scenario), scenario_overrides(args))
 
 
 def batch_events(quiet: bool) -> Callable[[str, str, dict | None], None]:

@@ -15,7 +15,22 @@ import numpy as np
 from controllers.errors import ConfigError
 from tensegrity_sim.cli import common
 
-__all__ = ["add_parser", "run"]
+__all__ = ["DEFAULT_PHYSICS", "add_parser", "run"]
+
+DEFAULT_PHYSICS = "standard"
+"""The physics the validations run under unless ``--physics`` names another."""
+
+
+def _options(args: argparse.Namespace):
+    """The plant's options of ``--physics`` (an unknown name: ConfigError, exit 2)."""
+    from tensegrity_sim.plant.mjcf import ModelOptions
+
+    return ModelOptions.named(args.physics)
+
+
+def _physics_line(args: argparse.Namespace) -> str:
+    o = _options(args)
+    return f"  physics {args.physics}: {o.integrator}, step {o.timestep * 1e3:g} ms"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -61,6 +76,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--seed", type=common.int_option(0, 2**63 - 1), default=0,
                    help="random seed >= 0 (default 0)")  # fmt: skip
     common.add_params(p)
+    common.add_physics(p, "the plant's physics", default=DEFAULT_PHYSICS)
     common.add_quiet(p)
     p.set_defaults(func=run)
     return p
@@ -80,12 +96,14 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("validate --out: only with --dynamics")
     p = common.load_params_arg(args.params)
     samples = 100 if args.samples is None else args.samples
-    r = validate(p, samples=samples, seed=args.seed, progress=not args.quiet)
+    options = _options(args)
+    r = validate(p, samples=samples, seed=args.seed, options=options, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
     print(
         f"static validation: {len(r.q)} samples, seed {args.seed}, "
         f"params {args.params or 'Table 1'}"
     )
+    print(_physics_line(args))
     if ok.any():
         print(
             f"  position error  max {r.position_error[ok].max() * 1e3:.6f} mm   "
@@ -120,7 +138,9 @@ def _run_dynamics(args: argparse.Namespace) -> int:
     params = common.load_params_arg(args.params)
     if args.out:
         check_output_file(args.out)  # before the work, not after it
-    r = validate_dynamics(params, samples, args.seed, progress=not args.quiet)
+    options = _options(args)
+    r = validate_dynamics(params, samples, args.seed, options, progress=not args.quiet)
+    print(_physics_line(args).strip())
     print(format_report(r, args.params or "Table 1"))
     if args.out:
         atomic_write_json(args.out, r.to_json())
@@ -145,9 +165,11 @@ def _run_gravity(args: argparse.Namespace) -> int:
         tissue_damping=args.tissue[1],
     )
     samples = 50 if args.samples is None else args.samples
+    options = _options(args)
     r = validate_gravity(
         common.load_params_arg(args.params), samples, args.seed, args.payload, load,
-        progress=not args.quiet,
+        options, progress=not args.quiet,
     )  # fmt: skip
+    print(_physics_line(args).strip())
     print(format_report(r, args.params or "Table 1", args.payload, load))
     return 0 if r.passed() else 1

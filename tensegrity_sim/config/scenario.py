@@ -5,7 +5,7 @@ given in the paper's units, converted once by ``controllers.laws.units``)::
 
     name, description, seed, plugins = ["module", "module:function"]
     [robot]             Params fields (Table 1 unless overridden)
-    [rcm] [path] [[path.waypoint]] [reference] [sim] [initial] [feedback] [load]
+    [rcm] [path] [[path.waypoint]] [reference] [sim] [physics] [initial] [feedback] [load]
                         the declared sections (``tensegrity_sim.config.sections``: each key's
                         type, default, range, unit and meaning, and the checks between keys)
     [controller]        law = a registered law; the rest are that law's keys (its settings
@@ -115,6 +115,7 @@ class Scenario:
     initial = _section("initial", "The initial configuration rule: an InitialSettings.")
     feedback = _section("feedback", "Pose feedback: a FeedbackSettings.")
     load_settings = _section("load", "Payload and tool loads: a LoadSettings.")
+    physics = _section("physics", "How MuJoCo integrates a step: a PhysicsSettings.")
 
     def mass_model(self) -> MassModel:
         """The mass table's figures: the defaults and the payload."""

@@ -1,4 +1,5 @@
-"""The declared sections of a scenario: rcm, path, reference, sim, initial, feedback, load.
+"""The declared sections of a scenario: rcm, path, reference, sim, physics, initial, feedback,
+load.
 
 Each section is one frozen class (``tensegrity_sim.config.section.Section``) whose fields
 declare the table's keys with type, default, range, unit and meaning; its ``check`` holds the
@@ -7,8 +8,8 @@ itself against those before it: feedback's latency against sim's control rate), 
 ``read_sections`` reads them all. A new section is one class added to ``SECTIONS``; declared
 ``omit_default`` (or its keys ``setting(..., omit_default=True)``), it leaves the resolved files
 and the hashes of older scenarios unchanged. ``[reference]`` is
-``tensegrity_sim.config.path.Excitation``; the controller, the robot and the comparison are
-read by ``tensegrity_sim.config.scenario``.
+``tensegrity_sim.config.path.Excitation``, ``[physics]`` ``tensegrity_sim.config.physics``; the
+controller, the robot and the comparison are read by ``tensegrity_sim.config.scenario``.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from controllers.laws import registry
 from controllers.laws.settings import REQUIRED, Setting, Settings, setting
 from controllers.model import checks
 from tensegrity_sim.config.path import CONVENTIONS, Excitation, RcmPath, Waypoint
+from tensegrity_sim.config.physics import PhysicsSettings
 from tensegrity_sim.config.section import Section
 
 __all__ = [
@@ -316,6 +318,7 @@ SECTIONS: tuple[type[Section], ...] = (
     PathSettings,
     Excitation,
     SimSettings,
+    PhysicsSettings,
     InitialSettings,
     FeedbackSettings,
     LoadSettings,

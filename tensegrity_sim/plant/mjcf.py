@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from dm_control import mjcf  # the package __init__ has set MUJOCO_GL (dm_control probes GL)
@@ -34,6 +35,9 @@ from controllers.model.dynamics import ServoGains
 from controllers.model.inertia import MassModel
 from controllers.model.loads import GRAVITY, Load
 from controllers.model.params import Params
+from tensegrity_sim.config import physics
+from tensegrity_sim.config.physics import PhysicsSettings
+from tensegrity_sim.config.sections import SimSettings
 from tensegrity_sim.plant import subassemblies as parts
 
 # The palette, re-exported for the renderer's colour keys (tensegrity_sim.render.encode).
@@ -71,9 +75,17 @@ class ModelOptions:
         bar_force_max: Largest force of a bar servo, either way [N].
         kv_bar: Velocity gain of the bar position servos [N s/m].
         kv_cable: Velocity gain of the cable length servos [N s/m].
+        integrator: MuJoCo's integrator (``tensegrity_sim.config.physics.INTEGRATORS``).
+        solver: The constraint solver (``physics.SOLVERS``).
+        iterations: The solver's largest number of iterations.
+        tolerance: The solver's tolerance.
+        jacobian: The constraint Jacobian's layout (``physics.JACOBIANS``).
+        closure_timeconst: The loop closures' solref time constant [s]; 0: 2 x timestep.
 
-    The servo gains' defaults are ``controllers.model.dynamics.ServoGains()``, which the analytic
-    dynamics model uses too; the bodies' masses are ``controllers.model.inertia``'s.
+    The physics settings' defaults are ``PhysicsSettings()``'s (the plant before the
+    integration study, docs/integration.md); the servo gains' defaults are
+    ``controllers.model.dynamics.ServoGains()``, which the analytic dynamics model uses too;
+    the bodies' masses are ``controllers.model.inertia``'s.
     """
 
     timestep: float = 5e-4
@@ -84,6 +96,33 @@ class ModelOptions:
     bar_force_max: float = 200.0
     kv_bar: float = ServoGains.kv_bar
     kv_cable: float = ServoGains.kv_cable
+    integrator: str = PhysicsSettings.default("integrator")
+    solver: str = PhysicsSettings.default("solver")
+    iterations: int = PhysicsSettings.default("iterations")
+    tolerance: float = PhysicsSettings.default("tolerance")
+    jacobian: str = PhysicsSettings.default("jacobian")
+    closure_timeconst: float = PhysicsSettings.default("closure_timeconst")
+
+    @classmethod
+    def of(cls, sim: SimSettings, physics: PhysicsSettings, **kw: Any) -> ModelOptions:
+        """The options of a scenario's ``[sim]`` (step, gravity) and ``[physics]`` sections."""
+        return cls(timestep=sim.timestep, gravity=sim.gravity, **physics.values(), **kw)
+
+    @classmethod
+    def named(cls, name: str, **kw: Any) -> ModelOptions:
+        """The options of a named physics setting (``tensegrity_sim.config.physics.NAMED``).
+
+        Raises:
+            ConfigError: for an unknown name, listing the names.
+        """
+        sets = physics.named(name)
+        keys = {k.removeprefix("physics."): v for k, v in sets.items() if k != "sim.timestep"}
+        return cls(timestep=sets["sim.timestep"], **keys, **kw)
+
+    @property
+    def closure_solref(self) -> float:
+        """The loop closures' time constant [s]: ``closure_timeconst``, or 2 x timestep."""
+        return self.closure_timeconst or 2 * self.timestep
 
 
 def reference_q(params: Params) -> np.ndarray:
@@ -147,7 +186,11 @@ def _physics(root: mjcf.RootElement, o: ModelOptions, load: Load | None) -> None
     root.compiler.angle = "radian"
     root.compiler.autolimits = True
     root.option.timestep = o.timestep
-    root.option.integrator = "implicitfast"
+    root.option.integrator = _MJCF_NAMES.get(o.integrator, o.integrator)
+    for key in ("solver", "iterations", "tolerance", "jacobian"):  # MuJoCo's unless set
+        value = getattr(o, key)
+        if value != PhysicsSettings.default(key):
+            setattr(root.option, key, _MJCF_NAMES.get(value, value))
     if load is not None:
         root.option.gravity = [load.gravity[0], 0, load.gravity[1]]
     else:
@@ -158,9 +201,13 @@ def _physics(root: mjcf.RootElement, o: ModelOptions, load: Load | None) -> None
     root.visual.headlight.ambient = [0.35, 0.35, 0.35]
 
 
+# MJCF's spelling of the physics settings' names where it differs
+_MJCF_NAMES = {"euler": "Euler", "rk4": "RK4", "newton": "Newton", "cg": "CG", "pgs": "PGS"}
+
+
 def _closures(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> None:
     """One ``connect`` per cross: bar b2's tip onto A2, bar B3-A4's tip onto A4."""
-    solref = [2 * o.timestep, 1.0]
+    solref = [o.closure_solref, 1.0]
     solimp = [0.999, 0.9999, 0.001, 0.5, 2]
     for node in ("a2", "a4"):
         root.equality.add(

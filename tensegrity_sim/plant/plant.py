@@ -76,6 +76,7 @@ class Plant:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
+        self._rk4 = self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self.ids = PlantIds.of(self.model)
         self._bind_views()
         ids = self.ids
@@ -238,8 +239,8 @@ class Plant:
 
         The step begun by ``read`` is finished with mj_step2 (mj_step1 runs first when
         ``read`` was not the last call), then n - 1 more with mj_step: the same integration
-        as ``mj_step`` n times. Afterwards positions and forces lag the state (``read`` or
-        ``forward`` recompute them).
+        as ``mj_step`` n times (under RK4, which mj_step2 does not integrate, n mj_step). Then
+        positions and forces lag the state (``read`` or ``forward`` recompute them).
 
         Args:
             n: Physics steps, >= 1.
@@ -260,10 +261,15 @@ class Plant:
         if not self._mid_step:
             mujoco.mj_step1(m, d)
         self._mid_step = False
-        mujoco.mj_step2(m, d)
-        force = self._m_force.tolist()
-        if n > 1:
-            mujoco.mj_step(m, d, n - 1)
+        if self._rk4:  # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): mj_step
+            mujoco.mj_fwdActuation(m, d)
+            force = self._m_force.tolist()
+            mujoco.mj_step(m, d, n)
+        else:
+            mujoco.mj_step2(m, d)
+            force = self._m_force.tolist()
+            if n > 1:
+                mujoco.mj_step(m, d, n - 1)
         if self.check_every_step if check is None else check:
             self.check()
         return force

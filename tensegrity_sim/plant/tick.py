@@ -122,8 +122,8 @@ class ClosedLoop:
                  log_rows: int | None = None) -> None:  # fmt: skip
         sim = scenario.sim
         p = scenario.params
-        self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                           check_every_step=False, mass=scenario.mass_model(),
+        self.plant = Plant(p, ModelOptions.of(sim, scenario.physics), check_every_step=False,
+                           mass=scenario.mass_model(),
                            load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep

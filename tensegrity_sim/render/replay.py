@@ -79,7 +79,7 @@ def replay_model(scenario: Scenario) -> mujoco.MjModel:
 
     from tensegrity_sim.plant.mjcf import ROBOT_FILE, ModelOptions, robot_xml, scene_xml
 
-    options = ModelOptions(timestep=scenario.sim.timestep, gravity=scenario.sim.gravity)
+    options = ModelOptions.of(scenario.sim, scenario.physics)
     robot = robot_xml(scenario.params, options)
     scene = scene_xml(ROBOT_FILE, tuple(scenario.path.rcm))
     return mujoco.MjModel.from_xml_string(scene, assets={ROBOT_FILE: robot.encode()})

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from tensegrity_sim import cli
+from tensegrity_sim.analyses import physics_study
 from tensegrity_sim.cli import validate as validate_cli
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -90,6 +91,20 @@ CASES = [
     ("params-nan", ["run", PAPER, "--set", "robot.rho_b_min=nan"], ["robot.rho_b_min = nan"]),
     ("duration-inf", ["run", PAPER, "--set", "sim.duration=inf"], ["sim.duration = inf"]),
     ("duration-nan", ["run", PAPER, "--set", "sim.duration=nan"], ["sim.duration = nan"]),
+    ("integrator-unknown", ["run", PAPER, "--set", "physics.integrator='rk5'"],
+     ["paper_fig3.toml", "physics.integrator = 'rk5'", "'discrete'"]),
+    ("solver-unknown", ["compare", PAPER, "--set", "physics.solver='lu'"],
+     ["physics.solver = 'lu'", "'newton'"]),
+    ("iterations-0", ["run", PAPER, "--set", "physics.iterations=0"],
+     ["physics.iterations = 0", "[1, 10000]"]),
+    ("step-beyond-stable", ["run", PAPER, "--set", "physics.integrator='rk4'", "--set",
+     "sim.timestep=0.002"], ["sim.timestep = 0.002", "<= 0.001 s", "'rk4'"]),
+    ("physics-unknown", ["sweep", PAPER, "--grid", "controller.k=0", "--physics", "fastest"],
+     ["--physics = 'fastest'", "'standard'"]),
+    ("validate-physics-unknown", ["validate", "--dynamics", "--physics", "fastest"],
+     ["--physics = 'fastest'", "'legacy'"]),
+    ("physics-study-unknown-case", ["physics-study", "--only", "nope"],
+     ["--only nope", "no such case", "modes"]),
     # --- run folders (render reads them)
     ("run-header-only-csv", ["render", "{header_only}"], ["timeseries.csv", "no rows"]),
     ("run-bad-csv", ["render", "{bad_csv}"], ["timeseries.csv", "line 2", "numbers"]),
@@ -177,6 +192,8 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr("tensegrity_sim.analyses.validate_dynamics.validate_dynamics", reached)
     monkeypatch.setattr("tensegrity_sim.analyses.validate_gravity.validate_gravity", reached)
     monkeypatch.setattr("tensegrity_sim.analyses.compliance.compliance_map", reached)
+    for name in physics_study.CASES:
+        monkeypatch.setitem(physics_study.CASES, name, reached)
 
 
 @pytest.mark.parametrize(("argv", "words"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])

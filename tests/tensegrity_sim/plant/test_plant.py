@@ -233,3 +233,24 @@ def test_reset_without_q_reassembles_at_the_measured_lengths():
     plant.reset()
     np.testing.assert_allclose(plant.measured_q(), q, atol=1e-9)
     assert plant.time == 0.0 and plant.kinetic_energy() == 0.0
+
+
+@pytest.mark.parametrize("integrator", ["euler", "implicitfast", "implicit", "rk4", "discrete"])
+def test_a_tick_integrates_as_mj_step_under_every_integrator(integrator):
+    """read -> command -> advance(n) is mj_step n times bit for bit, RK4 included (whose
+    mj_step2 would integrate with Euler), and advance returns the servo forces at t."""
+    q = np.array([0.3, 0.26, 0.1, 0.07])
+    a, b = (Plant(options=ModelOptions(integrator=integrator)) for _ in range(2))
+    for plant in (a, b):
+        plant.reset(q)
+    for k in range(50):
+        cmd = q + np.array([1e-4 * k, 0.0, -5e-5 * k, 0.0])
+        a.read()
+        a.command(cmd)
+        force = a.advance(4)
+        b.command(cmd)
+        mujoco.mj_forward(b.model, b.data)
+        expected = b.data.actuator_force.tolist()
+        mujoco.mj_step(b.model, b.data, 4)
+        assert force == expected
+    assert np.array_equal(a.get_state(), b.get_state())
