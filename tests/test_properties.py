@@ -211,6 +211,8 @@ WORK = (
     "tensegrity_sim.analyses.workspace.workspace_map",
     "tensegrity_sim.plant.mjcf.write_models",
     "tensegrity_sim.analyses.study.study",
+    "tensegrity_sim.analyses.physics_study.run_cases",
+    "tensegrity_sim.analyses.physics_report.write_report",
 )
 """Where each command starts working (simulating, mapping, writing models)."""
 
@@ -256,6 +258,7 @@ NUMBERS = ["0", "1", "2", "-3", "3", "100", "1e3", "nan", "inf", "-inf", "0.5", 
            "", "99999999999999999999", "1.5", "1920x1080", "16x16", "7x7"]  # fmt: skip
 PATHS = ["{short}", "afile", "folder", "nope.toml", "binary.toml", "afile/sub", "out", "v.mp4",
          "v.gif", "folder/v.mp4", "v.avi"]  # fmt: skip
+PHYSICS = ["legacy", "standard", "precise", "quasistatic", "nope", ""]
 OPTIONS = {
     "model": {"--params": PATHS, "--out": PATHS},
     "validate": {
@@ -271,6 +274,7 @@ OPTIONS = {
         "--force": "pair",
         "--torque": NUMBERS,
         "--tissue": "pair",
+        "--physics": PHYSICS,
     },
     "compliance": {
         "--set": None,
@@ -281,8 +285,14 @@ OPTIONS = {
         "--phi-range": "pair",
         "--quiet": None,
     },
-    "run": {"--set": None, "--out": PATHS, "--quiet": None},
-    "compare": {"--set": None, "--out": PATHS, "--jobs": NUMBERS, "--quiet": None},
+    "run": {"--set": None, "--out": PATHS, "--quiet": None, "--physics": PHYSICS},
+    "compare": {
+        "--set": None,
+        "--out": PATHS,
+        "--jobs": NUMBERS,
+        "--quiet": None,
+        "--physics": PHYSICS,
+    },
     "sweep": {
         "--set": None,
         "--out": PATHS,
@@ -299,6 +309,7 @@ OPTIONS = {
         "--points": NUMBERS,
         "--jobs": NUMBERS,
         "--throughput": None,
+        "--physics": PHYSICS,
     },
     "render": {
         "--set": None,
@@ -322,6 +333,7 @@ OPTIONS = {
         "--no-compare": None,
     },
     "study": {"--out": PATHS, "--only": ["paper/eq13", "nope"], "--jobs": NUMBERS},
+    "physics-study": {"--out": PATHS, "--only": ["modes", "fig3", "nope"], "--report": None},
 }
 # fmt: on
 POSITIONAL = {"run", "compare", "sweep", "bench", "workspace", "render", "compliance"}

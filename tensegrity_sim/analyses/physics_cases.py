@@ -11,7 +11,8 @@ data) per setting; ``tensegrity_sim.analyses.physics_study`` runs them and write
 * ``stability``: at configurations of the paper's path, the setting's spectral radius (< 1)
   after settling under it (a warning or a branch flip while settling is unstable too);
 * ``cost``: CPU time of bare ``mj_step`` per simulated second, medians of alternating rounds;
-* ``statics``: ``validate`` and ``validate --gravity`` under the setting.
+* ``statics``: ``validate`` and ``validate --gravity`` under the setting;
+* ``statics_sources``: where validate's micrometres come from, one thing changed at a time.
 """
 
 from __future__ import annotations
@@ -35,7 +36,14 @@ from tensegrity_sim.analyses.validate_gravity import validate_gravity
 from tensegrity_sim.plant.mjcf import ModelOptions
 from tensegrity_sim.plant.plant import Plant
 
-__all__ = ["Q_ISSUE", "cost_case", "modes_case", "stability_case", "statics_case"]
+__all__ = [
+    "Q_ISSUE",
+    "cost_case",
+    "modes_case",
+    "stability_case",
+    "statics_case",
+    "statics_sources_case",
+]
 
 Q_ISSUE = (0.300, 0.260, 0.100, 0.070)
 """The configuration of issue 20's figures [m]."""
@@ -153,6 +161,13 @@ def cost_case(points: Sequence[PhysicsPoint], rounds: int = 7, burst: float = 0.
              "rounds": len(t)} for pt, t in zip(points, times, strict=True)]  # fmt: skip
 
 
+def _worst(errors: np.ndarray, scale: float) -> float | None:
+    """The largest finite error, scaled; None when no sample settled."""
+    e = np.asarray(errors, dtype=float)
+    e = e[np.isfinite(e)]
+    return scale * float(e.max()) if len(e) else None
+
+
 def statics_case(
     points: Sequence[PhysicsPoint],
     samples: int = 10,
@@ -174,10 +189,70 @@ def statics_case(
         g = validate_gravity(p, samples=gravity_samples, payload=payload,
                              options=pt.options(), progress=False)  # fmt: skip
         rows.append({**pt.as_dict(),
-                     "position_um": 1e6 * float(r.position_error.max()),
-                     "angle_mdeg": 1e3 * math.degrees(float(r.angle_error.max())),
-                     "passed": bool(r.passed()),
-                     "gravity_position_um": 1e6 * float(g.position_error.max()),
-                     "gravity_angle_mdeg": 1e3 * math.degrees(float(g.angle_error.max())),
-                     "gravity_passed": bool(g.passed())})  # fmt: skip
+                     "position_um": _worst(r.position_error, 1e6),
+                     "angle_mdeg": _worst(np.degrees(r.angle_error), 1e3),
+                     "passed": bool(r.passed()), "failures": len(r.failures),
+                     "gravity_position_um": _worst(g.position_error, 1e6),
+                     "gravity_angle_mdeg": _worst(np.degrees(g.angle_error), 1e3),
+                     "gravity_passed": bool(g.passed()),
+                     "gravity_failures": len(g.failures)})  # fmt: skip
+    return rows
+
+
+# (label, physics point, closures' solimp or None, (min settle [s], max settle [s], tol) or None)
+_SOURCES = [
+    ("legacy", PhysicsPoint("implicitfast", 5e-4), None, None),
+    ("legacy, settling >= 10 s to 1e-12", PhysicsPoint("implicitfast", 5e-4), None,
+     (10.0, 30.0, 1e-12)),
+    ("legacy, solver tolerance 1e-12", PhysicsPoint("implicitfast", 5e-4,
+                                                    (("tolerance", 1e-12),)), None, None),
+    ("legacy, closures' solimp 0.9999..0.99999", PhysicsPoint("implicitfast", 5e-4),
+     (0.9999, 0.99999, 0.001), None),
+    ("implicitfast 0.25 ms (time constant 0.5 ms)", PhysicsPoint("implicitfast", 2.5e-4),
+     None, None),
+    ("discrete 1 ms, time constant 2 ms (2 steps)", PhysicsPoint("discrete", 1e-3), None, None),
+    ("discrete 1 ms, time constant 1 ms", PhysicsPoint("discrete", 1e-3,
+                                                       (("closure_timeconst", 1e-3),)), None, None),
+    ("standard: discrete 1 ms, time constant 0.5 ms", PhysicsPoint(
+        "discrete", 1e-3, (("closure_timeconst", 5e-4),)), None, None),
+    ("standard, settling >= 10 s to 1e-12", PhysicsPoint(
+        "discrete", 1e-3, (("closure_timeconst", 5e-4),)), None, (10.0, 30.0, 1e-12)),
+]  # fmt: skip
+
+
+def statics_sources_case(samples: int = 6, params: Params | None = None) -> list[dict[str, Any]]:
+    """Where ``validate``'s micrometres come from: the same seeded configurations settled with
+    one thing changed at a time (settling, solver tolerance, the closures' impedance and time
+    constant, the integrator), the pose error beside the closures' own violation.
+
+    Returns:
+        Per row: ``source``, the setting, ``position_um`` (largest |O_m - forward(measured
+        q)|), ``closure_um`` (largest constraint violation of the two connects),
+        ``tracking_mm`` (largest |measured - commanded q|: the servos' deflection, which
+        forward(measured q) does not see).
+    """
+    from controllers.model import kinematics
+    from tensegrity_sim.analyses.validate import ramp_and_settle, sample_admissible
+    from tensegrity_sim.plant.mjcf import reference_q
+
+    p = params or Params()
+    qs = sample_admissible(p, samples, np.random.default_rng(0), margin=1e-3)
+    rows = []
+    for label, pt, solimp, settling in _SOURCES:
+        plant = Plant(p, pt.options())
+        if solimp is not None:
+            plant.model.eq_solimp[:, :3] = solimp
+        pos, viol, trk = [], [], []
+        for q in qs:
+            plant.reset(reference_q(p))
+            kw = {} if settling is None else dict(zip(("min_settle", "max_settle", "tol"),
+                                                      settling, strict=True))  # fmt: skip
+            ramp_and_settle(plant, q, **kw)
+            e = plant.pose() - kinematics.forward(plant.measured_q(), p)
+            pos.append(math.hypot(e[0], e[1]))
+            d = plant.data
+            viol.append(float(np.abs(d.efc_pos[: d.nefc]).max()))
+            trk.append(float(np.abs(plant.measured_q() - q).max()))
+        rows.append({**pt.as_dict(), "source": label, "position_um": 1e6 * max(pos),
+                     "closure_um": 1e6 * max(viol), "tracking_mm": 1e3 * max(trk)})  # fmt: skip
     return rows

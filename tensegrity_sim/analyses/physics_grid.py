@@ -58,9 +58,10 @@ class PhysicsPoint(NamedTuple):
                             **dict(self.extra), **kw)  # fmt: skip
 
     def overrides(self) -> dict[str, Any]:
-        """The scenario overrides (dotted keys) that run this setting."""
-        return {"sim.timestep": self.timestep, "physics.integrator": self.integrator,
-                **{f"physics.{k}": v for k, v in self.extra}}  # fmt: skip
+        """The scenario overrides (dotted keys) that run this setting: the step and every
+        ``[physics]`` key (its default unless the setting says otherwise)."""
+        keys = PhysicsSettings().values() | {"integrator": self.integrator, **dict(self.extra)}
+        return {"sim.timestep": self.timestep, **{f"physics.{k}": v for k, v in keys.items()}}
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data for the study's JSON."""

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from tensegrity_sim.config.physics import NAMED
 from tensegrity_sim.io.store import atomic_write_text
 
 __all__ = ["PARETO", "markdown", "write_report"]
@@ -88,6 +89,13 @@ def _solver(rows: list[Row]) -> list[str]:
                    for r in rows])  # fmt: skip
 
 
+def _sources(rows: list[Row]) -> list[str]:
+    return _table(["what changed", "validate's largest pose error [µm]",
+                   "largest closure violation [µm]", "servo deflection [mm]"],
+                  [[r["source"], _f(r["position_um"], ".3f"), _f(r["closure_um"], ".3f"),
+                    _f(r["tracking_mm"], ".3f")] for r in rows])  # fmt: skip
+
+
 def _rel(r: Row, k: str) -> str:
     v = (r.get("relative") or {}).get(k)
     return "" if v is None else f" ({100 * v:+.2f} %)"
@@ -125,8 +133,8 @@ def _runs(rows: list[Row]) -> list[str]:
 
 TABLES: dict[str, Callable[[list[Row]], list[str]]] = {
     "modes": _modes, "stability": _stability, "cost": _cost, "solver": _solver,
-    "statics": _statics, "fig3": _runs, "fast": _runs, "gravity": _runs, "tissue": _runs,
-    "finalists": _runs,
+    "statics": _statics, "statics_sources": _sources, "fig3": _runs, "fast": _runs,
+    "gravity": _runs, "tissue": _runs, "finalists": _runs,
 }  # fmt: skip
 
 
@@ -149,16 +157,18 @@ PARETO: dict[str, tuple[str, Callable[[Row], float | None], str]] = {
     "modes": ("largest slow-mode error [%]",
               lambda r: None if r["error_max"] is None else 100 * r["error_max"], "cost"),
     "statics": ("validate: largest position error [µm]", lambda r: r["position_um"], "cost"),
-    "fig3": ("largest change of a Fig. 3 mean [%]", _fig3_error, "run"),
+    "fig3": ("largest change of a Fig. 3 mean [%]", _fig3_error, "cost"),
     "fast": ("largest deviation from the reference [mm]", lambda r: r.get("deviation_max_mm"),
-             "run"),
+             "cost"),
     "gravity": ("largest deviation from the reference [mm]",
-                lambda r: r.get("deviation_max_mm"), "run"),
+                lambda r: r.get("deviation_max_mm"), "cost"),
     "tissue": ("largest deviation from the reference [mm]",
-               lambda r: r.get("deviation_max_mm"), "run"),
+               lambda r: r.get("deviation_max_mm"), "cost"),
 }  # fmt: skip
 """Per case: the error's axis label, the error of a row, and where the cost comes from
-("cost": the cost case's bare physics; "run": the run's own CPU time)."""
+("cost": the cost case's bare physics, measured alternately; "run": the run's own CPU time,
+which the controller and the machine's load add to)."""
+COLOURS = {"euler": "C1", "implicitfast": "C2", "implicit": "C3", "rk4": "C4", "discrete": "C0"}
 
 
 def _unstable(r: Row) -> bool:
@@ -172,6 +182,7 @@ def _unstable(r: Row) -> bool:
 
 def _pareto(name: str, rows: list[Row], cost: dict[str, float], path: Path) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -180,8 +191,12 @@ def _pareto(name: str, rows: list[Row], cost: dict[str, float], path: Path) -> N
     fig, ax = plt.subplots(figsize=(7, 4.5))
     lines: dict[str, list[tuple[float, float]]] = {}
     unstable: list[tuple[float, float]] = []
+    worst: dict[str, tuple[float, Row]] = {}  # per setting: its worst variant
     for r in rows:
         e = error(r) if r.get("status", "ok") != "refused" else None
+        if e is not None and (r["label"] not in worst or e > worst[r["label"]][0]):
+            worst[r["label"]] = (e, r)
+    for e, r in worst.values():
         c = cost.get(r["label"]) if source == "cost" else r.get("cpu_s_per_simulated_s")
         if e is None or c is None or e <= 0:
             continue
@@ -189,16 +204,21 @@ def _pareto(name: str, rows: list[Row], cost: dict[str, float], path: Path) -> N
         if _unstable(r):
             unstable.append((c, e))
             continue
-        lines.setdefault(r["integrator"], []).append((c, e))
-        if r.get("name"):
+        if not r.get("extra"):  # the grid's lines; a setting with other keys stands alone
+            lines.setdefault(r["integrator"], []).append((c, e))
+        if r.get("name") in NAMED:
             ax.annotate(r["name"], (c, e), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    for integ, pts in lines.items():
-        pts.sort()
-        ax.plot(*zip(*pts, strict=True), "o-", label=integ, ms=4)
+            ax.plot(c, e, "s", ms=7, mfc="none", color="k")
+    for integ in COLOURS:
+        pts = sorted(lines.get(integ, []))
+        if pts:
+            ax.plot(*zip(*pts, strict=True), "o-", label=integ, ms=4, color=COLOURS[integ])
     if unstable:
         ax.plot(*zip(*unstable, strict=True), "x", color="0.5", label="unstable or failed")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("CPU per simulated second [ms]" + (" (bare mj_step)" if source == "cost"
                                                       else " (closed loop)"))  # fmt: skip
     ax.set_ylabel(label)

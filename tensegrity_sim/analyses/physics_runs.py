@@ -81,7 +81,7 @@ def _one(sc: Scenario) -> tuple[dict[str, Any], np.ndarray | None]:
         "cpu_s_per_simulated_s": cpu / max(sc.duration, 1e-9),
         "loop_s_per_simulated_s": log.wall_time / max(sc.duration, 1e-9),
     }
-    if not log.rows:
+    if not len(log.data):
         return row, None
     m = log_metrics(sc, log)
     row |= {k: m[k] for k in METRICS}

@@ -85,6 +85,7 @@ CASES: dict[str, Callable[[], list[dict[str, Any]]]] = {
     "cost": lambda: pc.cost_case([*GRID, *FINALISTS]),
     "solver": lambda: _solver(SOLVER_GRID),
     "statics": lambda: pc.statics_case([*GRID, *FINALISTS]),
+    "statics_sources": pc.statics_sources_case,
     **{name: _runs(name) for name in pr.RUN_CASES},
     "finalists": _finalists,
 }

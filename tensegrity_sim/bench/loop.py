@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import resource
+import statistics
 import time
 from typing import NamedTuple
 
+from tensegrity_sim.config import physics
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.plant.tick import ClosedLoop
 from tensegrity_sim.runs.loop import initial_configuration, simulate
@@ -14,7 +16,7 @@ __all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throug
 
 
 class BenchResult(NamedTuple):
-    """Wall times [s] of one benchmark (best of the repeats).
+    """Wall times [s] of one benchmark (medians of the alternating repeats).
 
     Attributes:
         sim_time: Simulated time of each run [s].
@@ -24,6 +26,9 @@ class BenchResult(NamedTuple):
         closed_loop: The control loop (measure, control, command, step, log).
         closed_loop_total: Including set-up (IK for q0, model build) and derived columns.
         peak_rss_mb: Peak resident memory of the process [MB].
+        bare_legacy: Bare physics of the plant before the integration study (the named
+            setting ``legacy``: implicitfast at 0.5 ms) over the same simulated time.
+        legacy_steps: Its physics steps.
     """
 
     sim_time: float
@@ -32,34 +37,49 @@ class BenchResult(NamedTuple):
     closed_loop: float
     closed_loop_total: float
     peak_rss_mb: float
+    bare_legacy: float
+    legacy_steps: int
 
     @property
     def ratio(self) -> float:
         """closed_loop / bare_physics."""
         return self.closed_loop / self.bare_physics
 
+    @property
+    def ratio_to_legacy(self) -> float:
+        """closed_loop / bare_legacy: the run against the old plant's bare physics."""
+        return self.closed_loop / self.bare_legacy
+
 
 def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
     """Time the scenario's closed loop and bare physics over the same simulated time.
 
     Bare physics is ``Plant.advance`` over all the run's physics steps at once (the same
-    integration as the loop's ticks, commands held); the closed loop is ``loop.simulate``.
+    integration as the loop's ticks, commands held), under the scenario's physics and under
+    the ``legacy`` setting; the closed loop is ``loop.simulate``. The three alternate,
+    ``repeat`` times; medians.
     """
     loop = ClosedLoop(scenario)
+    legacy = ClosedLoop(scenario.with_overrides(physics.named("legacy")))
     steps = loop.ticks * loop.substeps
+    sim_time = steps * loop.plant.timestep
+    legacy_steps = round(sim_time / legacy.plant.timestep)
     q0 = initial_configuration(scenario)
-    bare, closed, total = [], [], []
+    bare, old, closed, total = [], [], [], []
     for _ in range(repeat):
-        loop.reset(q0)
-        t0 = time.perf_counter()
-        loop.plant.advance(steps)
-        bare.append(time.perf_counter() - t0)
+        for lp, n, out in ((legacy, legacy_steps, old), (loop, steps, bare)):
+            lp.reset(q0)
+            t0 = time.perf_counter()
+            lp.plant.advance(n)
+            out.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         log = simulate(scenario, progress=False)
         total.append(time.perf_counter() - t0)
         closed.append(log.wall_time)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return BenchResult(steps * loop.plant.timestep, steps, min(bare), min(closed), min(total), rss)
+    med = statistics.median
+    return BenchResult(sim_time, steps, med(bare), med(closed), med(total), rss, med(old),
+                       legacy_steps)  # fmt: skip
 
 
 class ThroughputResult(NamedTuple):

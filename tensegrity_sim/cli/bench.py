@@ -42,10 +42,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "worker process per core, against one environment",
     )
     p.add_argument(
+        "--tick",
+        action="store_true",
+        help="instead: where a control tick's time goes (sensors, law, reference, checks, "
+        "log) and what the tick adds to its physics steps",
+    )
+    p.add_argument(
+        "--batch",
+        type=common.int_option(1, 4096),
+        metavar="N",
+        help="instead: N simulations of the scenario's plant stepped by mujoco.batch (one "
+        "thread per core) against a loop over them, with and without the law",
+    )
+    p.add_argument(
         "--render",
         metavar="COMPARE_DIR",
         help="instead: a compare folder's default video with one process and with one per "
         "core, against bare mujoco.Renderer frames of the same size",
+    )
+    p.add_argument(
+        "--goals",
+        action="store_true",
+        help="also the accuracy goals of the scenario's physics: slow modes at q against the "
+        "legacy plant's, the Fig. 3 means against the converged reference (minutes)",
     )
     common.add_jobs(p)
     p.set_defaults(func=run)
@@ -64,6 +83,10 @@ def run(args: argparse.Namespace) -> int:
     if args.vector:
         return _vector(args)
     scenario = common.load_scenario_arg(args)
+    if args.batch:
+        return _batch(scenario, args.batch, args.jobs)
+    if args.tick:
+        return _tick(scenario)
     if args.env:
         return _env(scenario, args.repeat)
     if args.throughput:
@@ -80,26 +103,98 @@ def run(args: argparse.Namespace) -> int:
         print(f"  ratio = {t.ratio:.3f}  (target <= 1.2); against the warm run {t.ratio_warm:.3f}")
         return 0
     r = bench_closed_loop(scenario, repeat=args.repeat)
-    sim = scenario.sim
+    _print_loop(scenario, r, args.repeat)
+    if args.goals:
+        _goals(scenario)
+    return 0
+
+
+def _print_loop(scenario, r, repeat: int) -> None:
+    import mujoco
+
+    sim, ph = scenario.sim, scenario.physics
     print(
         f"bench {scenario.name}: {r.sim_time:.2f} s simulated, {r.physics_steps} physics "
-        f"steps of {sim.timestep * 1e3:g} ms, control at {sim.control_rate:g} Hz "
-        f"(best of {args.repeat})"
+        f"steps of {sim.timestep * 1e3:g} ms ({ph.integrator}), control at "
+        f"{sim.control_rate:g} Hz (medians of {repeat}, alternating; MuJoCo "
+        f"{mujoco.__version__})"
     )
-    print(
-        f"  bare mj_step        {r.bare_physics:8.3f} s  "
-        f"({1e6 * r.bare_physics / r.physics_steps:.2f} us/step, "
-        f"x{r.sim_time / r.bare_physics:.1f} real time)"
-    )
-    print(
-        f"  closed loop         {r.closed_loop:8.3f} s  (x{r.sim_time / r.closed_loop:.1f} "
-        "real time)"
-    )
-    print(
-        f"  closed loop + setup {r.closed_loop_total:8.3f} s  (IK for q0, model, derived columns)"
-    )
+    for label, t, n in (("bare mj_step", r.bare_physics, r.physics_steps),
+                        ("bare mj_step, legacy", r.bare_legacy, r.legacy_steps)):  # fmt: skip
+        print(f"  {label:22s}{t:8.3f} s  ({1e6 * t / n:.2f} us/step, "
+              f"x{r.sim_time / t:.1f} real time)")  # fmt: skip
+    print(f"  {'closed loop':22s}{r.closed_loop:8.3f} s  (x{r.sim_time / r.closed_loop:.1f} "
+          "real time)")  # fmt: skip
+    print(f"  {'closed loop + setup':22s}{r.closed_loop_total:8.3f} s  (IK for q0, model, "
+          "derived columns)")  # fmt: skip
     print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
+    print(f"  ratio closed loop / legacy bare physics (implicitfast 0.5 ms) = "
+          f"{r.ratio_to_legacy:.3f}  (goal <= 0.7)")  # fmt: skip
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+
+
+def _goals(scenario) -> None:
+    """The accuracy goals of the scenario's physics (docs/integration.md): slow modes at
+    q = (300, 260, 100, 70) mm against legacy's, Fig. 3 means against the reference."""
+    from tensegrity_sim.analyses import physics_cases, physics_runs
+    from tensegrity_sim.analyses.physics_grid import PhysicsPoint, named_point
+
+    ph = scenario.physics
+    extra = tuple((k, v) for k, v in ph.values().items()
+                  if k != "integrator" and v != type(ph).default(k))  # fmt: skip
+    point = PhysicsPoint(ph.integrator, scenario.sim.timestep, extra, "scenario")
+    modes = physics_cases.modes_case([point, named_point("legacy")], samples=0)
+    print(f"  slow modes at q = (300, 260, 100, 70) mm: {100 * modes[0]['error_at_q']:.3f} % "
+          f"(legacy {100 * modes[1]['error_at_q']:.3f} %; goal: no worse)")  # fmt: skip
+    rows = physics_runs.run_case("fig3", [point])
+    for r in rows:
+        if r["name"] != "scenario":
+            continue
+        rel = r.get("relative") or {}
+        worst = max(abs(rel[k]) for k in ("mean_radius_error_mm", "mean_angle_error_deg"))
+        print(f"  Fig. 3 {r['variant']}: mean radius {r['mean_radius_error_mm']:.4f} mm, mean "
+              f"angle {r['mean_angle_error_deg']:.4f} deg: {100 * worst:.3f} % from the "
+              "reference (RK4 0.0625 ms; goal <= 1 %)")  # fmt: skip
+
+
+def _tick(scenario) -> int:
+    import mujoco
+
+    from tensegrity_sim.bench.tick import profile_tick
+
+    t = profile_tick(scenario)
+    print(f"tick {scenario.name}: {t.substeps} physics steps of "
+          f"{scenario.sim.timestep * 1e3:g} ms ({scenario.physics.integrator}) per tick; CPU "
+          f"time per call, each part alone (MuJoCo {mujoco.__version__})")  # fmt: skip
+    for name, us in t.parts.items():
+        print(f"  {name:52s} {us:7.2f} us")
+    print(f"  whole tick {t.tick:.1f} us = bare physics {t.physics:.1f} us + {t.overhead:.1f} us "
+          "(the parts above but mj_step1, the tick's own code, and the physics slowed by "
+          "the Python between its steps)")  # fmt: skip
+    return 0
+
+
+def _batch(scenario, sims: int, threads: int | None) -> int:
+    import importlib.util
+
+    import mujoco
+
+    from tensegrity_sim.bench.batch import bench_batch
+
+    if importlib.util.find_spec("mujoco.batch") is None:
+        raise common.UsageError(f"bench --batch: needs mujoco.batch (MuJoCo >= 3.17); "
+                                f"MuJoCo {mujoco.__version__} is installed")  # fmt: skip
+
+    b = bench_batch(scenario, sims, threads=threads)
+    print(f"batch {scenario.name}: {sims} simulations x {b.ticks} ticks of {b.substeps} "
+          f"physics steps; physics steps per second (summed), mujoco.batch on {b.threads} "
+          "threads")  # fmt: skip
+    for label, wall in (("loop over MjData", b.loop), ("mujoco.batch", b.batch),
+                        ("loop, with the law", b.loop_law),
+                        ("mujoco.batch, with the law", b.batch_law)):  # fmt: skip
+        print(f"  {label:28s} {b.steps_per_s(wall):10.0f}  ({wall:.3f} s)")
+    print(f"  batch / loop x{b.loop / b.batch:.2f}; with the law x{b.loop_law / b.batch_law:.2f};"
+          f" states bit-identical: {'yes' if b.identical else 'NO'}")  # fmt: skip
     return 0
 
 

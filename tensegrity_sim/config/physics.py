@@ -45,12 +45,14 @@ STABLE_STEP = {
     "euler": 0.5e-3,
     "implicitfast": 2e-3,
     "implicit": 2e-3,
-    "rk4": 1e-3,
+    "rk4": 0.8e-3,
     "discrete": 4e-3,
 }
 """Largest physics step [s] among 4 ms / n (n = 1, 2, ...) at which each integrator keeps
 Table 1's robot stable at every configuration of the paper's path, the closures' time constant
-2 x the step (docs/integration.md, "Stability"; ``physics_study --only stability``)."""
+2 x the step (docs/integration.md, "Stability"; ``physics_study --only stability``), and its
+closed-loop runs on the path (RK4 at 1 ms is stable at rest, spectral radius 0.9974, but maps a
+servo mode into the slow band and its Fig. 3 runs leave the path by 27 mm)."""
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ module imports neither the scenario nor the plan.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -18,7 +19,7 @@ import numpy as np
 from controllers.errors import ConfigError
 from controllers.model import kinematics
 from controllers.model.params import Params
-from tensegrity_sim.config.path import RcmPath, pose_from_rcm
+from tensegrity_sim.config.path import RcmPath, Waypoint, pose_from_rcm
 
 __all__ = ["Reach", "a_grid", "check_path_reachable", "joint_margin", "reach", "violation"]
 
@@ -80,30 +81,48 @@ def reach(x: np.ndarray, params: Params, n_a: int = 801) -> Reach:
 
 def check_path_reachable(path: RcmPath, params: Params, where: str, step: float = 2e-3) -> None:
     """Raise ConfigError if any waypoint, or any point every ``step`` [m] of the path, is out of
-    reach; the message names the waypoint (or segment), the pose and the violated limits."""
-    names = [w.name or f"W{i}" for i, w in enumerate(path.waypoints)]
-    for i, w in enumerate(path.waypoints):
-        _check_point(path, params, w.R0, w.phi, f"path waypoint {names[i]!r}", where)
-    for (i, a), b in zip(enumerate(path.waypoints), path.waypoints[1:], strict=False):
+    reach; the message names the waypoint (or segment), the pose and the violated limits.
+
+    The answer depends on the waypoints, the RCM, the convention, the parameters and the step
+    only, and is kept per process (a sweep's points share their path: the check costs 0.2 s).
+    """
+    problem = _path_problem(tuple(path.waypoints), tuple(path.rcm), path.convention, params,
+                            step)  # fmt: skip
+    if problem is not None:
+        raise ConfigError(f"{where}: {problem}")
+
+
+@functools.lru_cache(maxsize=64)
+def _path_problem(waypoints: tuple[Waypoint, ...], rcm: tuple[float, float], convention: str,
+                  params: Params, step: float) -> str | None:  # fmt: skip
+    """The first point of the path out of reach, as the message says it, or None."""
+    names = [w.name or f"W{i}" for i, w in enumerate(waypoints)]
+    points = [(w.R0, w.phi, f"path waypoint {names[i]!r}") for i, w in enumerate(waypoints)]
+    for (i, a), b in zip(enumerate(waypoints), waypoints[1:], strict=False):
         length = abs(b.R0 - a.R0) + a.R0 * abs(b.phi - a.phi)
-        for f in np.linspace(0, 1, max(2, math.ceil(length / step) + 1))[1:-1]:
-            R0, phi = a.R0 + f * (b.R0 - a.R0), a.phi + f * (b.phi - a.phi)
-            label = f"path segment {names[i]!r} -> {names[i + 1]!r}"
-            _check_point(path, params, R0, phi, label, where)
+        label = f"path segment {names[i]!r} -> {names[i + 1]!r}"
+        points += [
+            (a.R0 + f * (b.R0 - a.R0), a.phi + f * (b.phi - a.phi), label)
+            for f in np.linspace(0, 1, max(2, math.ceil(length / step) + 1))[1:-1]
+        ]
+    for R0, phi, label in points:
+        problem = _point_problem(rcm, convention, params, R0, phi, label)
+        if problem is not None:
+            return problem
+    return None
 
 
-def _check_point(path, params, R0, phi, label, where) -> None:
-    x = pose_from_rcm(R0, phi, path.rcm, path.convention)
-    r = reach(x, params)
+def _point_problem(rcm, convention, params, R0, phi, label) -> str | None:
+    r = reach(pose_from_rcm(R0, phi, rcm, convention), params)
     if r.ok:
-        return
+        return None
     if np.all(np.isfinite(r.q_closest)):
         why = "; ".join(kinematics.admissibility(r.q_closest, params))
     else:
         why = "no closed configuration (the pose is beyond the crosses' reach)"
-    raise ConfigError(
-        f"{where}: {label} at R0 = {R0 * 1e3:.2f} mm, phi = {math.degrees(phi):.2f} deg "
-        f"(convention {path.convention!r}) is outside the reachable workspace: the closest "
+    return (
+        f"{label} at R0 = {R0 * 1e3:.2f} mm, phi = {math.degrees(phi):.2f} deg "
+        f"(convention {convention!r}) is outside the reachable workspace: the closest "
         f"configuration violates: {why}"
     )
 

@@ -23,6 +23,7 @@ actuators and the comments on every tuned value are here.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -313,10 +314,16 @@ def robot_xml(
     mass: MassModel | None = None,
     load: Load | None = None,
 ) -> str:
-    """The robot's MJCF as annotated XML text (what models/tensegrity.xml holds)."""
-    p = params or Params()
-    o = options or ModelOptions()
-    mm = mass or MassModel()
+    """The robot's MJCF as annotated XML text (what models/tensegrity.xml holds).
+
+    Kept per process for the last few inputs (all frozen values): a sweep's points build the
+    same model, which costs 0.08 s.
+    """
+    return _robot_xml(params or Params(), options or ModelOptions(), mass or MassModel(), load)
+
+
+@functools.lru_cache(maxsize=16)
+def _robot_xml(p: Params, o: ModelOptions, mm: MassModel, load: Load | None) -> str:
     xml = build_robot(p, o, mass=mm, load=load).to_xml_string(precision=12, zero_threshold=1e-15)
     return _annotate(xml, _comments(p, o, mm))
 

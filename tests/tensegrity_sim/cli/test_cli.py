@@ -11,7 +11,18 @@ from tensegrity_sim import cli
 from tensegrity_sim.cli import study as study_cli
 
 PKG = Path(__file__).resolve().parents[3] / "tensegrity_sim"
-COMMANDS = ("model", "validate", "run", "compare", "sweep", "bench", "render", "workspace", "study")
+COMMANDS = (
+    "model",
+    "validate",
+    "run",
+    "compare",
+    "sweep",
+    "bench",
+    "render",
+    "workspace",
+    "study",
+    "physics-study",
+)
 
 
 def _imports(path: Path) -> set[str]:

@@ -98,7 +98,7 @@ CASES = [
     ("iterations-0", ["run", PAPER, "--set", "physics.iterations=0"],
      ["physics.iterations = 0", "[1, 10000]"]),
     ("step-beyond-stable", ["run", PAPER, "--set", "physics.integrator='rk4'", "--set",
-     "sim.timestep=0.002"], ["sim.timestep = 0.002", "<= 0.001 s", "'rk4'"]),
+     "sim.timestep=0.002"], ["sim.timestep = 0.002", "<= 0.0008 s", "'rk4'"]),
     ("physics-unknown", ["sweep", PAPER, "--grid", "controller.k=0", "--physics", "fastest"],
      ["--physics = 'fastest'", "'standard'"]),
     ("validate-physics-unknown", ["validate", "--dynamics", "--physics", "fastest"],

@@ -72,7 +72,7 @@ def test_numbers_and_the_closures_reach_the_compiled_model():
         ({"physics.closure_timeconst": -1e-3}, ["physics.closure_timeconst", "[0, 0.1] s"]),
         (
             {"physics.integrator": "rk4", "sim.timestep": 2e-3},
-            ["sim.timestep = 0.002", "<= 0.001 s", "'rk4'"],
+            ["sim.timestep = 0.002", "<= 0.0008 s", "'rk4'"],
         ),
         (
             {"physics.integrator": "euler", "sim.timestep": 1e-3},
@@ -92,12 +92,13 @@ def test_bad_physics_is_one_message_naming_file_key_value_and_range(sets, words)
 
 
 def test_every_integrators_largest_stable_step_is_accepted_and_no_longer_one():
-    """STABLE_STEP's steps are accepted; the next step of the study's grid is not."""
+    """STABLE_STEP's steps are accepted; the next step of the study's grid (4 ms / n) is not."""
     for integ, dt in STABLE_STEP.items():
         load_scenario(SETUP, {"physics.integrator": integ, "sim.timestep": dt})
-        if dt < 4e-3:
+        n = round(4e-3 / dt)
+        if n > 1:
             with pytest.raises(ConfigError, match="stable"):
-                load_scenario(SETUP, {"physics.integrator": integ, "sim.timestep": 2 * dt})
+                load_scenario(SETUP, {"physics.integrator": integ, "sim.timestep": 4e-3 / (n - 1)})
 
 
 def test_named_settings_are_valid_scenario_overrides_and_options():

@@ -1,0 +1,167 @@
+"""``tensegrity-sim bench --batch N``: MuJoCo's batched stepping (``mujoco.batch``) against a
+loop over N plants, before adopting it (docs/benchmarks.md, "Batched physics").
+
+Three ways to step N simulations of a scenario's plant for the same ticks, each tick
+``substeps`` physics steps under a command per simulation (seeded small offsets about the
+preloaded rest, so that every simulation differs):
+
+* ``loop``: N ``MjData`` of one model, ``mj_step(m, d, substeps)`` each, in this thread;
+* ``batch``: one ``mujoco.batch.Batch`` of N simulations on a thread per core, one ``step``
+  per tick for all (the GIL released), commands written as one array;
+* ``batch_law``: the same with the scenario's law computing every simulation's command from
+  its readings in Python, one simulation after another (the laws are not vectorised across
+  simulations: this is what adopting the batch in the loop would give today);
+* ``loop_law``: the loop with the same law (what one worker of a sweep does today, without
+  the log).
+
+The batch's states are checked bit-equal to the loop's.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from controllers.model.kinematics import forward_terms
+from tensegrity_sim.config.scenario import Scenario
+from tensegrity_sim.plant.tick import ClosedLoop
+from tensegrity_sim.runs.loop import build_controller, initial_configuration
+
+__all__ = ["BatchBench", "bench_batch"]
+
+SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+class BatchBench(NamedTuple):
+    """Wall times [s] of N simulations stepped ``ticks`` control ticks.
+
+    Attributes:
+        sims: Simulations N.
+        ticks: Control ticks each.
+        substeps: Physics steps per tick.
+        threads: The batch's threads.
+        loop: N MjData stepped one after another.
+        batch: ``mujoco.batch.Batch.step`` for all, commands as one array.
+        batch_law: The batch with the scenario's law per simulation in Python.
+        loop_law: The loop with the law.
+        identical: The batch's final states equal the loop's bit for bit, with and without
+            the law.
+    """
+
+    sims: int
+    ticks: int
+    substeps: int
+    threads: int
+    loop: float
+    batch: float
+    batch_law: float
+    loop_law: float
+    identical: bool
+
+    def steps_per_s(self, wall: float) -> float:
+        """Physics steps per second summed over the simulations."""
+        return self.sims * self.ticks * self.substeps / wall
+
+
+def bench_batch(scenario: Scenario, sims: int, ticks: int = 500,
+                threads: int | None = None) -> BatchBench:  # fmt: skip
+    """Time the three ways (module docstring) on the scenario's plant at its q0."""
+    cl = ClosedLoop(scenario)
+    cl.reset(initial_configuration(scenario))
+    m, n = cl.plant.model, cl.substeps
+    state = cl.plant.get_state()
+    rng = np.random.default_rng(scenario.seed)
+    u = np.asarray(cl.plant.commanded()) + rng.uniform(-1e-4, 1e-4, (sims, m.nu))
+    threads = threads or os.cpu_count() or 1
+
+    datas = [mujoco.MjData(m) for _ in range(sims)]
+    for d in datas:
+        mujoco.mj_setState(m, d, state, SPEC)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        for i, d in enumerate(datas):
+            d.ctrl[:] = u[i]
+            mujoco.mj_step(m, d, n)
+    t_loop = time.perf_counter() - t0
+    final = np.array([_state(m, d) for d in datas])
+
+    batch, ctrl = _batch(m, state, sims, threads)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        ctrl[:] = u
+        batch.step(nstep=n)
+    t_batch = time.perf_counter() - t0
+    same = np.array_equal([_state(m, batch.get_data(i)) for i in range(sims)], final)
+    t_law, s_batch = _with_law(scenario, cl, state, sims, ticks, threads)
+    t_loop_law, s_loop = _with_law(scenario, cl, state, sims, ticks, 0)
+    identical = bool(same and np.array_equal(s_batch, s_loop))
+    return BatchBench(sims, ticks, n, threads, t_loop, t_batch, t_law, t_loop_law, identical)
+
+
+def _state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    out = np.empty(mujoco.mj_stateSize(m, SPEC))
+    mujoco.mj_getState(m, d, out, SPEC)
+    return out
+
+
+def _batch(m: mujoco.MjModel, state: np.ndarray, sims: int, threads: int):
+    """A batch of ``sims`` copies of ``state`` and its bound ctrl."""
+    import mujoco.batch
+
+    batch = mujoco.batch.Batch(m, nsim=sims, nthread=threads)
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, state, SPEC)
+    for name in ("qpos", "qvel", "ctrl", "qacc_warmstart"):
+        batch.bind(name)[:] = getattr(d, name)
+    batch.bind("time")[:] = d.time
+    return batch, batch.bind("ctrl")
+
+
+def _with_law(scenario: Scenario, cl: ClosedLoop, state: np.ndarray, sims: int, ticks: int,
+              threads: int) -> tuple[float, np.ndarray]:  # fmt: skip
+    """The scenario's law commanding every simulation, one after another, the physics by a
+    batch on ``threads`` threads (0: a loop over MjData, mj_step1 reading as the tick does).
+
+    Returns:
+        (wall time [s], the final states, shape (sims, nstate)).
+    """
+    m, n, dt = cl.plant.model, cl.substeps, cl.dt
+    if threads:
+        batch, ctrl = _batch(m, state, sims, threads)
+        qpos, ten = batch.bind("qpos"), batch.bind("ten_length")  # (derived: before a call)
+        batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+    else:
+        datas = [mujoco.MjData(m) for _ in range(sims)]
+        for d in datas:
+            mujoco.mj_setState(m, d, state, SPEC)
+            mujoco.mj_step1(m, d)
+    (b1, b2), (c1, c2) = cl.plant.ids.bar_qpos, cl.plant.ids.cable_tendon
+    laws = [build_controller(scenario) for _ in range(sims)]
+    reference, L, lp = scenario.path.reference, scenario.params.L, scenario.params.lp
+    t0 = time.perf_counter()
+    for k in range(ticks):
+        ref = reference(k * dt)
+        for i, law in enumerate(laws):
+            if threads:
+                q = (qpos[i, b1], qpos[i, b2], ten[i, c1], ten[i, c2])
+            else:
+                d = datas[i]
+                q = (d.qpos[b1], d.qpos[b2], d.ten_length[c1], d.ten_length[c2])
+            v = law.velocity_list(q, forward_terms(*q, L, lp, math), ref.x, ref.xdot)
+            if threads:
+                ctrl[i] += np.asarray(v) * dt
+            else:
+                d.ctrl[:] += np.asarray(v) * dt
+                mujoco.mj_step2(m, d)
+                mujoco.mj_step(m, d, n - 1)
+                mujoco.mj_step1(m, d)
+        if threads:
+            batch.step(nstep=n, stage=mujoco.mjtStage.mjSTAGE_VEL)
+    wall = time.perf_counter() - t0
+    data = [batch.get_data(i) for i in range(sims)] if threads else datas
+    return wall, np.array([_state(m, d) for d in data])

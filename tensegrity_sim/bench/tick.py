@@ -1,0 +1,99 @@
+"""``tensegrity-sim bench --tick``: where a control tick's time goes (docs/benchmarks.md).
+
+Each part of ``tick.ClosedLoop``'s tick is timed alone on a live loop of the scenario (best of
+5 x ``number`` calls): reading the sensors (``Plant._reading``, after ``mj_step1``), the law
+(``velocity_list``), the reference, the joint feedback (``forward_terms``), the checks
+(``Plant.failure``), the log (``Plant.record`` + ``TickBuffer.append``); then whole ticks
+against bare physics over the same steps (process CPU time, alternating ``rounds`` times,
+medians): what the tick adds to its physics steps.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+import timeit
+from typing import NamedTuple
+
+import mujoco
+
+from controllers.model.kinematics import forward_terms
+from tensegrity_sim.config.scenario import Scenario
+from tensegrity_sim.plant.tick import ClosedLoop
+from tensegrity_sim.runs.loop import build_controller, initial_configuration
+
+__all__ = ["TickProfile", "profile_tick"]
+
+
+class TickProfile(NamedTuple):
+    """A tick's parts and totals [us].
+
+    Attributes:
+        parts: Name -> CPU time of one call [us], each timed alone.
+        tick: A whole tick (observe, law, step) [us], CPU time.
+        physics: Bare physics of the tick's steps [us], CPU time.
+        substeps: Physics steps per tick.
+    """
+
+    parts: dict[str, float]
+    tick: float
+    physics: float
+    substeps: int
+
+    @property
+    def overhead(self) -> float:
+        """What the tick adds to its physics [us]."""
+        return self.tick - self.physics
+
+
+def _each(stmt, number: int) -> float:
+    return 1e6 * min(timeit.repeat(stmt, number=number, repeat=5, timer=time.process_time)) / number
+
+
+def profile_tick(scenario: Scenario, number: int = 20_000, ticks: int = 3000,
+                 rounds: int = 5) -> TickProfile:  # fmt: skip
+    """Profile the scenario's tick (module docstring)."""
+    loop = ClosedLoop(scenario, log=True)
+    q0 = initial_configuration(scenario)
+    law = build_controller(scenario)
+    plant, log = loop.plant, loop.log
+    loop.reset(q0)
+    obs = loop.observe()
+    r, ref = obs.reading, obs.ref
+    rec = loop.step(law.velocity_list(r.q, obs.feedback, ref.x, ref.xdot))
+    m, d = plant.model, plant.data
+    L, lp = scenario.params.L, scenario.params.lp
+
+    def logging() -> None:
+        plant.record(log.geometry_view, 0)
+        log.rows = 0
+        log.append(rec)
+
+    parts = {
+        "mj_step1 (physics: positions and velocities at t)": _each(
+            lambda: mujoco.mj_step1(m, d), number // 4),
+        "sensors (Plant._reading)": _each(plant._reading, number),
+        "joint feedback (forward_terms)": _each(lambda: forward_terms(*r.q, L, lp, math), number),
+        "reference (RcmPath.reference)": _each(lambda: scenario.path.reference(1.0), number),
+        "law (velocity_list)": _each(
+            lambda: law.velocity_list(r.q, obs.feedback, ref.x, ref.xdot), number),
+        "checks (Plant.failure)": _each(plant.failure, number),
+        "log (record + append)": _each(logging, number),
+    }  # fmt: skip
+    tick, bare = [], []
+    for _ in range(rounds):
+        loop.reset(q0)
+        t0 = time.process_time()
+        for _ in range(ticks):
+            o = loop.observe()
+            rr, rf = o.reading, o.ref
+            law.set_time(rr.t)
+            loop.step(law.velocity_list(rr.q, o.feedback, rf.x, rf.xdot))
+        tick.append(time.process_time() - t0)
+        loop.reset(q0)
+        t0 = time.process_time()
+        plant.advance(ticks * loop.substeps)
+        bare.append(time.process_time() - t0)
+    med = statistics.median
+    return TickProfile(parts, 1e6 * med(tick) / ticks, 1e6 * med(bare) / ticks, loop.substeps)
