@@ -138,9 +138,53 @@ TABLES: dict[str, Callable[[list[Row]], list[str]]] = {
 }  # fmt: skip
 
 
+def _worst_by_label(rows: list[Row], error: Callable[[Row], float | None]) -> dict[str, Any]:
+    """Per setting, its worst variant's error ("failed" for a run that did not finish, "—"
+    for a refused one)."""
+    out: dict[str, Any] = {}
+    for r in rows:
+        status = r.get("status", "ok")
+        e = "—" if status == "refused" else error(r) if status in ("ok", "warnings") else "failed"
+        prev = out.get(r["label"])
+        if prev is None or isinstance(e, str) or (isinstance(prev, float) and e > prev):
+            out[r["label"]] = e
+    return out
+
+
+_OVERVIEW = {
+    "modes": "slow modes, worst [%]",
+    "fig3": "Fig. 3 means, worst change [%]",
+    "fast": "50 mm/s: deviation [mm]",
+    "gravity": "payload: deviation [mm]",
+    "tissue": "tissue: deviation [mm]",
+    "statics": "validate [µm]",
+}
+"""The overview's error columns: case -> header."""
+
+
+def overview(cases: dict[str, list[Row]]) -> list[str]:
+    """One row per setting of the cost case: stable, CPU, every case's worst error."""
+    if not cases.get("cost"):
+        return []
+    names = [name for name in _OVERVIEW if cases.get(name)]
+    errs = {name: _worst_by_label(cases[name], PARETO[name][1]) for name in names}
+    stable = {r["label"]: r["stable"] for r in cases.get("stability", [])}
+    head = ["setting", "stable", "ms CPU per simulated s", *(_OVERVIEW[n] for n in names)]
+    rows = []
+    for r in cases["cost"]:
+        s = stable.get(r["label"])
+        cells = [_name(r), "" if s is None else "yes" if s else "**no**"]
+        cells.append(_f(r["ms_per_simulated_s"], ".2f"))
+        for name in names:
+            v = errs[name].get(r["label"])
+            cells.append(v if isinstance(v, str) else _f(v, ".3g"))
+        rows.append(cells)
+    return ["## overview", "", *_table(head, rows)]
+
+
 def markdown(cases: dict[str, list[Row]]) -> str:
-    """The tables of the cases present, in ``TABLES``' order."""
-    lines = ["# Integration study", ""]
+    """The overview, then the tables of the cases present, in ``TABLES``' order."""
+    lines = ["# Integration study", "", *overview(cases)]
     for name, table in TABLES.items():
         if cases.get(name):
             lines += [f"## {name}", "", *table(cases[name])]

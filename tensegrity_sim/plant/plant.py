@@ -158,6 +158,8 @@ class Plant:
         mujoco.mj_copyData(data, self.model, self.data)
         self.data = data
         self._bind_views()
+        if self._mid_step:  # pickling drops the discrete integrator's efm_* of mj_step1: redo it
+            mujoco.mj_step1(self.model, self.data)
 
     def _is_loaded(self) -> bool:
         ld, m = self.load, self.mass
@@ -261,15 +263,11 @@ class Plant:
         if not self._mid_step:
             mujoco.mj_step1(m, d)
         self._mid_step = False
-        if self._rk4:  # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): mj_step
-            mujoco.mj_fwdActuation(m, d)
-            force = self._m_force.tolist()
-            mujoco.mj_step(m, d, n)
-        else:
-            mujoco.mj_step2(m, d)
-            force = self._m_force.tolist()
-            if n > 1:
-                mujoco.mj_step(m, d, n - 1)
+        # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): n mj_step there
+        (mujoco.mj_fwdActuation if self._rk4 else mujoco.mj_step2)(m, d)
+        force = self._m_force.tolist()
+        if n > 1 or self._rk4:
+            mujoco.mj_step(m, d, n if self._rk4 else n - 1)
         if self.check_every_step if check is None else check:
             self.check()
         return force

@@ -25,7 +25,7 @@ def test_the_study_cases_are_the_variants_of_two_scenario_files():
     (paper, pp), (normal, pn) = cases["paper"], cases["normal"]
     assert paper.path.convention == "paper" and normal.path.convention == "normal"
     assert len(pp) == len(pn) == 19
-    assert paper.hash() == load_scenario(SCEN / "paper_fig3.toml").hash()
+    assert paper.hash() == load_scenario(SCEN / "fig3_setup.toml").hash()  # (legacy physics)
     assert normal.hash() == load_scenario(SCEN / "fig3_normal_tool.toml").hash()
     differ = {(a.name, b.name) for a, b in zip(pp, pn, strict=True) if a.name != b.name}
     assert differ == {

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from tensegrity_sim import ConfigError
+from tensegrity_sim.config.physics import named
 from tensegrity_sim.config.scenario import load_scenario
 
 SCEN = Path(__file__).resolve().parents[3] / "scenarios"
@@ -36,17 +37,21 @@ def test_every_committed_scenario_loads():
 
 
 def test_paper_fig3_is_the_setup_plus_the_published_figures():
-    """paper_fig3.toml adds only its name, description and the paper's figures to the set-up."""
-    paper, setup = load_scenario(PAPER), load_scenario(SETUP)
+    """paper_fig3.toml adds only its name, description, the paper's figures and the standard
+    physics (docs/integration.md) to the set-up: under the set-up's own (legacy) physics it
+    is the set-up, and the set-up under the standard physics is it."""
+    paper, setup = load_scenario(PAPER, named("legacy")), load_scenario(SETUP)
     assert paper.hash() == setup.hash()
     assert _without(paper.to_dict()) == _without(setup.to_dict())
     assert setup.published == {} and set(paper.published) == {"k0", "k1e6"}
+    assert load_scenario(SETUP, named("standard")).hash() == load_scenario(PAPER).hash()
 
 
 def test_normal_tool_is_paper_fig3_with_the_convention_override():
-    """fig3_normal_tool.toml resolves to paper_fig3 with --set rcm.convention=normal."""
+    """fig3_normal_tool.toml resolves to paper_fig3 with --set rcm.convention=normal (under
+    the set-up's physics, which the normal-tool file keeps)."""
     normal = load_scenario(SCEN / "fig3_normal_tool.toml")
-    overridden = load_scenario(PAPER, {"rcm.convention": "normal"})
+    overridden = load_scenario(PAPER, {"rcm.convention": "normal", **named("legacy")})
     assert normal.path.convention == "normal"
     assert normal.hash() == overridden.hash()
     assert _without(normal.to_dict()) == _without(overridden.to_dict())
@@ -59,7 +64,7 @@ def test_controller_comparisons_share_the_variants_and_the_setups():
         load_scenario(SCEN / "controllers_paper.toml"),
         load_scenario(SCEN / "controllers_normal.toml"),
     )
-    assert cp.hash() == load_scenario(PAPER).hash()
+    assert cp.hash() == load_scenario(SETUP).hash()
     assert cn.hash() == load_scenario(SCEN / "fig3_normal_tool.toml").hash()
     assert cp.variants == cn.variants and len(cp.variants) == 6
     assert [v.name for v in cp.variants][:2] == ["eq13", "eq14_ha"]

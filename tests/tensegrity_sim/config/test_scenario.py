@@ -38,7 +38,7 @@ def test_paper_scenario_is_the_papers_setup():
 
 def test_normal_tool_scenario_differs_only_in_convention():
     """fig3_normal_tool.toml is the paper set-up with the tool along the platform normal."""
-    a, b = load_scenario(PAPER), load_scenario(SCEN / "fig3_normal_tool.toml")
+    a, b = load_scenario(SCEN / "fig3_setup.toml"), load_scenario(SCEN / "fig3_normal_tool.toml")
     da, db = a.to_dict(), b.to_dict()
     assert db["rcm"]["convention"] == "normal"
     for k in ("robot", "path", "sim", "initial", "controller", "feedback"):

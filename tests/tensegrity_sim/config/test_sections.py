@@ -92,7 +92,7 @@ def test_keys_declared_omit_default_are_written_only_when_set():
     ("override", "needle"),
     [
         ({"sim.control_rate": 0.5}, "sim.control_rate = 0.5 is out of range: allowed a finite "
-         "value in [1, 2000] Hz"),
+         "value in [1, 1000] Hz"),  # the paper scenario's step is 1 ms
         ({"sim.timestep": 1e-3, "sim.control_rate": 1500.0}, "[1, 1000] Hz"),
         ({"feedback.kind": "pose", "feedback.latency": 0.003}, "a multiple of the control "
          "period 1/control_rate = 0.004 s"),

@@ -112,20 +112,27 @@ def test_one_slack_rule_for_numbers_and_arrays():
 
 
 def test_non_finite_metrics_make_a_failed_run_with_its_summary(tmp_path, capsys):
-    """robot.K = 1e308: the physics fails at once and the spring energy overflows; the run's
-    folder is still written, status failed, the reason, the metrics that were not finite
-    (written as null; the summary writer used to raise); exit code 1."""
-    out = tmp_path / "run"
-    code = cli.main(["run", str(PAPER), "--set", "robot.K=1e308", "--set", "sim.duration=0.05",
-                     "--quiet", "--out", str(out)])  # fmt: skip
-    assert code == 1, capsys.readouterr()
-    s = read_summary(out)
-    # Which warning MuJoCo raises first is its detail (4.0 BADQACC, 4.1 BADQPOS); ours is
-    # that the run fails at once and the reason names a MuJoCo warning.
-    assert s["status"] == "failed"
-    assert re.match(r"MuJoCo warning at t = \d+\.\d{4} s: mjWARN_[A-Z]+", s["error"]), s["error"]
-    assert "mean_spring_energy_J" in s["non_finite_metrics"] and s["mean_spring_energy_J"] is None
-    assert (out / "timeseries.csv").is_file() and (out / "states.npy").is_file()
+    """robot.K = 1e308: the spring energy overflows; the run's folder is still written, status
+    failed, the reason, the metrics that were not finite (written as null; the summary writer
+    used to raise); exit code 1. Under the legacy physics (implicitfast, the springs explicit)
+    the physics also fails at once with a MuJoCo warning; the discrete integrator, implicit in
+    the springs, integrates even this stiffness, and the overflow alone fails the run."""
+    for physics, reason in (
+        ("legacy", r"MuJoCo warning at t = \d+\.\d{4} s: mjWARN_[A-Z]+"),
+        ("standard", r"non-finite metrics \(.*mean_spring_energy_J"),
+    ):
+        out = tmp_path / physics
+        code = cli.main(["run", str(PAPER), "--set", "robot.K=1e308", "--set",
+                         "sim.duration=0.05", "--physics", physics, "--quiet", "--out",
+                         str(out)])  # fmt: skip
+        assert code == 1, capsys.readouterr()
+        s = read_summary(out)
+        # Which warning MuJoCo raises first is its detail (4.0 BADQACC, 4.1 BADQPOS)
+        assert s["status"] == "failed"
+        assert re.match(reason, s["error"]), s["error"]
+        assert "mean_spring_energy_J" in s["non_finite_metrics"]
+        assert s["mean_spring_energy_J"] is None
+        assert (out / "timeseries.csv").is_file() and (out / "states.npy").is_file()
 
 
 def test_non_finite_metrics_of_a_finished_run_make_it_failed(short, tmp_path):
