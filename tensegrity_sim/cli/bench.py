@@ -20,7 +20,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     common.add_set(p)
     p.add_argument("--repeat", type=common.int_option(1, 1000), default=3,
-                   help="repeats, best kept, 1 to 1000 (default 3)")  # fmt: skip
+                   help="rounds, 1 to 1000 (default 3): medians of alternating rounds; "
+                   "--env keeps the best")  # fmt: skip
     p.add_argument(
         "--throughput",
         action="store_true",
@@ -28,44 +29,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--points", type=common.int_option(1, 10_000),
                    help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
-    p.add_argument(
-        "--env",
-        action="store_true",
-        help="instead: a step of the learning environments (Eq. 14 as the policy) against a "
-        "closed-loop tick of run",
-    )
-    p.add_argument(
-        "--vector",
-        type=common.int_option(2, 256),
-        metavar="N",
-        help="instead: steps per second of N (and 2) environments stepped together in one "
-        "worker process per core, against one environment",
-    )
-    p.add_argument(
-        "--tick",
-        action="store_true",
-        help="instead: where a control tick's time goes (sensors, law, reference, checks, "
-        "log) and what the tick adds to its physics steps",
-    )
-    p.add_argument(
-        "--batch",
-        type=common.int_option(1, 4096),
-        metavar="N",
-        help="instead: N simulations of the scenario's plant stepped by mujoco.batch (one "
-        "thread per core) against a loop over them, with and without the law",
-    )
-    p.add_argument(
-        "--render",
-        metavar="COMPARE_DIR",
-        help="instead: a compare folder's default video with one process and with one per "
-        "core, against bare mujoco.Renderer frames of the same size",
-    )
-    p.add_argument(
-        "--goals",
-        action="store_true",
-        help="also the accuracy goals of the scenario's physics: slow modes at q against the "
-        "legacy plant's, the Fig. 3 means against the converged reference (minutes)",
-    )
+    flag = {"action": "store_true"}
+    options = (
+        ("--env", flag, "instead: a step of the learning environments (Eq. 14 as the policy) "
+         "against a closed-loop tick of run"),
+        ("--vector", {"type": common.int_option(2, 256), "metavar": "N"},
+         "instead: steps per second of N (and 2) environments stepped together in one worker "
+         "process per core, against one environment"),
+        ("--tick", flag, "instead: where a control tick's time goes (sensors, law, reference, "
+         "checks, log) and what the tick adds to its physics steps"),
+        ("--batch", {"type": common.int_option(1, 4096), "metavar": "N"},
+         "instead: N simulations of the scenario's plant stepped by mujoco.batch (one thread "
+         "per core) against a loop over them, with and without the law"),
+        ("--render", {"metavar": "COMPARE_DIR"},
+         "instead: a compare folder's default video with one process and with one per core, "
+         "against bare mujoco.Renderer frames of the same size"),
+        ("--goals", flag, "also the accuracy goals of the scenario's physics: slow modes at q "
+         "against the legacy plant's, the Fig. 3 means against the converged reference "
+         "(minutes)"),
+    )  # fmt: skip
+    for name, kw, text in options:
+        p.add_argument(name, help=text, **kw)
     common.add_jobs(p)
     p.set_defaults(func=run)
     return p

@@ -150,7 +150,7 @@ def test_ctrl_c_keeps_finished_points_and_reports_the_missing(tmp_path):
 
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "tensegrity_sim", "sweep", str(PAPER), "--out", str(out), "--jobs",
-           "1", "--grid", "controller.k=0,1e5,1e6", "--set", "sim.duration=60.0"]  # fmt: skip
+           "1", "--grid", "controller.k=0,1e5,1e6", "--set", "sim.duration=120.0"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 120
     while not (out / "p0000" / "summary.json").exists() and time.monotonic() < deadline:

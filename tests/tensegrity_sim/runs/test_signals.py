@@ -113,7 +113,7 @@ def test_stop_keeps_finished_points_and_ends_every_worker(tmp_path, how):
     sig, group, code = STOPS[how]
     out = tmp_path / "sweep"
     proc = _cli("sweep", str(PAPER), "--out", str(out), "--jobs", "2", "--quiet",
-                "--grid", "sim.duration=0.3,0.4,60", session=group)  # fmt: skip
+                "--grid", "sim.duration=0.3,0.4,200", session=group)  # fmt: skip
     _wait_for(lambda: all((out / p / "summary.json").exists() for p in ("p0000", "p0001")),
               120, proc)  # fmt: skip
     _wait_for(lambda: len(_children(proc.pid)) >= 2, 30, proc)
