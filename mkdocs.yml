@@ -55,6 +55,7 @@ nav:
       - Dynamics at speed: dynamics-at-speed.md
       - Gravity: gravity-study.md
       - Taut cables: tension-study.md
+      - Integration: integration.md
   - Using it:
       - Rendering: rendering.md
       - Environments: environments.md

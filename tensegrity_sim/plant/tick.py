@@ -125,10 +125,10 @@ class ClosedLoop:
                  log_rows: int | None = None) -> None:  # fmt: skip
         sim, drv = scenario.sim, scenario.drive
         p = scenario.params
-        opt = ModelOptions(timestep=sim.timestep, gravity=sim.gravity, drive=drv.model,
-                           bar_force_max=drv.bar_force_limit,
-                           cable_force_max=drv.cable_force_limit)  # fmt: skip
-        self.plant = Plant(p, opt, check_every_step=False, mass=scenario.mass_model(),
+        self.plant = Plant(p, ModelOptions.of(sim, scenario.physics, drive=drv.model,
+                                              bar_force_max=drv.bar_force_limit,
+                                              cable_force_max=drv.cable_force_limit),
+                           check_every_step=False, mass=scenario.mass_model(),
                            load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self._ramp, self._vmax = drv.model == "ramp", drv.velocity_limit
         self.substeps = sim.substeps
