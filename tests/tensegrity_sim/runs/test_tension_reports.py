@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from controllers.model.tension import pull_terms
+from tensegrity_sim.config import physics
 from tensegrity_sim.config.scenario import load_scenario
 from tensegrity_sim.plant.tick import ClosedLoop
 from tensegrity_sim.preparation.registry import prepare
@@ -109,9 +110,13 @@ def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
     linearisation error; measured: >= T_min + 1.8e-5 N) and both plant pulls >= T_min - 0.05 N
     (measured: 0.021 N below at worst, the model-plant gap at most 0.030 N: the cable servos'
     damping on the cables' rates, which the static model does not hold; with hold drives the
-    gap is 1.32 N, kp rho_dot dt; docs/tension-study.md)."""
-    s = load_scenario(PAPER, {"controller.law": "tension_qp", "tension.min_pull": 4.0,
-                              "drive.model": "ramp", "sim.duration": 25.0})  # fmt: skip
+    gap is 1.32 N, kp rho_dot dt; docs/tension-study.md). On the legacy physics, whose pulls
+    under ramp drives are the converged reference's (RK4 at 0.125 ms: 3.979 N, legacy 3.979 N);
+    the standard physics' discrete integrator reports them about kp rho_dot h lower (3.603 N, the
+    state within 1 um of the reference's: docs/integration.md, "Pulls under ramp drives")."""
+    over = {**physics.named("legacy"), "controller.law": "tension_qp", "tension.min_pull": 4.0,
+            "drive.model": "ramp", "sim.duration": 25.0}  # fmt: skip
+    s = load_scenario(PAPER, over)
     loop = ClosedLoop(s)
     plan = prepare(s)
     loop.reset(initial_configuration(s, plan))
