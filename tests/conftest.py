@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from support import ALT_A, ALT_B, PARAM_SETS, SEED, draw_admissible
+from support import ALT_A, ALT_B, PARAM_SETS, SEED, circle_intersection, draw_admissible
 
 from controllers.model.params import Params
 
@@ -71,17 +71,6 @@ def any_params(request: pytest.FixtureRequest) -> Params:
 def sample_q() -> Callable[..., np.ndarray]:
     """``sample_q(params, n, seed=SEED)`` -> (n, 4) seeded admissible configurations."""
     return draw_admissible
-
-
-def circle_intersection(P, r1: float, Q, r2: float) -> np.ndarray:
-    """The intersection of circles (P, r1) and (Q, r2) on the left of the directed line P -> Q."""
-    P, Q = np.asarray(P, dtype=float), np.asarray(Q, dtype=float)
-    d = math.dist(P, Q)
-    ex = (Q - P) / d
-    ey = np.array([-ex[1], ex[0]])
-    x = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
-    y = math.sqrt(r1 * r1 - x * x)
-    return P + x * ex + y * ey
 
 
 def independent_nodes(q, params: Params) -> dict[str, np.ndarray]:

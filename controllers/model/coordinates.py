@@ -15,14 +15,18 @@ Every body's pose follows in closed form (circle intersections as in
 ``controllers.model.statics``); the positions are complex-analytic in ``z``, so first
 derivatives are taken by complex step (``cs_jacobian``, ``pose_jacobian``). The small-motion
 model (``controllers.model.dynamics``) and the loaded equilibrium
-(``controllers.model.equilibrium``) are both written on these coordinates. Numpy only.
+(``controllers.model.equilibrium``) are both written on these coordinates. They are a stack's
+coordinates (``controllers.model.stack_coordinates``, stage by stage, the same float
+operations) under the paper's names. Numpy only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from controllers.model import stack_coordinates as _sc
 from controllers.model.params import Params
+from controllers.model.stack_coordinates import angle_jacobian, cs_jacobian
 
 __all__ = [
     "COORDINATES",
@@ -58,21 +62,8 @@ TENDONS = (
     ("spring_b_left", "A1", "A2"),
     ("spring_b_right", "B1", "B2"),
 )
-_H_CS = 1e-30  # complex step
-
-
-def _v(x, y):
-    return np.stack(np.broadcast_arrays(x, y), axis=-1)
-
-
-def _unit(v):
-    """v / |v| along the last axis (complex-analytic: no abs)."""
-    return v / np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)[..., None]
-
-
-def _normal(u):
-    """u turned by +90 degrees (counter-clockwise)."""
-    return _v(-u[..., 1], u[..., 0])
+# Bodies fixed to another body's frame: the payload (MassModel.payload > 0) to the platform's.
+FIXED_TO = {"payload": "platform"}
 
 
 def points(z: np.ndarray, params: Params) -> dict[str, np.ndarray]:
@@ -80,51 +71,10 @@ def points(z: np.ndarray, params: Params) -> dict[str, np.ndarray]:
 
     Keys: A1..B4, O0, Ob, Oc, Om [m] and the unit rail axes um (intermediate), up (platform).
     """
-    rb1, rb2, rc1, rc2, d, e, f, a, xb, eb, xc, ec = (z[..., i] for i in range(N_Z))
-    L = params.L
-    zero = np.zeros_like(d)
-    A1 = _v(xb - d / 2, zero)
-    B1 = _v(xb + d / 2, zero)
-    xa2 = (d * d + e * e - rb2 * rb2) / (2 * d)  # A2 on circles (A1, e) and (B1, rho_b2)
-    A2 = A1 + _v(xa2, np.sqrt(e * e - xa2 * xa2))
-    xb2 = (d * d + rb1 * rb1 - f * f) / (2 * d)  # B2 on circles (A1, rho_b1) and (B1, f)
-    B2 = A1 + _v(xb2, np.sqrt(rb1 * rb1 - xb2 * xb2))
-    um = _unit(B2 - A2)  # the intermediate's rail axis
-    nm = _normal(um)
-    Ob = 0.5 * (A2 + B2) + eb[..., None] * um
-    Oc = Ob + 2 * params.lp * nm
-    A3 = Oc + (xc - a / 2)[..., None] * um
-    B3 = Oc + (xc + a / 2)[..., None] * um
-    xa4 = (a * a + rc1 * rc1 - L * L) / (2 * a)  # A4 on circles (A3, rho_c1) and (B3, L)
-    A4 = A3 + xa4[..., None] * um + np.sqrt(rc1 * rc1 - xa4 * xa4)[..., None] * nm
-    xb4 = (a * a + L * L - rc2 * rc2) / (2 * a)  # B4 on circles (A3, L) and (B3, rho_c2)
-    B4 = A3 + xb4[..., None] * um + np.sqrt(L * L - xb4 * xb4)[..., None] * nm
-    up = _unit(B4 - A4)  # the platform's rail axis
-    Om = 0.5 * (A4 + B4) + ec[..., None] * up
-    O0 = _v(zero, zero)
-    return dict(A1=A1, B1=B1, A2=A2, B2=B2, A3=A3, B3=B3, A4=A4, B4=B4,
-                O0=O0, Ob=Ob, Oc=Oc, Om=Om, um=um, up=up)  # fmt: skip
-
-
-# Body -> (anchor point, axis vector from tail to head): the MJCF bodies' frames.
-_BODY_FRAMES = {
-    "node_a1": ("A1", None),
-    "node_b1": ("B1", None),
-    "bar_b1_sleeve": ("A1", ("A1", "B2")),
-    "bar_b1_rod": ("B2", ("A1", "B2")),
-    "bar_b2_sleeve": ("B1", ("B1", "A2")),
-    "bar_b2_rod": ("A2", ("B1", "A2")),
-    "intermediate": ("Ob", "um"),
-    "node_a2": ("A2", "um"),
-    "node_a3": ("A3", "um"),
-    "node_b3": ("B3", "um"),
-    "bar_c1": ("A3", ("A3", "B4")),
-    "bar_c2": ("B3", ("B3", "A4")),
-    "platform": ("Om", "up"),
-    "node_a4": ("A4", "up"),
-}
-# Bodies fixed to another body's frame: the payload (MassModel.payload > 0) to the platform's.
-FIXED_TO = {"payload": "platform"}
+    b, c = _sc.points(np.asarray(z), params)
+    return dict(A1=b["A_bot"], B1=b["B_bot"], A2=b["A_top"], B2=b["B_top"], A3=c["A_bot"],
+                B3=c["B_bot"], A4=c["A_top"], B4=c["B_top"], O0=b["O_bot"], Ob=b["O_top"],
+                Oc=c["O_bot"], Om=c["O_top"], um=b["u_top"], up=c["u_top"])  # fmt: skip
 
 
 def body_frames(z: np.ndarray, params: Params) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -140,19 +90,7 @@ def body_frames(z: np.ndarray, params: Params) -> dict[str, tuple[np.ndarray, np
     Returns:
         Body name -> (anchor [m], unit axis), each shape (..., 2).
     """
-    pts = points(np.asarray(z), params)
-    out = {}
-    for name, (anchor, axis) in _BODY_FRAMES.items():
-        p = pts[anchor]
-        if axis is None:
-            u = np.zeros_like(p)
-            u[..., 0] = 1.0
-        elif isinstance(axis, str):
-            u = pts[axis]
-        else:
-            u = _unit(pts[axis[1]] - pts[axis[0]])
-        out[name] = (p, u)
-    return out
+    return _sc.body_frames(np.asarray(z), params)
 
 
 def tendon_lengths(z: np.ndarray, params: Params) -> np.ndarray:
@@ -165,10 +103,7 @@ def tendon_lengths(z: np.ndarray, params: Params) -> np.ndarray:
     Returns:
         Shape (..., 12).
     """
-    pts = points(np.asarray(z), params)
-    pairs = [(p, q) for _, p, q in TENDONS] + [("A3", "A4"), ("B3", "B4")]
-    out = [pts[q] - pts[p] for p, q in pairs]
-    return np.stack([np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2) for v in out], axis=-1)
+    return _sc.tendon_lengths(z, params)
 
 
 def centre_of_mass(frames: dict, body: str, com) -> np.ndarray:
@@ -181,28 +116,12 @@ def centre_of_mass(frames: dict, body: str, com) -> np.ndarray:
         com: Offset of the centre of mass along and across the body's axis [m], (2,).
     """
     p, u = frames[FIXED_TO.get(body, body)]
-    return p + com[0] * u + com[1] * _normal(u)
+    return p + com[0] * u + com[1] * np.stack([-u[..., 1], u[..., 0]], axis=-1)
 
 
 def pose(z: np.ndarray, params: Params) -> np.ndarray:
     """Pose [x, y, phi] of O_m ([m], [m], [rad]) for real coordinates z, shape (12,)."""
-    pts = points(z, params)
-    om, up = pts["Om"], pts["up"]
-    return np.array([om[0], om[1], np.arctan2(up[1], up[0])])
-
-
-# --- derivatives by complex step ------------------------------------------------------------
-
-
-def cs_jacobian(fun, z0: np.ndarray) -> np.ndarray:
-    """d fun / dz at z0 by complex step: fun maps (..., 12) -> (..., k); returns (k, 12)."""
-    Z = z0.astype(complex) + 1j * _H_CS * np.eye(N_Z)
-    return np.imag(fun(Z)).T / _H_CS
-
-
-def angle_jacobian(u: np.ndarray, du: np.ndarray) -> np.ndarray:
-    """d(angle of u)/dz [rad per unit z] from u (2,) and du/dz (2, 12): u x du / |u|^2."""
-    return (u[0] * du[1] - u[1] * du[0]) / (u @ u)
+    return _sc.pose(z, params)
 
 
 def pose_jacobian(z: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -215,12 +134,4 @@ def pose_jacobian(z: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray
     Returns:
         (pose [x, y, phi] ([m], [m], [rad]), shape (3,); D [m/m, rad/m], shape (3, 12)).
     """
-
-    def om_up(Z):
-        pts = points(Z, params)
-        return np.concatenate([pts["Om"], pts["up"]], axis=-1)
-
-    P0 = om_up(z)
-    dP = cs_jacobian(om_up, z)  # (4, 12)
-    D = np.vstack([dP[:2], angle_jacobian(P0[2:], dP[2:])])
-    return np.array([P0[0], P0[1], np.arctan2(P0[3], P0[2])]), D
+    return _sc.pose_jacobian(z, params)

@@ -1,14 +1,18 @@
 """Small motions about an equilibrium: an independent, numpy-only model of the plant's dynamics.
 
-The mechanism's 12 planar degrees of freedom are the generalised coordinates ``z`` of
-``controllers.model.coordinates`` (the actuated lengths, Eq. 4's free sides, four rail shifts),
-every body's pose a closed form in z and first derivatives complex steps. The model is
+The mechanism's planar degrees of freedom are the generalised coordinates ``z`` of
+``controllers.model.stack_coordinates`` (the actuated lengths, Eq. 4's free sides, two rail
+shifts per cross: the paper's robot has 12, ``controllers.model.coordinates``; a stack of N
+crosses 4N + 3 N_bars + N_cables), every body's pose a closed form in z and first derivatives
+complex steps. Every function takes the robot: the paper's ``Params`` or any ``Stack``, each
+cross with its own springs, dampers and masses. The model is
 
     M(z0) dz'' + C dz' + K dz = B_u du,
 
-with M = sum over bodies of m J_com^T J_com + I J_angle^T J_angle (``controllers.model.inertia``,
-the same table the MJCF is written from), K the Hessian of the potential (the springs' energy,
-i.e. Eq. 4's U1 + U2 plus the half springs' 2K shift terms, and the servos' kp/2 (rho - u)^2),
+with M = sum over bodies of m J_com^T J_com + I J_angle^T J_angle
+(``controllers.model.stack_inertia``, the same table the MJCF is written from), K the Hessian
+of the potential (the springs' energy, i.e. Eq. 4's U1 + U2 plus the half springs' 2K shift
+terms, and the servos' kp/2 (rho - u)^2),
 C = sum of c grad(l) grad(l)^T over the dampers (springs c, half springs 2c, the bars' joint
 damping) plus the servos' kv, and B_u = kp on the actuated coordinates. Gravity is not
 modelled (off in the paper and in the plant by default). ``linearize`` returns it as the
@@ -22,21 +26,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.errors import InadmissibleError
-from controllers.model import checks, kinematics, statics
-from controllers.model.coordinates import (
-    FIXED_TO,
-    N_Z,
-    TENDONS,
+from controllers.model import checks, kinematics, stack_statics, statics
+from controllers.model.coordinates import FIXED_TO, centre_of_mass
+from controllers.model.inertia import MassModel
+from controllers.model.linear import LinearModel
+from controllers.model.stack import Robot, Stack, as_stack
+from controllers.model.stack_coordinates import (
     angle_jacobian,
     body_frames,
-    centre_of_mass,
     cs_jacobian,
+    layout,
     pose_jacobian,
     tendon_lengths,
+    tendon_table,
 )
-from controllers.model.inertia import MassModel, mass_distribution
-from controllers.model.linear import LinearModel
-from controllers.model.params import Params
+from controllers.model.stack_inertia import stack_mass_distribution
 
 __all__ = [
     "ServoGains",
@@ -78,57 +82,75 @@ class ServoGains:
 
     @property
     def kp(self) -> np.ndarray:
-        """kp of ``[b1, b2, c1, c2]`` [N/m], shape (4,)."""
+        """kp of ``[b1, b2, c1, c2]`` [N/m], shape (4,) (the paper's robot)."""
         return np.array([self.kp_bar, self.kp_bar, self.kp_cable, self.kp_cable])
 
     @property
     def kv(self) -> np.ndarray:
-        """kv of ``[b1, b2, c1, c2]`` [N s/m], shape (4,)."""
+        """kv of ``[b1, b2, c1, c2]`` [N s/m], shape (4,) (the paper's robot)."""
         return np.array([self.kv_bar, self.kv_bar, self.kv_cable, self.kv_cable])
 
+    def kp_of(self, robot: Robot) -> np.ndarray:
+        """kp of the robot's 2N actuators, bottom-up [N/m]."""
+        return np.array([self.kp_cable if s.is_cables else self.kp_bar
+                         for s in as_stack(robot).stages for _ in (1, 2)])  # fmt: skip
 
-def equilibrium(q: np.ndarray, params: Params, gains: ServoGains | None = None):
+    def kv_of(self, robot: Robot) -> np.ndarray:
+        """kv of the robot's 2N actuators, bottom-up [N s/m]."""
+        return np.array([self.kv_cable if s.is_cables else self.kv_bar
+                         for s in as_stack(robot).stages for _ in (1, 2)])  # fmt: skip
+
+
+def equilibrium(q: np.ndarray, params: Robot, gains: ServoGains | None = None):
     """The analytic equilibrium of q: coordinates z0 and the servo set-points u0 holding it.
 
-    z0 = [q, s, s, s, a, 0, 0, 0, 0] (Eqs. 1-2: a rhombus of side s and an isosceles trapezoid
-    of legs a, every rail shift zero); u0 = q + grad_q(U1 + U2) / kp: each servo deflects by
-    the static load it carries, as ``Plant.preloaded_command`` commands.
+    z0 = [q, s, s, s, a, 0, 0, 0, 0] for the paper's robot (Eqs. 1-2: a rhombus of side s and
+    an isosceles trapezoid of legs a, every rail shift zero; a stack: each cross's sides, then
+    its zero shifts); u0 = q + grad_q U / kp: each servo deflects by the static load it
+    carries, as ``Plant.preloaded_command`` commands.
 
     Args:
-        q: Actuator lengths [m], shape (4,).
-        params: Robot parameters.
+        q: Actuator lengths [m], shape (2N,).
+        params: The robot (``Params`` or ``Stack``).
         gains: Servo gains (``ServoGains()`` by default).
 
     Returns:
-        (z0 [m] shape (12,), u0 [m] shape (4,)).
+        (z0 [m] shape (n_z,), u0 [m] shape (2N,)).
 
     Raises:
         InadmissibleError: if q violates a joint limit, spring range or taut-cable condition.
     """
     g = gains or ServoGains()
     q = np.asarray(q, dtype=float)
-    problems = kinematics.admissibility(q, params)
+    stack = isinstance(params, Stack)
+    problems = (stack_statics.admissibility(q, params) if stack
+                else kinematics.admissibility(q, params))  # fmt: skip
     if problems:
         raise InadmissibleError("dynamics.equilibrium(q): " + "; ".join(problems))
-    qu1, qu2 = statics.analytic_unconstrained(q, params)
-    z0 = np.concatenate([q, qu1, qu2, np.zeros(4)])
-    u0 = q + statics.potential_energy_gradient(q, params) / g.kp
-    return z0, u0
+    if not stack:
+        qu1, qu2 = statics.analytic_unconstrained(q, params)
+        z0 = np.concatenate([q, qu1, qu2, np.zeros(4)])
+        return z0, q + statics.potential_energy_gradient(q, params) / g.kp
+    sides = stack_statics.sides(q, params)
+    free = [v for st, a in zip(params.stages, sides, strict=True)
+            for v in ([a] if st.is_cables else [a, a, a])]  # fmt: skip
+    z0 = np.concatenate([q, free, np.zeros(2 * params.n_stages)])
+    return z0, q + stack_statics.potential_energy_gradient(q, params) / g.kp_of(params)
 
 
-def mass_matrix(z: np.ndarray, params: Params, mass: MassModel | None = None) -> np.ndarray:
-    """Mass matrix M(z) = sum_b m_b J_b^T J_b + I_b w_b^T w_b [kg, kg m, kg m^2], (12, 12).
+def mass_matrix(z: np.ndarray, params: Robot, mass: MassModel | None = None) -> np.ndarray:
+    """Mass matrix M(z) = sum_b m_b J_b^T J_b + I_b w_b^T w_b [kg, kg m, kg m^2], (n_z, n_z).
 
     J_b = d(centre of mass of b)/dz and w_b = d(angle of b)/dz (complex step), with the masses,
-    centres of mass and in-plane inertias of ``controllers.model.inertia.mass_distribution``.
+    centres of mass and in-plane inertias of ``stack_inertia.stack_mass_distribution``.
 
     Args:
-        z: Generalised coordinates [m], shape (12,).
-        params: Robot parameters.
-        mass: Mass figures beyond Table 1 (``MassModel()`` by default).
+        z: Generalised coordinates [m], shape (n_z,).
+        params: The robot.
+        mass: Mass figures beyond the robot's own (``MassModel()`` by default).
     """
     z = np.asarray(z, dtype=float)
-    bodies = mass_distribution(params, mass)
+    bodies = stack_mass_distribution(params, mass)
     names = list(bodies)
 
     def frames(Z):
@@ -140,7 +162,7 @@ def mass_matrix(z: np.ndarray, params: Params, mass: MassModel | None = None) ->
 
     F0 = frames(z)
     dF = cs_jacobian(frames, z)
-    M = np.zeros((N_Z, N_Z))
+    M = np.zeros((len(z), len(z)))
     for i, n in enumerate(names):
         b = bodies[n]
         J = dF[4 * i : 4 * i + 2]
@@ -149,21 +171,22 @@ def mass_matrix(z: np.ndarray, params: Params, mass: MassModel | None = None) ->
     return 0.5 * (M + M.T)
 
 
-def spring_table(params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stiffness [N/m], free length [m] and damping [N s/m] of the ten spring tendons."""
-    K, c = params.K, params.damping
-    k, l0, cd = [], [], []
-    for name, _, _ in TENDONS:
-        half = "_bottom_" in name or "_top_" in name  # a half of a split side: 2K, l0/2, 2c
-        free = params.l0b if name.startswith("spring_b") else params.l0c
-        k.append(2 * K if half else K)
-        l0.append(free / 2 if half else free)
-        cd.append(2 * c if half else c)
-    return np.array(k), np.array(l0), np.array(cd)
+def spring_table(params: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stiffness [N/m], free length [m] and damping [N s/m] of the spring tendons (the paper:
+    the ten of ``coordinates.TENDONS``): ``stack_coordinates.tendon_table``."""
+    return tendon_table(params)
+
+
+def _kp(params: Robot, g: ServoGains) -> np.ndarray:
+    return g.kp_of(params) if isinstance(params, Stack) else g.kp
+
+
+def _kv(params: Robot, g: ServoGains) -> np.ndarray:
+    return g.kv_of(params) if isinstance(params, Stack) else g.kv
 
 
 def potential(
-    z: np.ndarray, u: np.ndarray, params: Params, gains: ServoGains | None = None
+    z: np.ndarray, u: np.ndarray, params: Robot, gains: ServoGains | None = None
 ) -> np.ndarray:
     """Potential energy [J]: the spring tendons' plus the servos' kp/2 (rho - u)^2.
 
@@ -171,75 +194,79 @@ def potential(
     each rail shift (the half springs), which ``tests/test_dynamics.py`` checks.
 
     Args:
-        z: Generalised coordinates [m], shape (..., 12); complex allowed.
-        u: Servo set-points [m], shape (4,).
-        params: Robot parameters.
+        z: Generalised coordinates [m], shape (..., n_z); complex allowed.
+        u: Servo set-points [m], shape (2N,) (or (..., 2N), one per z).
+        params: The robot.
         gains: Servo gains.
     """
     g = gains or ServoGains()
     z = np.asarray(z)
     k, l0, _ = spring_table(params)
-    ell = tendon_lengths(z, params)[..., : len(TENDONS)]
+    ell = tendon_lengths(z, params)[..., : len(k)]
     springs = 0.5 * np.sum(k * (ell - l0) ** 2, axis=-1)
-    servos = 0.5 * np.sum(g.kp * (z[..., :4] - np.asarray(u)) ** 2, axis=-1)
+    u = np.asarray(u)
+    nu = u.shape[-1]
+    servos = 0.5 * np.sum(_kp(params, g) * (z[..., :nu] - u) ** 2, axis=-1)
     return springs + servos
 
 
-def _gradient(z: np.ndarray, u: np.ndarray, params: Params, gains: ServoGains) -> np.ndarray:
-    """dV/dz [N] by complex step, shape (12,)."""
+def _gradient(z: np.ndarray, u: np.ndarray, params: Robot, gains: ServoGains) -> np.ndarray:
+    """dV/dz [N] by complex step, shape (n_z,)."""
     return cs_jacobian(lambda Z: potential(Z, u, params, gains), np.asarray(z, dtype=float))
 
 
 def stiffness_matrix(
-    z: np.ndarray, u: np.ndarray, params: Params, gains: ServoGains | None = None
+    z: np.ndarray, u: np.ndarray, params: Robot, gains: ServoGains | None = None
 ) -> np.ndarray:
-    """K = d2V/dz2 [N/m, N, N m] (central differences of the complex-step gradient), (12, 12).
+    """K = d2V/dz2 [N/m, N, N m] (central differences of the complex-step gradient), (n_z, n_z).
 
     At an equilibrium this is the whole linear stiffness: the springs' elastic part
     k grad(l) grad(l)^T, their pre-stress part T d2l/dz2, and kp on the actuated coordinates.
 
     Args:
-        z: Generalised coordinates [m], shape (12,).
-        u: Servo set-points [m], shape (4,).
-        params: Robot parameters.
+        z: Generalised coordinates [m], shape (n_z,).
+        u: Servo set-points [m], shape (2N,).
+        params: The robot.
         gains: Servo gains.
     """
     g = gains or ServoGains()
     z = np.asarray(z, dtype=float)
-    h = 1e-6
-    H = np.empty((N_Z, N_Z))
-    for j in range(N_Z):
-        e = np.zeros(N_Z)
+    n, h = len(z), 1e-6
+    H = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
         e[j] = h
         H[:, j] = (_gradient(z + e, u, params, g) - _gradient(z - e, u, params, g)) / (2 * h)
     return 0.5 * (H + H.T)
 
 
-def damping_matrix(z: np.ndarray, params: Params, gains: ServoGains | None = None) -> np.ndarray:
-    """C = sum_i c_i grad(l_i) grad(l_i)^T [N s/m...], shape (12, 12), symmetric PSD.
+def damping_matrix(z: np.ndarray, params: Robot, gains: ServoGains | None = None) -> np.ndarray:
+    """C = sum_i c_i grad(l_i) grad(l_i)^T [N s/m...], shape (n_z, n_z), symmetric PSD.
 
-    Dampers: each spring tendon (c = params.damping, the half springs 2c), the bars' prismatic
-    joints (params.damping) and the servos' kv on the four actuated lengths.
+    Dampers: each spring tendon (c = the cross's damping, the half springs 2c), the bars'
+    prismatic joints (the cross's damping) and the servos' kv on the actuated lengths.
 
     Args:
-        z: Generalised coordinates [m], shape (12,).
-        params: Robot parameters.
+        z: Generalised coordinates [m], shape (n_z,).
+        params: The robot.
         gains: Servo gains.
     """
     g = gains or ServoGains()
     z = np.asarray(z, dtype=float)
     _, _, cd = spring_table(params)
-    G = cs_jacobian(lambda Z: tendon_lengths(Z, params), z)  # (12 lengths, 12 coordinates)
-    C = G[: len(TENDONS)].T @ (cd[:, None] * G[: len(TENDONS)])
-    # The actuated lengths are coordinates 0-3: the servos' kv, and the bar joints' damping.
-    c_act = g.kv + np.array([params.damping, params.damping, 0.0, 0.0])
-    C[:4, :4] += np.diag(c_act)
+    G = cs_jacobian(lambda Z: tendon_lengths(Z, params), z)  # (lengths, coordinates)
+    C = G[: len(cd)].T @ (cd[:, None] * G[: len(cd)])
+    # The actuated lengths come first: the servos' kv, and the bar joints' damping.
+    stages = as_stack(params).stages
+    joint = np.array([0.0 if s.is_cables else s.damping for s in stages for _ in (1, 2)])
+    n = len(joint)
+    C[:n, :n] += np.diag(_kv(params, g) + joint)
     return 0.5 * (C + C.T)
 
 
 def linearize(
     q: np.ndarray,
-    params: Params,
+    params: Robot,
     mass: MassModel | None = None,
     gains: ServoGains | None = None,
 ) -> LinearModel:
@@ -249,9 +276,9 @@ def linearize(
     ``damping_matrix`` at z0, and B_u = kp on the actuated coordinates.
 
     Args:
-        q: Actuator lengths [m], shape (4,) (admissible, cables taut).
-        params: Robot parameters.
-        mass: Mass figures beyond Table 1.
+        q: Actuator lengths [m], shape (2N,) (admissible, cables taut).
+        params: The robot (``Params`` or ``Stack``).
+        mass: Mass figures beyond the robot's own.
         gains: Servo gains.
     """
     g = gains or ServoGains()
@@ -259,30 +286,33 @@ def linearize(
     M = mass_matrix(z0, params, mass)
     K = stiffness_matrix(z0, u0, params, g)
     Cd = damping_matrix(z0, params, g)
-    Bf = np.zeros((N_Z, 4))
-    Bf[:4] = np.diag(g.kp)
+    nz, nu = layout(params).n_z, len(u0)
+    kp = _kp(params, g)
+    Bf = np.zeros((nz, nu))
+    Bf[:nu] = np.diag(kp)
     Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((N_Z, N_Z)), np.eye(N_Z)], [-Minv @ K, -Minv @ Cd]])
-    B = np.vstack([np.zeros((N_Z, 4)), Minv @ Bf])
+    A = np.block([[np.zeros((nz, nz)), np.eye(nz)], [-Minv @ K, -Minv @ Cd]])
+    B = np.vstack([np.zeros((nz, nu)), Minv @ Bf])
 
     pose0, D = pose_jacobian(z0, params)
-    C = np.zeros((3, 2 * N_Z))
-    C[:, :N_Z] = D
-    return LinearModel(A, B, C, np.zeros((3, 4)), M, K, Cd, Bf, z0, u0, pose0, g.kp, g.kv)
+    C = np.zeros((3, 2 * nz))
+    C[:, :nz] = D
+    return LinearModel(A, B, C, np.zeros((3, nu)), M, K, Cd, Bf, z0, u0, pose0, kp,
+                       _kv(params, g))  # fmt: skip
 
 
 def eigenvalues(
     q: np.ndarray,
-    params: Params,
+    params: Robot,
     mass: MassModel | None = None,
     gains: ServoGains | None = None,
 ) -> np.ndarray:
-    """Continuous eigenvalues s [1/s] of the linearised plant at q, shape (24,), by |s|.
+    """Continuous eigenvalues s [1/s] of the linearised plant at q, shape (2 n_z,), by |s|.
 
     Args:
-        q: Actuator lengths [m], shape (4,).
-        params: Robot parameters.
-        mass: Mass figures beyond Table 1.
+        q: Actuator lengths [m], shape (2N,).
+        params: The robot.
+        mass: Mass figures beyond the robot's own.
         gains: Servo gains.
     """
     return linearize(q, params, mass, gains).eigenvalues()

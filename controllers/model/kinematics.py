@@ -16,6 +16,15 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.errors import InadmissibleError
+from controllers.model.crosses import (
+    bar_cross_jacobian,
+    bar_cross_side,
+    bar_cross_top,
+    cable_cross_jacobian,
+    cable_cross_spring,
+    cable_cross_spring_squared,
+    cable_cross_top,
+)
 from controllers.model.params import Params
 
 __all__ = [
@@ -37,7 +46,6 @@ __all__ = [
 ]
 
 SPRING_NAMES = ("b_bottom", "b_top", "b_left", "b_right", "c_bottom", "c_top")
-_acos, _pi = math.acos, math.pi
 
 
 def _as_q(q: np.ndarray) -> np.ndarray:
@@ -45,41 +53,6 @@ def _as_q(q: np.ndarray) -> np.ndarray:
     if q.shape[-1:] != (4,) or q.ndim > 2:
         raise ValueError(f"q must have shape (4,) or (n, 4), got {q.shape}")
     return q
-
-
-def bar_cross_side(rb1, rb2, sqrt=math.sqrt):
-    """Eq. 1: the side s = L_A1B1 = 1/2 sqrt(rho_b1^2 + rho_b2^2) of the bar cross's rhombus [m].
-
-    The one definition of Eq. 1, so that every caller (the model, the costs, the laws, the
-    plant's assembly) gets the same float operations, to the last bit.
-
-    Args:
-        rb1, rb2: Bar lengths rho_b1, rho_b2 [m], floats or arrays of one shape.
-        sqrt: ``math.sqrt`` for floats (the control tick's), ``np.sqrt`` for arrays.
-    """
-    return 0.5 * sqrt(rb1 * rb1 + rb2 * rb2)
-
-
-def cable_cross_spring_squared(rc1, rc2, L):
-    """Eq. 2 squared: a^2 = L^2 - rho_c1 rho_c2 [m^2], <= 0 where the cable cross cannot close.
-
-    Args:
-        rc1, rc2, L: Cable lengths and fixed-bar length [m], as ``cable_cross_spring``'s.
-    """
-    return L * L - rc1 * rc2
-
-
-def cable_cross_spring(rc1, rc2, L, sqrt=math.sqrt):
-    """Eq. 2: the length a = L_A3B3 = L_A4B4 = sqrt(L^2 - rho_c1 rho_c2) of the cable cross's
-    two springs [m], the one definition (as Eq. 1's).
-
-    Args:
-        rc1, rc2: Cable lengths rho_c1, rho_c2 [m], floats or arrays of one shape.
-        L: Length of the cable cross's fixed bars [m].
-        sqrt: ``math.sqrt`` for floats (ValueError where the cross cannot close) or
-            ``np.sqrt`` for arrays (NaN there).
-    """
-    return sqrt(cable_cross_spring_squared(rc1, rc2, L))
 
 
 def cross_sides(q: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -104,16 +77,8 @@ def forward_terms(rb1, rb2, rc1, rc2, L, lp, xp):
     Returns:
         (x, y, phi) ([m], [m], [rad]).
     """
-    sqrt = xp.sqrt
-    s = bar_cross_side(rb1, rb2, sqrt)  # Eq. 1
-    xb = (rb1 * rb1 - rb2 * rb2) / (4.0 * s)  # Eq. 6
-    yb = rb1 * rb2 / (2.0 * s)
-    a = cable_cross_spring(rc1, rc2, L, sqrt)  # Eq. 2
-    c = (rc1 - rc2) / (2.0 * a)  # cos(beta), cable direction
-    sb = sqrt(1.0 - c * c)
-    xc = (rc1 * rc1 - rc2 * rc2) / (4.0 * a)  # Eq. 6
-    yc = 0.5 * (rc1 + rc2) * sb
-    phi = 2.0 * _acos(c) - _pi if xp is math else 2.0 * np.arccos(c) - np.pi  # Eq. 7
+    xb, yb = bar_cross_top(rb1, rb2, xp.sqrt)  # Eqs. 1, 6
+    xc, yc, phi = cable_cross_top(rc1, rc2, L, xp)  # Eqs. 2, 6, 7
     return xb + xc, yb + 2.0 * lp + yc, phi  # Eq. 5
 
 
@@ -146,34 +111,9 @@ def forward(q: np.ndarray, params: Params) -> np.ndarray:
 
 
 def _jacobian_terms(rb1, rb2, rc1, rc2, L, sqrt):
-    """Shared core of jacobian(): the 12 entries row-major (floats or arrays)."""
-    S = rb1 * rb1 + rb2 * rb2
-    k_b = 1.0 / (S * sqrt(S))  # 1 / (8 L_A1B1^3), since L_A1B1 = sqrt(S) / 2
-    j00 = k_b * rb1 * (rb1 * rb1 + 3.0 * rb2 * rb2) / 2.0  # Eq. 8
-    j01 = -k_b * rb2 * (3.0 * rb1 * rb1 + rb2 * rb2) / 2.0
-    j10 = k_b * rb2 * rb2 * rb2
-    j11 = k_b * rb1 * rb1 * rb1
-    a2 = cable_cross_spring_squared(rc1, rc2, L)  # Eq. 2
-    a = sqrt(a2)
-    k_c = 1.0 / (8.0 * a2 * a)
-    L2 = L * L
-    sig = rc1 + rc2
-    W = sqrt(4.0 * L2 - sig * sig)
-    sb = sqrt(1.0 - (rc1 - rc2) ** 2 / (4.0 * a2))
-
-    # Eq. 9 with Eq. 10's E1, E2, E3 (E_k(i, j) written out, i, j = 1, 2 and 2, 1: this runs
-    # every control tick, and nested functions cost more than the arithmetic)
-    # E1(ri, rj) = 4 L^2 ri - 3 rj ri^2 - rj^3
-    j02 = k_c * (4.0 * L2 * rc1 - 3.0 * rc2 * rc1 * rc1 - rc2 * rc2 * rc2)
-    j03 = -k_c * (4.0 * L2 * rc2 - 3.0 * rc1 * rc2 * rc2 - rc1 * rc1 * rc1)
-    # E2(ri, rj) = 8 L^4 - 4 ri L^2 (ri + 3 rj) + rj (3 ri - rj) sig^2
-    e2 = 8.0 * L2 * L2
-    j12 = k_c * (e2 - 4.0 * rc1 * L2 * (rc1 + 3.0 * rc2) + rc2 * (3.0 * rc1 - rc2) * sig * sig) / W
-    j13 = k_c * (e2 - 4.0 * rc2 * L2 * (rc2 + 3.0 * rc1) + rc1 * (3.0 * rc2 - rc1) * sig * sig) / W
-    # E3(ri, rj) = 8 a^2 (1 + rj (ri - rj) / (2 a^2)) / sin(beta), as corrected: rho_j (rho_i -
-    # rho_j), not rho_i (rho_i - rho_j)
-    j22 = -k_c * (8.0 * a2 * (1.0 + rc2 * (rc1 - rc2) / (2.0 * a2)) / sb)
-    j23 = k_c * (8.0 * a2 * (1.0 + rc1 * (rc2 - rc1) / (2.0 * a2)) / sb)
+    """Shared core of jacobian(): the 10 non-zero entries row-major (floats or arrays)."""
+    j00, j01, j10, j11 = bar_cross_jacobian(rb1, rb2, sqrt)  # Eq. 8
+    j02, j03, j12, j13, j22, j23 = cable_cross_jacobian(rc1, rc2, L, sqrt)  # Eqs. 9-10
     return j00, j01, j02, j03, j10, j11, j12, j13, j22, j23
 
 

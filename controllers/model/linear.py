@@ -1,8 +1,9 @@
 """The linearised plant as a state-space model: dx/dt = A x + B du, pose = C x + D du.
 
 ``controllers.model.dynamics.linearize`` builds it about an equilibrium (state x = the
-deviations of the 12 coordinates of ``controllers.model.coordinates`` and their rates); its
-exact step response uses the matrix exponential ``expm``. Numpy only.
+deviations of the 12 coordinates of ``controllers.model.coordinates`` and their rates; a
+stack's, ``controllers.model.stack_dynamics``: its n_z coordinates, the 2N actuated ones
+first); its exact step response uses the matrix exponential ``expm``. Numpy only.
 """
 
 from __future__ import annotations
@@ -10,8 +11,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-
-from controllers.model.coordinates import N_Z
 
 __all__ = ["LinearModel", "StepResponse", "expm"]
 
@@ -34,9 +33,11 @@ class StepResponse(NamedTuple):
 class LinearModel(NamedTuple):
     """The linearised plant about an equilibrium: dx/dt = A x + B du, pose = C x + D du.
 
-    State x = [dz, dz/dt] (deviations of ``COORDINATES`` and their rates), shape (24,); input
-    du = deviation of the set-points ``[rho_b1, rho_b2, rho_c1, rho_c2]`` from u0 [m]; output the
-    deviation of the pose [x, y, phi] ([m], [m], [rad]) from pose0.
+    State x = [dz, dz/dt] (deviations of the n_z coordinates and their rates), shape (2 n_z,)
+    (the paper's robot: n_z = 12, ``COORDINATES``); input du = deviation of the nu set-points
+    (the paper's ``[rho_b1, rho_b2, rho_c1, rho_c2]``) from u0 [m]; output the deviation of the
+    pose [x, y, phi] ([m], [m], [rad]) from pose0. The shapes below are the paper's (n_z = 12,
+    nu = 4).
 
     Attributes:
         A: State matrix [1/s, 1/s^2], shape (24, 24).
@@ -75,8 +76,8 @@ class LinearModel(NamedTuple):
 
     @property
     def force0(self) -> np.ndarray:
-        """Servo forces at the equilibrium kp (u0 - rho0) [N], shape (4,) (the static loads)."""
-        return self.kp * (self.u0 - self.z0[:4])
+        """Servo forces at the equilibrium kp (u0 - rho0) [N], shape (nu,) (the static loads)."""
+        return self.kp * (self.u0 - self.z0[: len(self.u0)])
 
     def step(self, du: np.ndarray, duration: float, dt: float) -> StepResponse:
         """Response to the set-point step du at t = 0 from rest, sampled every dt.
@@ -84,21 +85,22 @@ class LinearModel(NamedTuple):
         Exact for the linear model: x_{k+1} = e^{A dt} x_k + (int_0^dt e^{A s} ds) B du.
 
         Args:
-            du: Set-point step [m], shape (4,).
+            du: Set-point step [m], shape (nu,).
             duration: Simulated time [s].
             dt: Sample interval [s].
         """
         n = round(duration / dt)
         du = np.asarray(du, dtype=float)
-        aug = np.zeros((2 * N_Z + 1, 2 * N_Z + 1))
-        aug[: 2 * N_Z, : 2 * N_Z] = self.A * dt
-        aug[: 2 * N_Z, -1] = self.B @ du * dt
+        nz, nu = len(self.z0), len(self.u0)
+        aug = np.zeros((2 * nz + 1, 2 * nz + 1))
+        aug[: 2 * nz, : 2 * nz] = self.A * dt
+        aug[: 2 * nz, -1] = self.B @ du * dt
         E = expm(aug)
-        Phi, gamma = E[: 2 * N_Z, : 2 * N_Z], E[: 2 * N_Z, -1]
-        X = np.zeros((n + 1, 2 * N_Z))
+        Phi, gamma = E[: 2 * nz, : 2 * nz], E[: 2 * nz, -1]
+        X = np.zeros((n + 1, 2 * nz))
         for k in range(n):
             X[k + 1] = Phi @ X[k] + gamma
-        force = self.force0 + self.kp * (du - X[:, :4]) - self.kv * X[:, N_Z : N_Z + 4]
+        force = self.force0 + self.kp * (du - X[:, :nu]) - self.kv * X[:, nz : nz + nu]
         return StepResponse(np.arange(n + 1) * dt, X @ self.C.T, force)
 
 

@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers.model.params import Params
+from controllers.model.stack import Robot
 from tensegrity_sim.analyses.plant_dynamics import S_MAX
 
 __all__ = ["BOUNDS", "CHANNELS", "DynamicsReport", "DynamicsSample"]
@@ -86,7 +86,7 @@ class DynamicsReport(NamedTuple):
         wall_time: Time taken [s].
     """
 
-    params: Params
+    params: Robot
     samples: list[DynamicsSample]
     skipped: list[tuple[np.ndarray, str]]
     timestep: float
@@ -132,7 +132,7 @@ class DynamicsReport(NamedTuple):
 
         return {
             "kind": "dynamic validation",
-            "params": self.params.to_dict(),
+            "params": self.params.to_dict(),  # a stack: its stage tables
             "bounds": dict(BOUNDS),
             "timestep_s": self.timestep,
             "refined_timestep_s": self.refined_timestep,

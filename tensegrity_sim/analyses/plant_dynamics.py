@@ -107,14 +107,14 @@ def step_transient(
     Args:
         plant: The plant (its time step is restored afterwards).
         state: The state to start from (``Plant.get_state``, at rest).
-        u0: The set-points holding it [m], shape (4,).
-        du: The set-point step [m], shape (4,).
+        u0: The set-points holding it [m], shape (nu,).
+        du: The set-point step [m], shape (nu,).
         duration: Length of the transient [s].
         sample_dt: Sample interval [s], a multiple of both steps.
         steps: (time step during the first FAST_WINDOW, time step afterwards) [s].
 
     Returns:
-        (pose deviations ([m], [m], [rad]), shape (n, 3); servo forces [N], shape (n, 4)).
+        (pose deviations ([m], [m], [rad]), shape (n, 3); servo forces [N], shape (n, nu)).
     """
     own = plant.model.opt.timestep
     plant.set_state(state)
@@ -122,7 +122,7 @@ def step_transient(
     plant.command(u0 + du)
     n = round(duration / sample_dt)
     poses = np.empty((n, 3))
-    forces = np.empty((n, 4))
+    forces = np.empty((n, len(u0)))
     try:
         for k in range(n):
             dt = steps[0] if k * sample_dt < FAST_WINDOW - 1e-12 else steps[1]

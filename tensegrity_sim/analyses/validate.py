@@ -7,12 +7,14 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.errors import SimulationError
-from controllers.model import kinematics
+from controllers.model import kinematics, stack_kinematics, stack_statics
 from controllers.model.kinematics import sample_admissible
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q
 from tensegrity_sim.plant.plant import Plant
+from tensegrity_sim.plant.stack_plant import make_plant
 
 __all__ = [
     "BOUNDS",
@@ -31,11 +33,12 @@ class ValidationReport(NamedTuple):
     """Outcome of ``validate`` (per-sample arrays have shape (n,)).
 
     Attributes:
-        q: Commanded configurations [m], shape (n, 4).
+        q: Commanded configurations [m], shape (n, 2N).
         position_error: |O_m(sim) - O_m(forward(measured q))| [m].
         angle_error: |phi(sim) - phi(forward(measured q))| [rad].
         tracking_error: max |measured q - commanded q| per sample [m] (servo compliance).
-        min_cable_tension: Smallest cable pull per sample [N].
+        min_cable_tension: Smallest cable pull per sample [N] (inf for a stack of bar
+            crosses: it has no cables).
         failures: Messages of samples that raised (warnings, flips), empty when none.
     """
 
@@ -106,7 +109,7 @@ def ramp_and_settle(
 
 
 def validate(
-    params: Params | None = None,
+    params: Robot | None = None,
     samples: int = 100,
     seed: int = 0,
     options: ModelOptions | None = None,
@@ -115,28 +118,38 @@ def validate(
     """Settle the plant at random admissible configurations and compare with forward().
 
     Each sample starts from a reset at the model's reference configuration, ramps the commands
-    to the sample, settles, and compares ``pose()`` with ``forward(measured_q())``.
+    to the sample, settles, and compares ``pose()`` with ``forward(measured_q())``: the
+    paper's closed form, or a stack's composition of its crosses
+    (``controllers.model.stack_kinematics``). A stack settles for up to 60 s (its slowest
+    modes are slower than the paper's: e.g. -0.37 +- 3.5i 1/s for the four-stage test stack).
     """
     p = params or Params()
     rng = np.random.default_rng(seed)
-    qs = sample_admissible(p, samples, rng, margin=1e-3)
-    plant = Plant(p, options)
+    stack = isinstance(p, Stack)
+    if stack:
+        qs = stack_statics.sample_admissible(p, samples, rng, margin=1e-3)
+        forward = stack_kinematics.forward
+    else:
+        qs = sample_admissible(p, samples, rng, margin=1e-3)
+        forward = kinematics.forward
+    plant = make_plant(p, options)
     q_start = reference_q(p)
     pos, ang, trk, ten, fails = [], [], [], [], []
     with Progress(samples, "validate", enabled=progress) as bar:
         for i, q in enumerate(qs):
             plant.reset(q_start)
             try:
-                ramp_and_settle(plant, q)
+                ramp_and_settle(plant, q, max_settle=60.0 if stack else 15.0)
             except SimulationError as e:
                 fails.append(f"sample {i} q={np.round(q, 6).tolist()}: {e}")
                 pos.append(np.inf), ang.append(np.inf), trk.append(np.inf), ten.append(0.0)
                 continue
             qm = plant.measured_q()
-            e = plant.pose() - kinematics.forward(qm, p)
+            e = plant.pose() - forward(qm, p)
             pos.append(float(np.hypot(e[0], e[1])))
             ang.append(abs(float(e[2])))
             trk.append(float(np.abs(qm - q).max()))
-            ten.append(float(plant.tensions().cables.min()))
+            cables = plant.tensions().cables
+            ten.append(float(cables.min()) if len(cables) else np.inf)
             bar.update(i + 1, f"max pos err {max(pos) * 1e3:.5f} mm")
     return ValidationReport(qs, np.array(pos), np.array(ang), np.array(trk), np.array(ten), fails)

@@ -35,10 +35,12 @@ import time
 import numpy as np
 
 from controllers.errors import ConfigError, SimulationError
-from controllers.model import dynamics
+from controllers.model import dynamics, stack_statics
 from controllers.model.kinematics import sample_admissible
 from controllers.model.linear import LinearModel, StepResponse
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack, as_stack
+from controllers.model.stack_names import stage_names
 from tensegrity_sim.analyses.dynamics_report import (
     BOUNDS,
     CHANNELS,
@@ -55,6 +57,7 @@ from tensegrity_sim.analyses.plant_dynamics import (
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions
 from tensegrity_sim.plant.plant import Plant
+from tensegrity_sim.plant.stack_plant import make_plant
 
 __all__ = [
     "BOUNDS",
@@ -81,16 +84,20 @@ def gains_of(options: ModelOptions) -> dynamics.ServoGains:
     )
 
 
-def _force_range(options: ModelOptions) -> tuple[np.ndarray, np.ndarray]:
+def _force_range(options: ModelOptions, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Each actuator's servo force range [N] (a bar pushes and pulls, a cable only pulls)."""
     fb, fc = options.bar_force_max, options.cable_force_max
-    return np.array([-fb, -fb, -fc, -fc]), np.array([fb, fb, 0.0, 0.0])
+    cab = [s.is_cables for s in as_stack(robot).stages for _ in (1, 2)]
+    return (np.array([-fc if c else -fb for c in cab]),
+            np.array([0.0 if c else fb for c in cab]))  # fmt: skip
 
 
 def _unit_steps(lin: LinearModel, duration: float, dt: float):
     """The linear model's response to a STEP of each actuator, sampled every dt."""
     out = []
-    for i in range(4):
-        du = np.zeros(4)
+    nu = len(lin.u0)
+    for i in range(nu):
+        du = np.zeros(nu)
         du[i] = STEP
         out.append(lin.step(du, duration, dt))
     return out
@@ -133,13 +140,14 @@ def _sample(
     sub = 10  # the linear model's force prediction is resolved 10x finer than the samples
     unit = _unit_steps(lin, duration, sample_dt / sub)
     amps = np.array([_amplitude(lin, r, lo, hi) for r in unit])
-    errs, errs0, peaks = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3))
-    half = np.full((4, 3), np.nan)
+    nu = len(u0)
+    errs, errs0, peaks = np.zeros((nu, 3)), np.zeros((nu, 3)), np.zeros((nu, 3))
+    half = np.full((nu, 3), np.nan)
     margin = math.inf
     failure = ""
     try:
-        for i in range(4):
-            du = np.zeros(4)
+        for i in range(nu):
+            du = np.zeros(nu)
             du[i] = amps[i]
             y_lin = amps[i] / STEP * unit[i].pose[sub::sub]
             y0, _ = step_transient(plant, state, u0, du, duration, sample_dt, (dt, dt))
@@ -174,7 +182,7 @@ def _sample(
 
 
 def validate_dynamics(
-    params: Params | None = None,
+    params: Robot | None = None,
     samples: int = 30,
     seed: int = 0,
     options: ModelOptions | None = None,
@@ -191,7 +199,8 @@ def validate_dynamics(
     on until ``samples`` configurations are compared.
 
     Args:
-        params: Robot parameters (Table 1 by default).
+        params: The robot: ``Params`` (Table 1 by default) or a ``Stack`` (the model is
+            ``controllers.model.dynamics`` for either).
         samples: Configurations compared.
         seed: Seed of the configurations.
         options: Model options (gravity must be off: the model has none).
@@ -212,18 +221,19 @@ def validate_dynamics(
                 f"sample_dt = {sample_dt!r} s: must be a multiple of the time step {step:g} s"
             )
     t_start = time.perf_counter()
-    plant = Plant(p, o)
+    plant = make_plant(p, o)
     m = plant.model
     if m.dof_armature.any() or m.dof_frictionloss.any():
         raise ConfigError("the model has armature or friction loss, which the model lacks")
     gains = gains_of(o)
-    lo, hi = _force_range(o)
+    lo, hi = _force_range(o, p)
+    draw = stack_statics.sample_admissible if isinstance(p, Stack) else sample_admissible
     rng = np.random.default_rng(seed)
     out: list[DynamicsSample] = []
     skipped: list[tuple[np.ndarray, str]] = []
     with Progress(samples, "validate --dynamics", enabled=progress) as bar:
         while len(out) < samples:
-            for q in sample_admissible(p, samples, rng, margin=1e-3):
+            for q in draw(p, samples, rng, margin=1e-3):
                 if len(out) == samples:
                     break
                 lin = dynamics.linearize(q, p, gains=gains)
@@ -246,6 +256,10 @@ def validate_dynamics(
         seed=seed,
         wall_time=time.perf_counter() - t_start,
     )
+
+
+def _actuators(robot: Robot) -> tuple[str, ...]:
+    return tuple(a for nm in stage_names(robot) for a in nm.actuators)
 
 
 def format_report(r: DynamicsReport, label: str = "Table 1") -> str:
@@ -279,7 +293,7 @@ def format_report(r: DynamicsReport, label: str = "Table 1") -> str:
             j = int(np.argmax(x.step_errors[i]))
             lines.append(
                 f"  step bound missed: q = {np.round(x.q * 1e3, 2).tolist()} mm, actuator "
-                f"{('b1', 'b2', 'c1', 'c2')[i]}, {CHANNELS[j]}: "
+                f"{_actuators(r.params)[i]}, {CHANNELS[j]}: "
                 f"{100 * x.step_errors[i, j]:.3f} % at {x.step_amplitudes[i] * 1e3:.3f} mm, "
                 f"{100 * x.step_errors_half[i, j]:.3f} % at half the step "
                 "(an error that halves with the step is the plant's nonlinearity)"

@@ -11,7 +11,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from controllers.errors import ConfigError
-from controllers.model.params import Params, load_params
+from controllers.model.params import Params
+from controllers.model.robotfile import load_robot
+from controllers.model.stack import Robot
 
 if TYPE_CHECKING:
     import numpy as np
@@ -115,8 +117,9 @@ def add_jobs(p: argparse.ArgumentParser, what: str = "worker processes") -> None
 
 
 def add_params(p: argparse.ArgumentParser) -> None:
-    """``--params FILE``: robot parameters (TOML); Table 1 if omitted."""
-    p.add_argument("--params", metavar="FILE", help="robot parameters (TOML); Table 1 if omitted")
+    """``--params FILE``: robot parameters or a robot file (TOML); Table 1 if omitted."""
+    p.add_argument("--params", metavar="FILE", help="robot parameters or a robot file of "
+                   "[[stage]] tables (TOML); Table 1 if omitted")  # fmt: skip
 
 
 def add_quiet(p: argparse.ArgumentParser, help: str = "no progress bar") -> None:
@@ -169,9 +172,10 @@ def pose_grid(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
             np.radians(np.linspace(*args.phi_range, args.n_phi)))  # fmt: skip
 
 
-def load_params_arg(path: str | None) -> Params:
-    """The parameters of ``--params`` (Table 1 when not given)."""
-    return load_params(path) if path else Params()
+def load_params_arg(path: str | None) -> Robot:
+    """The robot of ``--params`` (Table 1 when not given): a parameter file (``[params]``) or
+    a robot file (``[[stage]]``: a stack, or the paper's ``Params`` for one of its form)."""
+    return load_robot(path) if path else Params()
 
 
 def default_scenario() -> str:

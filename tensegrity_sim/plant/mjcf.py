@@ -30,11 +30,15 @@ import numpy as np
 from dm_control import mjcf  # the package __init__ has set MUJOCO_GL (dm_control probes GL)
 from lxml import etree
 
+from controllers.model import stack_statics
 from controllers.model.dynamics import ServoGains
 from controllers.model.inertia import MassModel
 from controllers.model.loads import GRAVITY, Load
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack, as_stack
+from controllers.model.stack_names import stage_names
 from tensegrity_sim.plant import subassemblies as parts
+from tensegrity_sim.plant import tendons
 
 # The palette, re-exported for the renderer's colour keys (tensegrity_sim.render.encode).
 from tensegrity_sim.plant.subassemblies import BLUE as BLUE
@@ -86,13 +90,17 @@ class ModelOptions:
     kv_cable: float = ServoGains.kv_cable
 
 
-def reference_q(params: Params) -> np.ndarray:
-    """Centre of the joint box [m], shape (4,): the configuration the model is assembled in."""
+def reference_q(params: Robot) -> np.ndarray:
+    """The configuration the model is assembled in [m], shape (2N,): the centre of the joint
+    box (a stack: each stage's, or the nearest symmetric admissible one,
+    ``stack_statics.reference_q``)."""
+    if isinstance(params, Stack):
+        return stack_statics.reference_q(params)
     return 0.5 * (np.asarray(params.q_min) + np.asarray(params.q_max))
 
 
 def build_robot(
-    params: Params | None = None,
+    params: Robot | None = None,
     options: ModelOptions | None = None,
     q_ref: np.ndarray | None = None,
     mass: MassModel | None = None,
@@ -102,9 +110,9 @@ def build_robot(
     (``tensegrity_sim.plant.subassemblies``), then the loop closures and the actuators.
 
     Args:
-        params: Robot parameters (Table 1 by default).
+        params: The robot: the paper's ``Params`` (Table 1 by default) or a ``Stack``.
         options: Numerical settings.
-        q_ref: Assembly configuration [m], shape (4,); the joint-box centre by default.
+        q_ref: Assembly configuration [m], shape (2N,); ``reference_q`` by default.
         mass: Mass figures beyond Table 1 (``MassModel()`` by default); every body's
             <inertial> comes from ``controllers.model.inertia.mass_distribution`` (a payload too).
         load: Gravity and tool loads (``controllers.model.loads``); None: none, and gravity as
@@ -128,17 +136,16 @@ def build_robot(
     root = mjcf.RootElement(model="tensegrity")
     _physics(root, o, load)
     parts.add_defaults(root, mm)
-    base = parts.add_base(root, asm)
-    rod1, th1 = parts.add_bar_cross(asm, base)
-    mid = parts.add_intermediate(asm, rod1, th1)
-    bar_c1, g1 = parts.add_cable_cross(asm, mid)
-    plat = parts.add_platform(asm, bar_c1, g1)
-    parts.add_payload(asm, plat, ld)
-    parts.add_springs(root, asm)
-    parts.add_tissue(root, asm, plat, ld)
-    parts.add_cables(root, asm)
+    below = parts.add_base(root, asm)
+    for k in range(asm.stack.n_stages):  # bottom-up: a cross, then the part above it
+        carrier, angle = parts.add_bar_cable_cross(asm, k, below)
+        below = parts.add_component(asm, k, carrier, angle)
+    parts.add_payload(asm, below, ld)
+    tendons.add_springs(root, asm)
+    tendons.add_tissue(root, asm, below, ld)
+    tendons.add_cables(root, asm)
     _closures(root, asm, o)
-    _actuators(root, p, o)
+    _actuators(root, asm, o)
     return root
 
 
@@ -159,33 +166,35 @@ def _physics(root: mjcf.RootElement, o: ModelOptions, load: Load | None) -> None
 
 
 def _closures(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> None:
-    """One ``connect`` per cross: bar b2's tip onto A2, bar B3-A4's tip onto A4."""
+    """One ``connect`` per cross: bar 2's tip onto node A_top (the paper: b2's onto A2, bar
+    B3-A4's onto A4)."""
     solref = [2 * o.timestep, 1.0]
     solimp = [0.999, 0.9999, 0.001, 0.5, 2]
-    for node in ("a2", "a4"):
+    for nm in asm.names:
         root.equality.add(
             "connect",
-            name=f"close_{node}",
-            site1=asm.sites[f"{node}_tip"],
-            site2=asm.sites[node],
+            name=f"close_{nm.a_top}",
+            site1=asm.sites[nm.a_tip],
+            site2=asm.sites[nm.a_top],
             solref=solref,
             solimp=solimp,
         )
 
 
-def _actuators(root: mjcf.RootElement, p: Params, o: ModelOptions) -> None:
-    """Position servos on the bars' slides and, pulling only, on the cables' lengths."""
+def _actuators(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> None:
+    """Position servos on the bars' slides and, pulling only, on the cables' lengths, stage
+    by stage (the paper: b1, b2, c1, c2)."""
     bar_force = [-o.bar_force_max, o.bar_force_max] if o.bar_force_max else None
     cable_force = [-o.cable_force_max, 0.0]
-    # (actuator, drives a joint or a tendon, named, kp, kv, ctrlrange, forcerange or None)
-    for kind, drives, target, kp, kv, ctrlrange, forcerange in (
-        ("b", "joint", "bar_b", o.kp_bar, o.kv_bar, [p.rho_b_min, p.rho_b_max], bar_force),
-        ("c", "tendon", "cable_c", o.kp_cable, o.kv_cable, [p.rho_c_min, p.rho_c_max], cable_force),
-    ):
-        for i in (1, 2):
+    for st, nm in zip(asm.stack.stages, asm.names, strict=True):
+        # drives a joint or a tendon, kp, kv, forcerange or None
+        drives, kp, kv, forcerange = (("tendon", o.kp_cable, o.kv_cable, cable_force)
+                                      if st.is_cables else
+                                      ("joint", o.kp_bar, o.kv_bar, bar_force))  # fmt: skip
+        for name, target in zip(nm.actuators, nm.drives, strict=True):
             act = root.actuator.add(
-                "position", name=f"act_{kind}{i}", kp=kp, ctrlrange=ctrlrange,
-                **{drives: f"{target}{i}"},
+                "position", name=f"act_{name}", kp=kp, ctrlrange=[st.rho_min, st.rho_max],
+                **{drives: target},
             )  # fmt: skip
             if kv:
                 act.kv = kv
@@ -194,55 +203,67 @@ def _actuators(root: mjcf.RootElement, p: Params, o: ModelOptions) -> None:
 
 
 # Why each tuned value is what it is; written into the XML next to the element it concerns.
-def _comments(p: Params, o: ModelOptions, mm: MassModel) -> dict[tuple[str, str | None], str]:
+def _comments(robot: Robot, o: ModelOptions, mm: MassModel) -> dict[tuple[str, str | None], str]:
     dt = o.timestep
-    return {
+    stack, names = as_stack(robot), stage_names(robot)
+    acts = [(st, nm) for st, nm in zip(stack.stages, names, strict=True)]
+    bars = [nm.actuators[0] for st, nm in acts if not st.is_cables]
+    cables = [nm.actuators[0] for st, nm in acts if st.is_cables]
+    out = {
         ("option", None): (
             f" timestep {dt:g} s: kp and the tendon springs/dampers between light nodes are "
             "integrated explicitly; 1 ms oscillated for ever in some configurations, 0.5 ms "
             "settles (measured by settling the plant). implicitfast: joint damping implicit. "
         ),
         ("flag", None): " contacts off: the bars of a Snelson cross cross each other ",
-        ("connect", "close_a2"): (
+        ("connect", f"close_{names[0].a_top}"): (
             f" solref ({2 * dt:g}, 1) = (2 timestep, critical) and solimp 0.999..0.9999: with "
             "the defaults the loop closures sag by centimetres under ~30 N spring loads "
-        ),
-        ("position", "act_b1"): (
-            f" kp {o.kp_bar:g} N/m: bar compression is at most ~60 N, i.e. < 0.6 mm servo "
-            "compliance; the controllers feed back measured lengths, not commands. "
-            f"kv {o.kv_bar:g} N s/m (about critical for the 0.125 kg rod) and a "
-            f"{o.bar_force_max:g} N force limit (4x the static loads): without them a 10 mm "
-            "set-point step threw the cable cross onto its mirror branch "
-        ),
-        ("position", "act_c1"): (
-            f" kp {o.kp_cable:g} N/m: stiff length servo; forcerange [-{o.cable_force_max:g}, 0] "
-            "N makes the cable pull only (a slack cable exerts no force) and bounds the pull "
-            f"of a set-point step; kv {o.kv_cable:g} N s/m damps the servo while it pulls "
         ),
         ("default", "node_body"): (
             f" node bodies: {mm.node_mass:g} kg each (small, stated; the paper's nodes are "
             "massless) sliding on rails: removes the zero-stiffness rigid rotations "
         ),
-        ("body", "node_a1"): (
+        ("body", f"node_{names[0].a_bot}"): (
             " every body's <inertial> is controllers.model.inertia.mass_distribution (geoms are "
             "massless visuals); the analytic dynamics model reads the same table "
         ),
-        ("spatial", "spring_b_bottom_left"): (
-            f" half springs: stiffness 2K = {2 * p.K:g} N/m, free length l0/2, damping "
-            f"2c = {2 * p.damping:g} N s/m, so the two in series are the paper's (K, l0, c) "
-        ),
-        ("spatial", "spring_b_left"): (
-            f" side springs: K = {p.K:g} N/m, free length l0b, damping {p.damping:g} N s/m "
-            "(paper s.3: dampers parallel to the springs) "
-        ),
-        ("joint", "bar_b1"): (
-            " slide qpos = absolute bar length (ref = assembly length); damping is the paper's "
-            f"{p.damping:g} N s/m in the prismatic joints "
-        ),
     }
+    if bars:
+        out[("position", f"act_{bars[0]}")] = (
+            f" kp {o.kp_bar:g} N/m: bar compression is at most ~60 N, i.e. < 0.6 mm servo "
+            "compliance; the controllers feed back measured lengths, not commands. "
+            f"kv {o.kv_bar:g} N s/m (about critical for the 0.125 kg rod) and a "
+            f"{o.bar_force_max:g} N force limit (4x the static loads): without them a 10 mm "
+            "set-point step threw the cable cross onto its mirror branch "
+        )
+    if cables:
+        out[("position", f"act_{cables[0]}")] = (
+            f" kp {o.kp_cable:g} N/m: stiff length servo; forcerange [-{o.cable_force_max:g}, 0] "
+            "N makes the cable pull only (a slack cable exerts no force) and bounds the pull "
+            f"of a set-point step; kv {o.kv_cable:g} N s/m damps the servo while it pulls "
+        )
+    # the paper's robot: its one K and damping, said once; a stack: each stage's own
+    for st, nm in acts if isinstance(robot, Stack) else acts[:1]:
+        out[("spatial", f"{nm.springs}_bottom_left")] = (
+            f" half springs: stiffness 2K = {2 * st.K:g} N/m, free length l0/2, damping "
+            f"2c = {2 * st.damping:g} N s/m, so the two in series are the paper's (K, l0, c) "
+        )
+        if st.is_cables:
+            continue
+        free = "l0" if isinstance(robot, Stack) else "l0b"
+        out[("spatial", f"{nm.springs}_left")] = (
+            f" side springs: K = {st.K:g} N/m, free length {free}, damping {st.damping:g} N s/m "
+            "(paper s.3: dampers parallel to the springs) "
+        )
+        out[("joint", nm.drives[0])] = (
+            " slide qpos = absolute bar length (ref = assembly length); damping is the paper's "
+            f"{st.damping:g} N s/m in the prismatic joints "
+        )
+    return out
 
 
-def _annotate(xml: str, comments: dict[tuple[str, str | None], str]) -> str:
+def _annotate(xml: str, comments: dict[tuple[str, str | None], str], robot: Robot) -> str:
     tree = etree.fromstring(xml.encode())
     for el in tree.iter():
         if not isinstance(el.tag, str):
@@ -253,15 +274,20 @@ def _annotate(xml: str, comments: dict[tuple[str, str | None], str]) -> str:
             el.addprevious(etree.Comment(text))
     etree.indent(tree, space="  ")
     out = etree.tostring(tree, encoding="unicode") + "\n"
-    header = (
-        "<!-- Generated by tensegrity_sim.plant.mjcf from Params (Begey et al., ARK 2021, "
-        "Table 1). Do not edit: run `tensegrity-sim model --out models`. -->\n"
-    )
+    if isinstance(robot, Stack):
+        header = (f"<!-- Generated by tensegrity_sim.plant.mjcf from a robot file's stack "
+                  f"({robot.label()}). Do not edit: run `tensegrity-sim model --params "
+                  "ROBOT.toml --out DIR`. -->\n")  # fmt: skip
+    else:
+        header = (
+            "<!-- Generated by tensegrity_sim.plant.mjcf from Params (Begey et al., ARK 2021, "
+            "Table 1). Do not edit: run `tensegrity-sim model --out models`. -->\n"
+        )
     return header + out
 
 
 def robot_xml(
-    params: Params | None = None,
+    params: Robot | None = None,
     options: ModelOptions | None = None,
     mass: MassModel | None = None,
     load: Load | None = None,
@@ -271,7 +297,7 @@ def robot_xml(
     o = options or ModelOptions()
     mm = mass or MassModel()
     xml = build_robot(p, o, mass=mm, load=load).to_xml_string(precision=12, zero_threshold=1e-15)
-    return _annotate(xml, _comments(p, o, mm))
+    return _annotate(xml, _comments(p, o, mm), p)
 
 
 def scene_xml(robot_file: str = ROBOT_FILE, rcm: tuple[float, float] = (0.0, 0.5)) -> str:
@@ -311,7 +337,7 @@ def scene_xml(robot_file: str = ROBOT_FILE, rcm: tuple[float, float] = (0.0, 0.5
 """
 
 
-def write_models(out_dir: str | Path, params: Params | None = None) -> list[Path]:
+def write_models(out_dir: str | Path, params: Robot | None = None) -> list[Path]:
     """Write tensegrity.xml and scene.xml into out_dir (atomically); return their paths."""
     from tensegrity_sim.io.store import atomic_write_text
 

@@ -12,11 +12,13 @@ import math
 
 import numpy as np
 
-from controllers.model import kinematics
+from controllers.model import kinematics, stack_kinematics
 from controllers.model.coordinates import body_frames
 from controllers.model.params import Params
+from controllers.model.stack import Stack
+from controllers.model.stack_names import stage_names
 
-__all__ = ["joints_at", "joints_at_z"]
+__all__ = ["joints_at", "joints_at_stack", "joints_at_z"]
 
 
 def _angle(v) -> float:
@@ -65,3 +67,22 @@ def joints_at_z(z: np.ndarray, params: Params) -> dict[str, float]:
         "hinge_platform": _angle(up) - g1, "rail_b4": float((B4 - pts["Om"]) @ up),
         "rail_a4": float((pts["A4"] - pts["Om"]) @ up),
     }  # fmt: skip
+
+
+def joints_at_stack(q: np.ndarray, stack: Stack) -> dict[str, float]:
+    """Joint values [m, rad] placing every body of a stack's model at the gravity-free
+    equilibrium of q [m], shape (2N,) (``stack_kinematics.nodes``; ``joints_at``, stage by
+    stage: the bottom nodes at -+side/2 on the rail below, each bar's hinge at its angle from
+    that rail, bar 1's tip carrying the part above at its top rail's angle)."""
+    out: dict[str, float] = {}
+    parts = zip(stack.stages, stage_names(stack), stack_kinematics.nodes(q, stack), strict=True)
+    for k, (st, nm, g) in enumerate(parts):
+        half = g.side / 2
+        th1, th2 = _angle(g.B_top - g.A_bot), _angle(g.A_top - g.B_bot)
+        out |= {f"rail_{nm.a_bot}": -half, f"rail_{nm.b_bot}": half,
+                nm.hinges[0]: th1 - g.theta_bot, nm.hinges[1]: th2 - g.theta_bot,
+                nm.component_hinge: g.theta_top - th1, f"rail_{nm.b_top}": half,
+                f"rail_{nm.a_top}": -half}  # fmt: skip
+        if not st.is_cables:
+            out[nm.drives[0]], out[nm.drives[1]] = float(q[2 * k]), float(q[2 * k + 1])
+    return out

@@ -76,20 +76,24 @@ class Plant:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
-        self.ids = PlantIds.of(self.model)
+        self._index()
         self._bind_views()
-        ids = self.ids
+        self._warn_base: list[int] = []
+        self._mid_step = False  # read() ran mj_step1 on the current state
+        self.reset(reference_q(self.params))
+
+    # --- set-up -----------------------------------------------------------------------
+    def _index(self) -> None:
+        """Look up the model's parts by name once: ``ids`` and the flat indices that the
+        per-tick reading and the branch check use."""
+        self.ids = ids = PlantIds.of(self.model)
         (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
         plat, mid = 9 * ids.platform, ids.mid
         # flat indices: qpos b1, b2; ten c1, c2; O_m x, z; platform xmat [6], [0]
         self._i_reading = (b1, b2, c1, c2, om, om + 2, plat + 6, plat)
         # intermediate xmat [2], [8]; O_m x, O_c x, O_m z, O_c z; intermediate z
         self._i_branch = (9 * mid + 2, 9 * mid + 8, om, oc, om + 2, oc + 2, 3 * mid + 2)
-        self._warn_base: list[int] = []
-        self._mid_step = False  # read() ran mj_step1 on the current state
-        self.reset(reference_q(self.params))
 
-    # --- set-up -----------------------------------------------------------------------
     def reset(self, q: np.ndarray | None = None, loaded: bool = True) -> None:
         """Assemble the mechanism at rest in the analytic equilibrium of q.
 
@@ -111,17 +115,7 @@ class Plant:
             q = self.measured_q()
         mujoco.mj_resetData(self.model, self.data)
         q = np.asarray(q, dtype=float)
-        problems = kinematics.admissibility(q, self.params)
-        if problems:
-            raise InadmissibleError("reset(q): " + "; ".join(problems))
-        if loaded and self._is_loaded():
-            eq = equilibrium_loaded(q, self.params, self.load or Load(), self.mass)
-            joints = joints_at_z(eq.z, self.params)
-            kp = self.model.actuator_gainprm[self.ids.actuator, 0]
-            ctrl = q - eq.actuator_tensions / kp  # the servos carry the loaded forces
-        else:
-            joints = joints_at(q, self.params)
-            ctrl = self.preloaded_command(q)
+        joints, ctrl = self._rest(q, loaded)
         for name, value in joints.items():
             self.data.qpos[self.ids.qpos[name]] = value
         self.data.ctrl[:] = ctrl
@@ -129,6 +123,18 @@ class Plant:
         mujoco.mj_forward(self.model, self.data)
         self._mid_step = False
         self._warn_base = self._warnings.tolist()
+
+    def _rest(self, q: np.ndarray, loaded: bool) -> tuple[dict[str, float], np.ndarray]:
+        """The joint values and preloaded commands of the plant at rest at q (``reset``)."""
+        problems = kinematics.admissibility(q, self.params)
+        if problems:
+            raise InadmissibleError("reset(q): " + "; ".join(problems))
+        if loaded and self._is_loaded():
+            eq = equilibrium_loaded(q, self.params, self.load or Load(), self.mass)
+            kp = self.model.actuator_gainprm[self.ids.actuator, 0]
+            # the servos carry the loaded forces
+            return joints_at_z(eq.z, self.params), q - eq.actuator_tensions / kp
+        return joints_at(q, self.params), self.preloaded_command(q)
 
     def _bind_views(self) -> None:
         """Views into the data's fixed buffers, bound once (and again after a copy).

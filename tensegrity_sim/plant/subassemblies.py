@@ -1,13 +1,16 @@
 """The robot's sub-assemblies as MJCF: one builder per part of the mechanism.
 
 Each builder adds one part to the dm_control.mjcf tree, at the reference configuration (the
-nodes of ``controllers.model.kinematics.nodes``), bottom-up: the base and its rail, the
-bar-actuated cross, the intermediate component, the cable-actuated cross, the platform with the
-tool, the payload, the springs, the tissue and the cables. ``tensegrity_sim.plant.mjcf
+nodes of ``controllers.model.kinematics.nodes`` for the paper's robot, of
+``controllers.model.stack_kinematics.nodes`` for any stack), bottom-up: the base and its rail,
+then stage by stage a cross (bar-actuated: ``add_bar_cross``; cable-actuated:
+``add_cable_cross``) and the part above it (an intermediate component, or the platform with the
+tool), then the payload, the springs, the tissue and the cables. ``tensegrity_sim.plant.mjcf
 .build_robot`` calls them in turn and adds the physics (options, loop closures, actuators); its
 module docstring states the conventions (the x-z plane, hinge axes along -y, slide joints
 whose qpos is an absolute length, one ``connect`` closure per cross). Every body's <inertial>
-is ``controllers.model.inertia.mass_distribution``'s; geoms are massless visuals.
+is ``controllers.model.stack_inertia.stack_mass_distribution``'s; geoms are massless visuals.
+Every name is ``controllers.model.stack_names``'s: the paper's robot keeps its own.
 """
 
 from __future__ import annotations
@@ -18,10 +21,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from dm_control import mjcf
 
-from controllers.model import kinematics
-from controllers.model.inertia import BodyMass, MassModel, mass_distribution
+from controllers.model import kinematics, stack_kinematics, stack_statics
+from controllers.model.inertia import BodyMass, MassModel
 from controllers.model.loads import Load
-from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack, as_stack
+from controllers.model.stack_inertia import stack_mass_distribution
+from controllers.model.stack_kinematics import StageNodes
+from controllers.model.stack_names import StageNames, stage_names
 
 __all__ = [
     "BLUE",
@@ -31,22 +37,18 @@ __all__ = [
     "GREY",
     "NODE",
     "SPRING",
-    "TISSUE_SLIDER_MASS",
     "Assembly",
+    "add_bar_cable_cross",
     "add_bar_cross",
     "add_base",
     "add_cable_cross",
-    "add_cables",
+    "add_component",
     "add_defaults",
     "add_intermediate",
     "add_payload",
     "add_platform",
-    "add_springs",
-    "add_tissue",
     "assembly",
 ]
-
-TISSUE_SLIDER_MASS = 0.01  # [kg]: light against the platform, slow enough for the 0.5 ms step
 
 GREEN = (0.20, 0.65, 0.25, 1.0)
 GREEN_DARK = (0.10, 0.45, 0.15, 1.0)
@@ -64,39 +66,53 @@ class Assembly:
     """The robot at its reference configuration, and the sites its builders have named.
 
     Attributes:
-        params: Robot parameters.
-        mass: Mass figures beyond Table 1.
+        stack: The robot as a stack (the paper's: ``Stack.from_params``, the same values).
+        mass: Mass figures beyond the robot's own.
         bodies: Every body's mass, centre of mass and inertia, by body name.
-        q_ref: Assembly configuration [m], shape (4,).
-        nodes: The nodes of q_ref [m] (``kinematics.nodes``).
-        s: The bar cross's side at q_ref (Eq. 1) [m].
-        a: The cable cross's spring length at q_ref (Eq. 2) [m].
-        sites: Site elements by node or point name ("a1", "o0", "b4", "a2_tip", ...), filled
-            by the builders; the springs, cables and closures end on them.
+        q_ref: Assembly configuration [m], shape (2N,).
+        stages: Each stage's nodes, rail centres, rail angles and side at q_ref.
+        names: Each stage's part names (``controllers.model.stack_names``).
+        sites: Site elements by name ("a1", "o0", "b4", "a2_tip", ...), filled by the
+            builders; the springs, cables and closures end on them.
     """
 
-    params: Params
+    stack: Stack
     mass: MassModel
     bodies: dict[str, BodyMass]
     q_ref: np.ndarray
-    nodes: kinematics.Nodes
-    s: float
-    a: float
+    stages: tuple[StageNodes, ...]
+    names: tuple[StageNames, ...]
     sites: dict[str, mjcf.Element] = field(default_factory=dict)
 
 
-def assembly(params: Params, mass: MassModel, q_ref: np.ndarray) -> Assembly:
-    """The data every builder reads, for the robot assembled at q_ref [m], shape (4,).
+def _paper_stages(q: np.ndarray, robot) -> tuple[StageNodes, ...]:
+    """The paper robot's two crosses from its closed form (``kinematics.nodes``), so that its
+    model keeps its bits (``models/``)."""
+    n = kinematics.nodes(q, robot)
+    s = kinematics.bar_cross_side(q[0], q[1])
+    a = kinematics.cable_cross_spring(q[2], q[3], robot.L)
+    phi = _angle(n.B4 - n.A4)
+    return (StageNodes(n.A1, n.B1, n.A2, n.B2, n.O0, n.Ob, 0.0, 0.0, s),
+            StageNodes(n.A3, n.B3, n.A4, n.B4, n.Oc, n.Om, 0.0, phi, a))  # fmt: skip
+
+
+def assembly(robot: Robot, mass: MassModel, q_ref: np.ndarray) -> Assembly:
+    """The data every builder reads, for the robot assembled at q_ref [m], shape (2N,).
 
     Raises:
         ValueError: if q_ref is not admissible (the crosses could not be assembled there).
     """
-    bodies = mass_distribution(params, mass)
-    if not kinematics.is_admissible(q_ref, params):
+    stack = as_stack(robot)
+    if isinstance(robot, Stack):
+        ok = stack_statics.is_admissible(q_ref, stack)
+    else:
+        ok = kinematics.is_admissible(q_ref, robot)
+    if not ok:
         raise ValueError(f"assembly configuration {q_ref} is not admissible")
-    s = kinematics.bar_cross_side(q_ref[0], q_ref[1])
-    a = kinematics.cable_cross_spring(q_ref[2], q_ref[3], params.L)
-    return Assembly(params, mass, bodies, q_ref, kinematics.nodes(q_ref, params), s, a)
+    stages = (stack_kinematics.nodes(q_ref, stack) if isinstance(robot, Stack)
+              else _paper_stages(q_ref, robot))  # fmt: skip
+    bodies = stack_mass_distribution(robot, mass)
+    return Assembly(stack, mass, bodies, q_ref, stages, stage_names(robot))
 
 
 def _quat_ccw(angle: float) -> list[float]:
@@ -158,7 +174,7 @@ def add_defaults(root: mjcf.RootElement, mm: MassModel) -> None:
 def add_base(root: mjcf.RootElement, asm: Assembly) -> mjcf.Element:
     """The fixed base: its rail along x through O0 (site ``o0``); returns the worldbody."""
     wb = root.worldbody
-    rail_half = asm.mass.rail_half_width(asm.params)
+    rail_half = asm.stack.stages[0].rail_half_width
     wb.add("geom", name="rail_base", dclass="rail", fromto=[-rail_half, 0, 0, rail_half, 0, 0])
     wb.add(
         "geom", name="base", type="box", size=[rail_half, 0.02, 0.01], pos=[0, 0, -0.012], rgba=GREY
@@ -177,38 +193,85 @@ def _slide_node(asm: Assembly, parent, name: str, x_local: float, z_local: float
     return body
 
 
-def _actuated_bar(asm: Assembly, node_body, idx: int, tip_name: str, start, end):
-    """Bar b<idx> from start to end: a sleeve hinged at the node and a rod on a slide whose
-    qpos is the absolute bar length; returns (rod body, bar angle [rad])."""
-    p = asm.params
-    ell = asm.mass.telescope_length(p)
+def _bottom_nodes(asm: Assembly, k: int, below) -> tuple[mjcf.Element, mjcf.Element]:
+    """Stage k's bottom nodes A_bot, B_bot on the rail below: the base's (z = 0) or the upper
+    rail of the component below (z = 2 lp), at -side/2 and +side/2 of its centre."""
+    g, nm = asm.stages[k], asm.names[k]
+    z = 0.0 if k == 0 else 2 * asm.stack.intermediates[k - 1].lp
+    return (_slide_node(asm, below, nm.a_bot, -g.side / 2, z),
+            _slide_node(asm, below, nm.b_bot, g.side / 2, z))  # fmt: skip
+
+
+def _actuated_bar(asm: Assembly, k: int, i: int, node_body, tip_name: str, start, end):
+    """Stage k's bar i (0 or 1) from start to end: a sleeve hinged at the node and a rod on
+    a slide whose qpos is the absolute bar length; returns (rod body, bar angle [rad])."""
+    st, nm = asm.stack.stages[k], asm.names[k]
+    ell = asm.mass.telescope_ratio * st.rho_min
     theta = _angle(end - start)
+    rel = theta - asm.stages[k].theta_bot  # in the frame of the rail below
     rho = float(np.linalg.norm(end - start))
-    sleeve = node_body.add("body", name=f"bar_b{idx}_sleeve", quat=_quat_ccw(theta))
-    sleeve.add("joint", name=f"hinge_b{idx}", type="hinge", axis=_AXIS_CCW, ref=theta)
-    _inertial(sleeve, asm.bodies[f"bar_b{idx}_sleeve"])
-    sleeve.add("geom", name=f"bar_b{idx}_sleeve", dclass="bar_b", fromto=[0, 0, 0, ell, 0, 0])
-    rod = sleeve.add("body", name=f"bar_b{idx}_rod")
-    rod.add("joint", name=f"bar_b{idx}", type="slide", axis=[1, 0, 0], ref=rho, damping=p.damping)
-    _inertial(rod, asm.bodies[f"bar_b{idx}_rod"], anchor_x=rho)  # anchored at the tip
-    rod.add("geom", name=f"bar_b{idx}_rod", dclass="rod_b", fromto=[rho - ell, 0, 0, rho, 0, 0])
+    bar = nm.bars[i]
+    sleeve = node_body.add("body", name=f"{bar}_sleeve", quat=_quat_ccw(rel))
+    sleeve.add("joint", name=nm.hinges[i], type="hinge", axis=_AXIS_CCW, ref=rel)
+    _inertial(sleeve, asm.bodies[f"{bar}_sleeve"])
+    sleeve.add("geom", name=f"{bar}_sleeve", dclass="bar_b", fromto=[0, 0, 0, ell, 0, 0])
+    rod = sleeve.add("body", name=f"{bar}_rod")
+    rod.add("joint", name=nm.drives[i], type="slide", axis=[1, 0, 0], ref=rho,
+            damping=st.damping)  # fmt: skip
+    _inertial(rod, asm.bodies[f"{bar}_rod"], anchor_x=rho)  # anchored at the tip
+    rod.add("geom", name=f"{bar}_rod", dclass="rod_b", fromto=[rho - ell, 0, 0, rho, 0, 0])
     asm.sites[tip_name] = rod.add("site", name=tip_name, pos=[rho, 0, 0])
     return rod, theta
 
 
-def add_bar_cross(asm: Assembly, base) -> tuple[mjcf.Element, float]:
-    """The bar-actuated cross on the base rail: nodes A1, B1 and the telescopic bars b1
-    (A1-B2, tip site ``b2``) and b2 (B1-A2, tip site ``a2_tip``, closed onto A2 later).
+def add_bar_cross(asm: Assembly, k: int, below) -> tuple[mjcf.Element, float]:
+    """Stage k's bar-actuated cross on the rail below: nodes A_bot, B_bot and the telescopic
+    bars 1 (A_bot-B_top, tip site ``b_top``) and 2 (B_bot-A_top, tip site ``a_tip``, closed
+    onto A_top later).
 
     Returns:
-        (rod b1, which carries the intermediate component; b1's angle [rad]).
+        (rod 1, which carries the part above; bar 1's angle [rad]).
     """
-    n = asm.nodes
-    a1 = _slide_node(asm, base, "a1", float(n.A1[0]))
-    b1 = _slide_node(asm, base, "b1", float(n.B1[0]))
-    rod1, th1 = _actuated_bar(asm, a1, 1, "b2", n.A1, n.B2)
-    _actuated_bar(asm, b1, 2, "a2_tip", n.B1, n.A2)
+    g, nm = asm.stages[k], asm.names[k]
+    a1, b1 = _bottom_nodes(asm, k, below)
+    rod1, th1 = _actuated_bar(asm, k, 0, a1, nm.b_top, g.A_bot, g.B_top)
+    _actuated_bar(asm, k, 1, b1, nm.a_tip, g.B_bot, g.A_top)
     return rod1, th1
+
+
+def _fixed_bar(asm: Assembly, k: int, i: int, node_body, start, end):
+    """Stage k's fixed bar i of length L hinged at its node; returns (bar body, its angle)."""
+    nm, L = asm.names[k], asm.stack.stages[k].L
+    gamma = _angle(end - start)
+    rel = gamma - asm.stages[k].theta_bot
+    bar = node_body.add("body", name=nm.bars[i], quat=_quat_ccw(rel))
+    bar.add("joint", name=nm.hinges[i], type="hinge", axis=_AXIS_CCW, ref=rel)
+    _inertial(bar, asm.bodies[nm.bars[i]])
+    bar.add("geom", name=nm.bars[i], dclass="bar_c", fromto=[0, 0, 0, L, 0, 0])
+    return bar, gamma
+
+
+def add_cable_cross(asm: Assembly, k: int, below) -> tuple[mjcf.Element, float]:
+    """Stage k's cable-actuated cross on the rail below: nodes A_bot, B_bot and the fixed
+    bars A_bot-B_top (tip site ``b_top``) and B_bot-A_top (tip site ``a_tip``, closed onto
+    A_top later).
+
+    Returns:
+        (bar 1, which carries the part above; its angle [rad]).
+    """
+    g, nm, L = asm.stages[k], asm.names[k], asm.stack.stages[k].L
+    a3, b3 = _bottom_nodes(asm, k, below)
+    bar1, g1 = _fixed_bar(asm, k, 0, a3, g.A_bot, g.B_top)
+    bar2, _ = _fixed_bar(asm, k, 1, b3, g.B_bot, g.A_top)
+    asm.sites[nm.b_top] = bar1.add("site", name=nm.b_top, pos=[L, 0, 0])
+    asm.sites[nm.a_tip] = bar2.add("site", name=nm.a_tip, pos=[L, 0, 0])
+    return bar1, g1
+
+
+def add_bar_cable_cross(asm: Assembly, k: int, below) -> tuple[mjcf.Element, float]:
+    """Stage k's cross, of its actuation (``add_bar_cross`` or ``add_cable_cross``)."""
+    build = add_cable_cross if asm.stack.stages[k].is_cables else add_bar_cross
+    return build(asm, k, below)
 
 
 def _plate(asm: Assembly, body, name: str, half_width: float, half_thickness: float, rgba,
@@ -225,74 +288,53 @@ def _plate(asm: Assembly, body, name: str, half_width: float, half_thickness: fl
     body.add("geom", name=rail, dclass="rail", fromto=[-half_width, 0, 0, half_width, 0, 0])
 
 
-def add_intermediate(asm: Assembly, rod1, th1: float) -> mjcf.Element:
-    """The intermediate component hung on rod b1's tip B2: its frame at O_b (the centre of
-    its lower rail), horizontal at rest, with node A2 on the lower rail; returns its body."""
-    p, n, s = asm.params, asm.nodes, asm.s
-    rail_half = asm.mass.rail_half_width(p)
-    rho1 = float(asm.q_ref[0])
-    off = _in_frame(n.Ob - n.B2, th1)
-    mid = rod1.add(
-        "body", name="intermediate", pos=[rho1 + off[0], 0, off[2]], quat=_quat_ccw(-th1)
-    )
-    # Hinge at B2 first, then the slide along the rotated rail: B2 stays on the rail's line.
-    mid.add("joint", name="hinge_mid", type="hinge", axis=_AXIS_CCW, pos=[s / 2, 0, 0], ref=-th1)
-    mid.add("joint", name="rail_b2", type="slide", axis=[-1, 0, 0], ref=s / 2)
-    _inertial(mid, asm.bodies["intermediate"])
-    _plate(asm, mid, "intermediate", rail_half, p.lp, (0.35, 0.75, 0.80, 0.55), "rail_mid_lower")
+def _hang(asm: Assembly, k: int, carrier, angle: float) -> mjcf.Element:
+    """The part above stage k hung on its bar 1's tip B_top: its frame at O_top (the centre of
+    its lower rail, at the stage's top angle), a hinge at B_top, then a slide along the rotated
+    rail (B_top stays on the rail's line); returns its body."""
+    g, nm, st = asm.stages[k], asm.names[k], asm.stack.stages[k]
+    tip = st.L if st.is_cables else float(asm.q_ref[2 * k])
+    off = _in_frame(g.O_top - g.B_top, angle)
+    rel = g.theta_top - angle
+    body = carrier.add("body", name=nm.component, pos=[tip + off[0], 0, off[2]],
+                       quat=_quat_ccw(rel))  # fmt: skip
+    body.add("joint", name=nm.component_hinge, type="hinge", axis=_AXIS_CCW,
+             pos=[g.side / 2, 0, 0], ref=rel)  # fmt: skip
+    body.add("joint", name=f"rail_{nm.b_top}", type="slide", axis=[-1, 0, 0], ref=g.side / 2)
+    _inertial(body, asm.bodies[nm.component])
+    return body
+
+
+def add_intermediate(asm: Assembly, k: int, carrier, angle: float) -> mjcf.Element:
+    """The intermediate component above stage k (0-based, not the top one), hung on bar 1's
+    tip: node A_top on its lower rail, stage k + 1's rail 2 lp above; returns its body."""
+    nm, lp = asm.names[k], asm.stack.intermediates[k].lp
+    rail_half = asm.stack.component_half_width(k)
+    mid = _hang(asm, k, carrier, angle)
+    _plate(asm, mid, nm.box, rail_half, lp, (0.35, 0.75, 0.80, 0.55), nm.rail_lower)
     mid.add(
         "geom",
-        name="rail_mid_upper",
+        name=nm.rail_upper,
         dclass="rail",
-        fromto=[-rail_half, 0, 2 * p.lp, rail_half, 0, 2 * p.lp],
+        fromto=[-rail_half, 0, 2 * lp, rail_half, 0, 2 * lp],
     )
-    asm.sites["ob"] = mid.add("site", name="ob", pos=[0, 0, 0], rgba=GREY)
-    asm.sites["oc"] = mid.add("site", name="oc", pos=[0, 0, 2 * p.lp], rgba=GREY)
-    _slide_node(asm, mid, "a2", -s / 2)
+    upper = asm.names[k + 1].o_bot
+    asm.sites[nm.o_top] = mid.add("site", name=nm.o_top, pos=[0, 0, 0], rgba=GREY)
+    asm.sites[upper] = mid.add("site", name=upper, pos=[0, 0, 2 * lp], rgba=GREY)
+    _slide_node(asm, mid, nm.a_top, -asm.stages[k].side / 2)
     return mid
 
 
-def _fixed_bar(asm: Assembly, node_body, name: str, start, end):
-    """A fixed bar of length L hinged at its node; returns (bar body, its angle [rad])."""
-    gamma = _angle(end - start)
-    bar = node_body.add("body", name=name, quat=_quat_ccw(gamma))
-    bar.add("joint", name=f"hinge_{name}", type="hinge", axis=_AXIS_CCW, ref=gamma)
-    _inertial(bar, asm.bodies[name])
-    bar.add("geom", name=name, dclass="bar_c", fromto=[0, 0, 0, asm.params.L, 0, 0])
-    return bar, gamma
-
-
-def add_cable_cross(asm: Assembly, mid) -> tuple[mjcf.Element, float]:
-    """The cable-actuated cross on the intermediate's upper rail: nodes A3, B3 and the fixed
-    bars A3-B4 (tip site ``b4``) and B3-A4 (tip site ``a4_tip``, closed onto A4 later).
-
-    Returns:
-        (bar A3-B4, which carries the platform; its angle [rad]).
-    """
-    p, n, a = asm.params, asm.nodes, asm.a
-    a3 = _slide_node(asm, mid, "a3", -a / 2, 2 * p.lp)
-    b3 = _slide_node(asm, mid, "b3", a / 2, 2 * p.lp)
-    bar_c1, g1 = _fixed_bar(asm, a3, "bar_c1", n.A3, n.B4)
-    bar_c2, _ = _fixed_bar(asm, b3, "bar_c2", n.B3, n.A4)
-    asm.sites["b4"] = bar_c1.add("site", name="b4", pos=[p.L, 0, 0])
-    asm.sites["a4_tip"] = bar_c2.add("site", name="a4_tip", pos=[p.L, 0, 0])
-    return bar_c1, g1
-
-
-def add_platform(asm: Assembly, bar_c1, g1: float) -> mjcf.Element:
-    """The end-effector platform hung on bar A3-B4's tip B4, its rail centre O_m (site
-    ``om``), the tool along its normal (site ``tool_tip``) and node A4; returns its body."""
-    p, n, mm, a = asm.params, asm.nodes, asm.mass, asm.a
-    plat_half = mm.platform_half_width(p)
-    plat_t = mm.platform_half_thickness
-    off = _in_frame(n.Om - n.B4, g1)
-    plat = bar_c1.add("body", name="platform", pos=[p.L + off[0], 0, off[2]], quat=_quat_ccw(-g1))
-    plat.add(
-        "joint", name="hinge_platform", type="hinge", axis=_AXIS_CCW, pos=[a / 2, 0, 0], ref=-g1
-    )
-    plat.add("joint", name="rail_b4", type="slide", axis=[-1, 0, 0], ref=a / 2)
-    _inertial(plat, asm.bodies["platform"])
-    _plate(asm, plat, "platform", plat_half, plat_t, (0.30, 0.45, 0.95, 0.6), "rail_platform")
+def add_platform(asm: Assembly, carrier, angle: float) -> mjcf.Element:
+    """The end-effector platform on the top stage, hung on its bar 1's tip B_top: its rail
+    centre O_m (site ``om``), the tool along its normal (site ``tool_tip``) and node A_top;
+    returns its body."""
+    k = asm.stack.n_stages - 1
+    nm = asm.names[k]
+    plat_half = asm.stack.component_half_width(k)
+    plat_t = asm.stack.platform.half_thickness
+    plat = _hang(asm, k, carrier, angle)
+    _plate(asm, plat, nm.box, plat_half, plat_t, (0.30, 0.45, 0.95, 0.6), nm.rail_lower)
     om = plat.add("site", name="om", pos=[0, 0, 0], rgba=(0.9, 0.1, 0.1, 1), size=[0.006])
     asm.sites["om"] = om
     plat.add("site", name="tool_tip", pos=[0, 0, 0.3], rgba=(0.9, 0.1, 0.1, 1))
@@ -305,8 +347,15 @@ def add_platform(asm: Assembly, bar_c1, g1: float) -> mjcf.Element:
         mass=0,
         rgba=(0.9, 0.1, 0.1, 0.5),
     )
-    _slide_node(asm, plat, "a4", -a / 2)
+    _slide_node(asm, plat, nm.a_top, -asm.stages[k].side / 2)
     return plat
+
+
+def add_component(asm: Assembly, k: int, carrier, angle: float) -> mjcf.Element:
+    """The part above stage k: an intermediate component, or the platform on the top stage."""
+    if k == asm.stack.n_stages - 1:
+        return add_platform(asm, carrier, angle)
+    return add_intermediate(asm, k, carrier, angle)
 
 
 def add_payload(asm: Assembly, plat, load: Load) -> None:
@@ -321,63 +370,3 @@ def add_payload(asm: Assembly, plat, load: Load) -> None:
                 "geom", name="payload", type="sphere", size=[asm.mass.payload_radius],
                 rgba=(0.6, 0.3, 0.1, 0.6),
             )  # fmt: skip
-
-
-def _tendon(root, asm: Assembly, name, ends, stiffness, length, damping, dclass):
-    t = root.tendon.add(
-        "spatial",
-        name=name,
-        dclass=dclass,
-        stiffness=stiffness,
-        springlength=length,
-        damping=damping,
-    )
-    for e in ends:
-        t.add("site", site=asm.sites[e])
-    return t
-
-
-def add_springs(root: mjcf.RootElement, asm: Assembly) -> None:
-    """The springs as spatial tendons: each cross's bottom and top side as two halves (2K,
-    l0/2, 2c) meeting at the rail centre, and the bar cross's left and right sides (K, l0b, c).
-    """
-    p = asm.params
-    K, c = p.K, p.damping
-    for cross, (left, centre, right, l0) in {
-        "b_bottom": ("a1", "o0", "b1", p.l0b),
-        "b_top": ("a2", "ob", "b2", p.l0b),
-        "c_bottom": ("a3", "oc", "b3", p.l0c),
-        "c_top": ("a4", "om", "b4", p.l0c),
-    }.items():
-        _tendon(root, asm, f"spring_{cross}_left", (left, centre), 2 * K, l0 / 2, 2 * c, "spring")
-        _tendon(root, asm, f"spring_{cross}_right", (centre, right), 2 * K, l0 / 2, 2 * c, "spring")
-    _tendon(root, asm, "spring_b_left", ("a1", "a2"), K, p.l0b, c, "spring")
-    _tendon(root, asm, "spring_b_right", ("b1", "b2"), K, p.l0b, c, "spring")
-
-
-def add_tissue(root: mjcf.RootElement, asm: Assembly, plat, load: Load) -> None:
-    """The load's tissue, if any: a slider on the tool axis and a zero-length spring tendon
-    from it to the anchor (a world site)."""
-    if not load.has_tissue:
-        return
-    # a light slider on the tool axis (the platform normal), weightless (gravcomp): the
-    # zero-length tissue tendon pulls it to the axis point nearest the anchor, so the
-    # platform feels k d perpendicular to the axis, nothing along it
-    slider = plat.add("body", name="tissue_slider", gravcomp=1)
-    slider.add("joint", name="tissue_slide", type="slide", axis=[0, 0, 1], damping=0.1)
-    slider.add("inertial", pos=[0, 0, 0], mass=TISSUE_SLIDER_MASS,
-               diaginertia=[1e-8, 1e-8, 1e-8])  # fmt: skip
-    asm.sites["tool_contact"] = slider.add("site", name="tool_contact")
-    asm.sites["tissue_anchor"] = root.worldbody.add(
-        "site", name="tissue_anchor", pos=[load.anchor[0], 0, load.anchor[1]], rgba=GREY
-    )
-    _tendon(root, asm, "tissue", ("tool_contact", "tissue_anchor"), load.tissue_stiffness, 0.0,
-            load.tissue_damping, "cable")  # fmt: skip
-
-
-def add_cables(root: mjcf.RootElement, asm: Assembly) -> None:
-    """The actuated cables c1 (A3-A4) and c2 (B3-B4) as spatial tendons."""
-    for name, ends in (("cable_c1", ("a3", "a4")), ("cable_c2", ("b3", "b4"))):
-        t = root.tendon.add("spatial", name=name, dclass="cable")
-        for e in ends:
-            t.add("site", site=asm.sites[e])

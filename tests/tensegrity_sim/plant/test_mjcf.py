@@ -149,6 +149,7 @@ def test_each_subassembly_builder_adds_its_own_bodies_and_sites():
     from dm_control import mjcf as dm_mjcf
 
     from tensegrity_sim.plant import subassemblies as parts
+    from tensegrity_sim.plant import tendons
 
     p = Params()
     asm = parts.assembly(p, MassModel(), reference_q(p))
@@ -160,21 +161,21 @@ def test_each_subassembly_builder_adds_its_own_bodies_and_sites():
 
     base = parts.add_base(root, asm)
     assert bodies() == set() and set(asm.sites) == {"o0"}
-    rod1, th1 = parts.add_bar_cross(asm, base)
+    rod1, th1 = parts.add_bar_cross(asm, 0, base)
     assert bodies() == {"node_a1", "node_b1", "bar_b1_sleeve", "bar_b1_rod", "bar_b2_sleeve",
                         "bar_b2_rod"}  # fmt: skip
     assert set(asm.sites) == {"o0", "a1", "b1", "b2", "a2_tip"}
     before = bodies()
-    mid = parts.add_intermediate(asm, rod1, th1)
+    mid = parts.add_intermediate(asm, 0, rod1, th1)
     assert bodies() - before == {"intermediate", "node_a2"}
     before = bodies()
-    bar_c1, g1 = parts.add_cable_cross(asm, mid)
+    bar_c1, g1 = parts.add_cable_cross(asm, 1, mid)
     assert bodies() - before == {"node_a3", "node_b3", "bar_c1", "bar_c2"}
     before = bodies()
     parts.add_platform(asm, bar_c1, g1)
     assert bodies() - before == {"platform", "node_a4"}
-    parts.add_springs(root, asm)
-    parts.add_cables(root, asm)
+    tendons.add_springs(root, asm)
+    tendons.add_cables(root, asm)
     assert len(root.tendon.spatial) == 12  # 8 half springs, 2 side springs, 2 cables
 
 
