@@ -174,6 +174,6 @@ def test_robot_file_errors_name_the_file(tmp_path):
 def test_a_stack_validates_in_code_too():
     """Stacks built in code are checked on construction (frozen values, floats)."""
     st = stacks()["four"]
-    with pytest.raises(ConfigError, match="stage.3.K"):
+    with pytest.raises(ConfigError, match=r"stage\.3\.K"):
         st.replace_stage(2, K=float("nan"))
     assert isinstance(st.replace_stage(0, K=300).stages[0].K, float)
