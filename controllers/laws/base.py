@@ -17,6 +17,7 @@ import numpy as np
 from controllers.errors import ConfigError
 from controllers.laws.settings import LawSettings
 from controllers.model.params import Params
+from controllers.model.stack import Stack
 
 __all__ = ["Controller", "Floats"]
 
@@ -50,10 +51,17 @@ class Controller:
 
     name: ClassVar[str] = ""
     settings_class: ClassVar[type[LawSettings]] = LawSettings
+    supports_stacks: ClassVar[bool] = False
+    """Whether the law runs any stack of crosses (``controllers.model.stack.Stack``); the
+    others take the paper's ``Params`` only (``registry.stack_refusal`` says which do)."""
 
     def __init__(self, params: Params, settings: LawSettings | None = None) -> None:
-        if not isinstance(params, Params):
-            raise ConfigError(f"params = {params!r}: expected a Params")
+        if isinstance(params, Stack):
+            if not self.supports_stacks:
+                raise ConfigError(f"{type(self).__name__} is defined for the paper's "
+                                  f"two-stage robot only, not a {params.label()}")  # fmt: skip
+        elif not isinstance(params, Params):
+            raise ConfigError(f"params = {params!r}: expected a Params or a Stack")
         cls = self.settings_class
         if settings is None:
             settings = cls()

@@ -34,12 +34,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.errors import InadmissibleError
+from controllers.laws import stack_ik
 from controllers.laws.costs import Cost
 from controllers.laws.units import pose_to_paper
 from controllers.model import kinematics
 from controllers.model.kinematics import _jacobian_terms, forward_terms
 from controllers.model.linalg import null_terms, pinv_apply_terms
 from controllers.model.params import Params
+from controllers.model.stack import Stack
 
 __all__ = ["project_to_pose", "self_motion_optimum"]
 
@@ -218,9 +220,12 @@ def self_motion_optimum(
     first seed that leads to it (module docstring); at an interior minimum n . grad h = 0,
     otherwise a limit (joint stroke or spring range) is active.
 
+    A stack of crosses (``Stack``) is solved by ``controllers.laws.stack_ik.optimum`` (an
+    interior method on its (2N - 3)-dimensional manifold; the other arguments unused).
+
     Args:
         x_target: Target pose x* = [x, y, phi] ([m], [m], [rad]), shape (3,).
-        params: Robot parameters.
+        params: Robot parameters (or a ``Stack``).
         cost: Secondary objective h (``controllers.laws.costs``).
         q0: First seed [m], shape (4,); default the centre of the joint box.
         tol: Task residual max |forward(q) - x*| of the result ([m] and [rad]).
@@ -240,6 +245,8 @@ def self_motion_optimum(
     xt = np.asarray(x_target, dtype=float)
     if xt.shape != (3,) or not np.all(np.isfinite(xt)):
         raise ValueError(f"x_target must be 3 finite numbers, got {x_target!r}")
+    if isinstance(params, Stack):  # a (2N - 3)-dimensional manifold: numerically
+        return stack_ik.optimum(xt, params, cost, q0)
     xt_l = xt.tolist()
     best: tuple[float, list[float]] | None = None
     for seed in _seeds(params, q0):

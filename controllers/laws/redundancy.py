@@ -21,6 +21,11 @@ Units (SI): q [m], x = [x, y, phi] ([m], [m], [rad]), gains [1/s], qdot [m/s]; k
 Per control tick everything is Python floats (about 10x faster than numpy on 3x4 matrices):
 ``velocity_list`` calls the one implementation of each piece (``TaskController``'s task
 velocity and J, ``linalg``'s J^+ v and null vector, the cost's gradient), about 5 us a tick.
+
+For any stack of crosses (``controllers.model.stack.Stack``) the same laws are built as their
+``Stack...`` variants (``TaskController.stack_variant``): J is the stack's 3 x 2N Jacobian
+(``stack_kinematics``), J^+ = J^T (J J^T + lambda^2 I)^-1 by a 3x3 solve and the null-space
+projector I - J^T (J J^T)^-1 J (any null-space dimension 2N - 3), in numpy.
 """
 
 from __future__ import annotations
@@ -28,10 +33,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws.base import Controller, Floats
 from controllers.laws.registry import CONTROLLERS, make_controller, register_law
 from controllers.laws.task import NullSpaceSettings, TaskController, TaskLawSettings
 from controllers.model.linalg import null_terms, null_vector, pinv_3x4, pinv_apply_terms
+from controllers.model.stack import Stack
+from controllers.model.stack_kinematics import jacobian_list
 
 __all__ = [
     "CONTROLLERS",
@@ -40,6 +50,8 @@ __all__ = [
     "GradientProjectionSettings",
     "PinvSettings",
     "PseudoInverseController",
+    "StackGradientProjectionController",
+    "StackPseudoInverseController",
     "make_controller",
     "null_vector",
     "pinv_3x4",
@@ -115,6 +127,72 @@ class GradientProjectionController(PseudoInverseController):
     """
 
     __slots__ = ()
+
+
+class _OnAStack:
+    """Eqs. 13-14 for any stack: qdot = J^+ v - k (I - J^+ J) grad h, J of shape (3, 2N).
+
+    The same settings and pieces as the paper's law (``TaskController``: the task velocity v,
+    the cost, the speed limit), with J from ``stack_kinematics.jacobian_list`` and J^+ by a
+    3x3 solve (damped when ``damping`` > 0; the null-space projector is always the exact one,
+    I - J^T (J J^T)^-1 J, so the secondary term never disturbs the task).
+    """
+
+    __slots__ = ()
+    supports_stacks = True
+
+    def __init__(self, params: Stack, settings: TaskLawSettings | None = None) -> None:
+        super().__init__(params, settings)
+        v, n = self._vmax, params.n_actuators
+        if v is not None and len(v) != n:
+            if len(set(v)) > 1:
+                raise ConfigError(f"controller.speed_limit = {list(v)}: this {params.label()} "
+                                  f"has {n} actuators; give one speed for all")  # fmt: skip
+            self._vmax = (v[0],) * n
+
+    def velocity_list(
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
+    ) -> list[float]:
+        """Eqs. 13-14 for the stack's 2N actuators (arguments in ``Controller.velocity_list``).
+
+        Raises:
+            InadmissibleError: q outside the model's domain (a cable cross cannot close), or
+                J J^T singular.
+        """
+        st = self._params
+        if len(q) != st.n_actuators or len(x) != 3 or len(x_ref) != 3:
+            raise ValueError(f"velocity_list needs q of {st.n_actuators}, x and x_ref of 3 floats")
+        v = np.array(self.task_velocity(x, x_ref, xdot_ref))
+        try:
+            J = np.array(jacobian_list(q, st))
+            G = J @ J.T
+            qd = J.T @ np.linalg.solve(G + self._lam2 * np.eye(3) if self._lam2 else G, v)
+            if self._k:
+                gh = np.asarray(self._cost.gradient_list(list(q)))
+                qd -= self._k * (gh - J.T @ np.linalg.solve(G, J @ gh))
+        except (ValueError, ZeroDivisionError, np.linalg.LinAlgError):
+            raise InadmissibleError(
+                f"velocity(q = {list(q)} m): J is undefined or J J^T is singular (a cable "
+                "cross cannot close, or rank J < 3)"
+            ) from None
+        out = qd.tolist()
+        return out if self._vmax is None else self.limit_speed(out)
+
+
+class StackPseudoInverseController(_OnAStack, PseudoInverseController):
+    """Eq. 13 (law "pinv") for any stack (``_OnAStack``)."""
+
+    __slots__ = ()
+
+
+class StackGradientProjectionController(_OnAStack, GradientProjectionController):
+    """Eq. 14 (law "gradient_projection") for any stack (``_OnAStack``)."""
+
+    __slots__ = ()
+
+
+PseudoInverseController.stack_variant = StackPseudoInverseController
+GradientProjectionController.stack_variant = StackGradientProjectionController
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ __all__ = [
     "COSTS",
     "CostEntry",
     "LawEntry",
+    "check_robot",
     "cost_entry",
     "cost_names",
     "law_entry",
@@ -39,6 +40,7 @@ __all__ = [
     "make_cost",
     "register_cost",
     "register_law",
+    "stack_laws",
     "unregister_cost",
     "unregister_law",
 ]
@@ -248,6 +250,31 @@ def make_cost(name: str, params: Params, **settings: Any) -> Any:
     return entry.cost(params, **settings)
 
 
+def stack_laws() -> tuple[str, ...]:
+    """The laws that run any stack of crosses (their controller supports stacks or has a
+    ``stack_variant``), sorted."""
+    return tuple(n for n in law_names()
+                 if _LAWS[n].controller.supports_stacks
+                 or getattr(_LAWS[n].controller, "stack_variant", None) is not None)  # fmt: skip
+
+
+def check_robot(name: str, params: Any, where: str = "") -> None:
+    """Raise ConfigError if the law cannot run the robot: a stack (``Stack``) needs a law of
+    ``stack_laws`` (the laws built on the paper's one-dimensional null space, e.g. ``sns``'s
+    closed form and ``global_plan``'s search, refuse it); the message names those that apply.
+    """
+    from controllers.model.stack import Stack
+
+    if isinstance(params, Stack) and name not in stack_laws():
+        head = f"{where}: " if where else ""
+        raise ConfigError(
+            f"{head}controller.law = {name!r} is defined for the paper's two-stage robot only "
+            f"(its one-dimensional null space); this robot is a {params.label()} "
+            f"(null space of dimension {params.n_actuators - 3}): allowed one of "
+            f"{', '.join(repr(n) for n in stack_laws())}"
+        )
+
+
 def make_controller(
     name: str,
     params: Params,
@@ -270,6 +297,7 @@ def make_controller(
             out of range, or settings of another law.
     """
     entry = law_entry(name)
+    check_robot(name, params)
     cls = entry.settings
     if settings is None or isinstance(settings, Mapping):
         table = {k: v for k, v in (settings or {}).items() if (k, v) != ("law", name)}

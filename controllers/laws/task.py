@@ -18,7 +18,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from operator import attrgetter
-from typing import Any
+from typing import Any, ClassVar
 
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws import registry, units
@@ -27,6 +27,7 @@ from controllers.laws.settings import CostSettings, LawSettings, Setting, settin
 from controllers.model import checks
 from controllers.model.kinematics import _jacobian_terms
 from controllers.model.params import Params
+from controllers.model.stack import Stack
 
 __all__ = [
     "MARGIN",
@@ -63,6 +64,14 @@ class TaskController(Controller):
     __slots__ = ("_cost", "_ff", "_gains", "_k", "_lam", "_lam2", "_vmax")
 
     settings_class = LawSettings  # set to the law's own by register_law
+    stack_variant: ClassVar[type[TaskController] | None] = None
+    """The law's class for a ``Stack`` (any number of stages), None: the paper's robot only."""
+
+    def __new__(cls, params: Params | Stack | None = None, *args: Any, **kwargs: Any):
+        """A law with a ``stack_variant`` builds it for a stack (same settings, same keys)."""
+        if isinstance(params, Stack) and cls.stack_variant is not None:
+            cls = cls.stack_variant
+        return super().__new__(cls)
 
     def __init__(self, params: Params, settings: TaskLawSettings | None = None) -> None:
         super().__init__(params, settings)

@@ -169,7 +169,7 @@ def load_robot(path: str | Path) -> Robot:
         ConfigError: naming the file, the key, the value and the allowed range.
     """
     path = Path(path)
-    data = read_toml(path, "robot")
+    data = read_toml(path, "parameter")  # a robot file is a parameter file (with stages)
     if is_stack_table(data):
         return as_robot(stack_from_mapping(data, str(path)))
     return load_params(path)

@@ -95,7 +95,9 @@ def print_summary(s: dict) -> None:
         f"max {s['max_angle_error_deg']:.4f} deg"
     )
     print(f"  tool-axis error   mean {s['mean_axis_error_deg']:.4f} deg")
-    print(f"  saturation        b1, b2, c1, c2: {sat}")
+    from tensegrity_sim.runs.tables import actuator_names
+
+    print(f"  saturation        {', '.join(actuator_names(s))}: {sat}")
     pull = round(s["min_cable_tension_N"], 3) + 0.0  # + 0.0: a slack cable is 0, not -0.000
     print(
         f"  min cable tension {pull:.3f} N;  spring-range violations "

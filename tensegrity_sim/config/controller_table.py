@@ -79,6 +79,7 @@ def read_controller(
     law = checks.choice(table.get("law", DEFAULT_LAW), "controller.law", registry.law_names(),
                         where)  # fmt: skip
     cls = registry.law_entry(law).settings
+    registry.check_robot(law, params, where)
     rest = {k: v for k, v in table.items() if k != "law"}
     own = set(cls.keys(rest))
     extra = {}

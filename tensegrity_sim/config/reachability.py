@@ -3,8 +3,10 @@
 Uses the closed-form self-motion manifold ``kinematics.inverse``: every configuration reaching
 a pose x is q(x, a) for a cable-cross spring length a in [l0c, l0c + delta_ec], so a pose is
 reachable iff some a on a fine grid gives an admissible q (joint limits, spring ranges, taut
-cables). ``check_path_reachable`` is scenario validation's check of a path; ``joint_margin`` is
-the distance to the actuator limits used by the plan and the workspace map. Numpy only: this
+cables). A stack of crosses (``Stack``) has no such closed form: its points are reached
+numerically (``controllers.laws.stack_ik.reach``), each from the previous one along the path.
+``check_path_reachable`` is scenario validation's check of a path; ``joint_margin`` is the
+distance to the actuator limits used by the plan and the workspace map. Numpy only: this
 module imports neither the scenario nor the plan.
 """
 
@@ -16,8 +18,10 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
-from controllers.model import kinematics
+from controllers.laws import stack_ik
+from controllers.model import kinematics, stack_statics
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.config.path import RcmPath, pose_from_rcm
 
 __all__ = ["Reach", "a_grid", "check_path_reachable", "joint_margin", "reach", "violation"]
@@ -78,22 +82,31 @@ def reach(x: np.ndarray, params: Params, n_a: int = 801) -> Reach:
     return Reach(False, (math.nan, math.nan), q[i])
 
 
-def check_path_reachable(path: RcmPath, params: Params, where: str, step: float = 2e-3) -> None:
+def check_path_reachable(path: RcmPath, params: Robot, where: str, step: float = 2e-3) -> None:
     """Raise ConfigError if any waypoint, or any point every ``step`` [m] of the path, is out of
     reach; the message names the waypoint (or segment), the pose and the violated limits."""
     names = [w.name or f"W{i}" for i, w in enumerate(path.waypoints)]
+    hint: list[np.ndarray | None] = [None]  # a stack's last reached q: the next one's start
     for i, w in enumerate(path.waypoints):
-        _check_point(path, params, w.R0, w.phi, f"path waypoint {names[i]!r}", where)
+        _check_point(path, params, w.R0, w.phi, f"path waypoint {names[i]!r}", where, hint)
     for (i, a), b in zip(enumerate(path.waypoints), path.waypoints[1:], strict=False):
         length = abs(b.R0 - a.R0) + a.R0 * abs(b.phi - a.phi)
         for f in np.linspace(0, 1, max(2, math.ceil(length / step) + 1))[1:-1]:
             R0, phi = a.R0 + f * (b.R0 - a.R0), a.phi + f * (b.phi - a.phi)
             label = f"path segment {names[i]!r} -> {names[i + 1]!r}"
-            _check_point(path, params, R0, phi, label, where)
+            _check_point(path, params, R0, phi, label, where, hint)
 
 
-def _check_point(path, params, R0, phi, label, where) -> None:
+def _check_point(path, params, R0, phi, label, where, hint) -> None:
     x = pose_from_rcm(R0, phi, path.rcm, path.convention)
+    if isinstance(params, Stack):
+        ok, q = stack_ik.reach(x, params, hint[0])
+        hint[0] = q if ok else hint[0]
+        if ok:
+            return
+        why = ("; ".join(stack_statics.admissibility(q, params)) if q is not None
+               else "no closed configuration (the pose is beyond the crosses' reach)")  # fmt: skip
+        _refuse(path, R0, phi, label, where, why)
     r = reach(x, params)
     if r.ok:
         return
@@ -101,6 +114,10 @@ def _check_point(path, params, R0, phi, label, where) -> None:
         why = "; ".join(kinematics.admissibility(r.q_closest, params))
     else:
         why = "no closed configuration (the pose is beyond the crosses' reach)"
+    _refuse(path, R0, phi, label, where, why)
+
+
+def _refuse(path, R0, phi, label, where, why) -> None:
     raise ConfigError(
         f"{where}: {label} at R0 = {R0 * 1e3:.2f} mm, phi = {math.degrees(phi):.2f} deg "
         f"(convention {path.convention!r}) is outside the reachable workspace: the closest "

@@ -4,7 +4,9 @@ A scenario file has these parts (all SI, angles in rad; only the controller's ga
 given in the paper's units, converted once by ``controllers.laws.units``)::
 
     name, description, seed, plugins = ["module", "module:function"]
-    [robot]             Params fields (Table 1 unless overridden)
+    [robot]             Params fields (Table 1 unless overridden), or a stack of crosses:
+                        file = "robots/x.toml" (+ set = {"stage.2.K" = ...}) or its
+                        [[robot.stage]] tables (``tensegrity_sim.config.robot_table``)
     [rcm] [path] [[path.waypoint]] [reference] [sim] [initial] [feedback] [load]
                         the declared sections (``tensegrity_sim.config.sections``: each key's
                         type, default, range, unit and meaning, and the checks between keys)
@@ -44,10 +46,11 @@ from controllers.laws.settings import CostSettings, LawSettings
 from controllers.model import checks, tomlio
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load, gravity_vector
-from controllers.model.params import Params, params_from_mapping
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.config.controller_table import load_plugins, only, read_controller
 from tensegrity_sim.config.files import apply_overrides, parse_override, resolve_extends
 from tensegrity_sim.config.path import RcmPath, Waypoint
+from tensegrity_sim.config.robot_table import read_robot, resolve_robot
 from tensegrity_sim.config.section import Section
 from tensegrity_sim.config.sections import (
     FeedbackSettings,
@@ -86,6 +89,7 @@ class Scenario:
     """A complete, validated scenario (every setting as used).
 
     Attributes:
+        params: The robot: the paper's ``Params``, or any ``Stack`` of crosses.
         sections: The declared sections (``tensegrity_sim.config.sections.SECTIONS``) by
             name; ``sim``, ``initial``, ``feedback`` and ``load_settings`` name four of them.
         controller: The law's settings (``controller.law`` is its registry name).
@@ -98,7 +102,7 @@ class Scenario:
     name: str
     description: str
     seed: int
-    params: Params
+    params: Robot
     sections: Mapping[str, Section]
     controller: LawSettings
     variants: tuple[Variant, ...]
@@ -174,7 +178,7 @@ class Scenario:
             "name": self.name,
             "description": self.description,
             "seed": self.seed,
-            "robot": self.params.to_dict(),
+            "robot": self.params.to_dict(),  # a stack: its [[robot.stage]] tables
             **{k: tables.pop(k) for k in _WRITE_ORDER if k in tables},
             **tables,  # the sections added since: last
         }
@@ -218,10 +222,8 @@ def scenario_from_dict(data: Mapping[str, Any], where: str = "<dict>") -> Scenar
         )
     name, description, seed = _top(data, where)
     plugins = load_plugins(data.get("plugins", []), where)
-    robot = data.get("robot", {})
-    if not isinstance(robot, Mapping):
-        raise ConfigError(f"{where}: [robot] must be a table of Params fields")
-    params = _params(robot, where)
+    data = resolve_robot(data, where)  # robot.file read in, robot.set applied
+    params = read_robot(data.get("robot", {}), where)
     sections = read_sections(data, where)
     period = 1.0 / sections["sim"].control_rate
     controller, extra = read_controller(data.get("controller", {}), params, period, where)
@@ -275,13 +277,6 @@ def _is_folder_name(name: str) -> bool:
     )
 
 
-def _params(robot: Mapping[str, Any], where: str) -> Params:
-    try:
-        return params_from_mapping(robot, where=f"{where}: ")
-    except ConfigError as e:
-        raise ConfigError(str(e).replace("params.", "robot.")) from None
-
-
 def _variants(data: Any, controller: LawSettings, where: str) -> tuple[Variant, ...]:
     r = checks.TableReader(data, "compare", where)
     items = r.get("variant", None)
@@ -317,6 +312,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     """
     path = Path(path)
     data, files = resolve_extends(path)
+    data = resolve_robot(data, str(path))  # before the overrides: they may change its keys
     if overrides:
         data = apply_overrides(data, overrides, str(path))
     try:
@@ -328,11 +324,31 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
         raise ConfigError(f"{e} (the key may come from a base file: {chain})") from None
 
 
+def _check_stack(scenario: Scenario) -> None:
+    """A stack must span the task (rank J = 3) and run without gravity and loads (their
+    equilibrium is modelled for the paper's robot only)."""
+    from controllers.model.stack_kinematics import task_problem
+
+    where, st = scenario.source, scenario.params
+    problem = task_problem(st)
+    if problem:
+        raise ConfigError(f"{where}: robot: this stack cannot span the task (x, y, phi): "
+                          f"{problem} (it can still be validated and viewed: tensegrity-sim "
+                          "validate --params ROBOT.toml, tensegrity-sim model)")  # fmt: skip
+    if scenario.sim.gravity or scenario.has_load():
+        raise ConfigError(f"{where}: sim.gravity / [load]: gravity, payloads and tool loads "
+                          "are modelled for the paper's two-stage robot only (its loaded "
+                          f"equilibrium); this robot is a {st.label()}: turn them off")  # fmt: skip
+
+
 def check_scenario(scenario: Scenario) -> None:
-    """Checks that need the kinematics: the path is reachable and a given q0 is admissible."""
-    from controllers.model import kinematics
+    """Checks that need the kinematics: the path is reachable and a given q0 is admissible
+    (a stack: also that it spans the task and carries no load)."""
+    from controllers.model import kinematics, stack_statics
     from tensegrity_sim.config.reachability import check_path_reachable
 
+    if isinstance(scenario.params, Stack):
+        _check_stack(scenario)
     check_path_reachable(scenario.path, scenario.params, scenario.source)
     ex = scenario.path.excitation
     if ex is not None:
@@ -346,7 +362,14 @@ def check_scenario(scenario: Scenario) -> None:
                 scenario.params, f"{scenario.source}: [reference]",
             )  # fmt: skip
     if scenario.initial.rule == "given":
-        problems = kinematics.admissibility(scenario.initial.q, scenario.params)
+        p = scenario.params
+        n, what = (p.n_actuators, p.label()) if isinstance(p, Stack) else (4, "paper's robot")
+        if len(scenario.initial.q) != n:
+            raise ConfigError(f"{scenario.source}: initial.q = {list(scenario.initial.q)}: "
+                              f"allowed an array of {n} lengths [m] for this {what}")  # fmt: skip
+        admissibility = stack_statics.admissibility if isinstance(p, Stack) else (
+            kinematics.admissibility)  # fmt: skip
+        problems = admissibility(scenario.initial.q, scenario.params)
         if problems:
             raise ConfigError(
                 f"{scenario.source}: initial.q = {list(scenario.initial.q)} is not admissible: "

@@ -201,6 +201,18 @@ class SimSettings(Section):
             raise checks.fail("sim.control_rate", self.control_rate, allowed, where)
 
 
+_LENGTHS = "an array of 4 lengths [m] (a stack of N crosses: 2N, 2 to 12)"
+
+
+def _lengths(value: Any, key: str, where: str) -> tuple[float, ...] | None:
+    """q0 of the given rule: 4 actuator lengths [m] (a stack's 2N, checked against its N by
+    ``check_scenario``)."""
+    if value is None:
+        return None
+    n = len(value) if isinstance(value, list | tuple) and 2 <= len(value) <= 12 else 4
+    return checks.vector(value, key, n, where, unit="m")
+
+
 @dataclass(frozen=True)
 class InitialSettings(Section):
     """Initial configuration rule.
@@ -218,8 +230,8 @@ class InitialSettings(Section):
     cost: str = setting(
         "joint_limits", Setting.choice(registry.cost_names, doc="cost of the optimal rule")
     )
-    q: tuple[float, float, float, float] | None = setting(
-        None, Setting.vector(4, unit="m", doc="q0 of the given rule")
+    q: tuple[float, ...] | None = setting(
+        None, Setting.custom(_lengths, _LENGTHS, unit="m", doc="q0 of the given rule")
     )
 
     def check(self, sections: Mapping[str, Section], where: str) -> None:

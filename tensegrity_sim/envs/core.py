@@ -29,6 +29,8 @@ import numpy as np
 
 from controllers.errors import ConfigError
 from controllers.model.checks import nonnegative
+from controllers.model.robots import n_actuators
+from controllers.model.stack import Stack
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.runs.health import is_slack
 
@@ -40,6 +42,7 @@ __all__ = [
     "StepResult",
     "action_bound",
     "load_env_scenario",
+    "observation_names",
 ]
 
 ENV_ID = "tensegrity_sim/RcmTracking-v0"
@@ -51,7 +54,8 @@ OBSERVATION = (
     *("xdot_ref", "ydot_ref", "phidot_ref"),  # its rate [m/s, m/s, rad/s]
     "progress",  # along the path, 0 at the start, 1 at its end [-]
 )
-"""Names of the observation's entries, in order (shape (14,))."""
+"""Names of the observation's entries, in order (shape (14,)): the paper's robot's; a stack's
+are ``observation_names`` (its 2N actuators, then the same 10)."""
 DEFAULT_MAX_SPEED = 0.05
 """Action bound without a scenario speed limit [m/s]: ten times the fastest the paper's
 controllers ask for on its path (5.3 mm/s), so they are never clipped by it."""
@@ -100,12 +104,22 @@ class StepResult(NamedTuple):
     info: dict[str, Any]
 
 
+def observation_names(scenario: Scenario) -> tuple[str, ...]:
+    """The observation's entries for the scenario's robot: ``OBSERVATION`` for the paper's,
+    a stack's measured lengths ``rho_stage<k>_...`` (2N) then the same 10."""
+    from tensegrity_sim.plant.layout import layout_of
+
+    return (*layout_of(scenario.params).groups["q"], *OBSERVATION[4:])
+
+
 def action_bound(scenario: Scenario) -> np.ndarray:
-    """Largest |qdot| per actuator [m/s], shape (4,): the scenario's speed limit, if any, else
-    ``DEFAULT_MAX_SPEED``."""
+    """Largest |qdot| per actuator [m/s], shape (n_q,) (4, or a stack's 2N): the scenario's
+    speed limit, if any, else ``DEFAULT_MAX_SPEED``."""
+    n = n_actuators(scenario.params)
     limit = getattr(scenario.controller, "speed_limit_si", None)  # laws of the task family
     v = limit() if limit is not None else None
-    return np.broadcast_to(np.asarray(DEFAULT_MAX_SPEED if v is None else v, float), (4,)).copy()
+    v = DEFAULT_MAX_SPEED if v is None else (v[0] if len(set(v)) == 1 else v)
+    return np.broadcast_to(np.asarray(v, float), (n,)).copy()
 
 
 def load_env_scenario(
@@ -142,14 +156,14 @@ class RcmTracking:
     def __init__(
         self, scenario: Scenario, weights: RewardWeights | None = None, *, record: bool = True
     ) -> None:
-        from tensegrity_sim.plant.tick import ClosedLoop
+        from tensegrity_sim.plant.stack_tick import closed_loop
         from tensegrity_sim.preparation.registry import prepare
         from tensegrity_sim.runs.loop import initial_configuration
 
         self.scenario = scenario
         self.weights = weights or RewardWeights()
         self.record = record
-        self.loop = ClosedLoop(scenario, log=record)
+        self.loop = closed_loop(scenario, log=record)
         # As ``run``: the law's offline work (global_plan: its plan, where the run starts),
         # kept for the controller policy.
         self.plan = prepare(scenario)
@@ -161,7 +175,10 @@ class RcmTracking:
         self._start, self._speed_len = path.start_time, path.speed / path.length
         self._hi = self.high.tolist()
         act = self.loop.plant.ids.actuator
-        self._cables = (int(act[2]), int(act[3]))  # servo forces of c1, c2: minus their pulls
+        p = scenario.params
+        cables = p.cable_actuators if isinstance(p, Stack) else (2, 3)
+        self._cables = tuple(int(act[i]) for i in cables)  # their servo forces: minus the pulls
+        self._n = len(act)
         self._first_reset = True
         self._count = 0
         self._done = True
@@ -197,23 +214,23 @@ class RcmTracking:
         """
         if self._done:
             raise ConfigError("step() after the episode ended: call reset() first")
-        if type(action) is np.ndarray and action.shape == (4,):
+        n = self._n
+        if type(action) is np.ndarray and action.shape == (n,):
             a = action.tolist()  # the usual case, fast
         else:
             arr = np.asarray(action, dtype=float).reshape(-1)
-            if arr.shape != (4,):
+            if arr.shape != (n,):
                 raise ConfigError(
-                    f"action: expected 4 actuator velocities [m/s], got shape {arr.shape}"
+                    f"action: expected {n} actuator velocities [m/s], got shape {arr.shape}"
                 )
             a = arr.tolist()
         # Clip to the action box (a NaN stays NaN: the tick then fails on it).
         qdot = [h if v > h else (-h if v < -h else v) for v, h in zip(a, self._hi, strict=True)]
         rec = self.last_record = self.loop.step(qdot)  # logs it when recording
         self._count += 1
-        f, (c1, c2) = rec.actuator_force, self._cables
-        slack = is_slack(-f[c1]) + is_slack(-f[c2])  # servo forces: minus the pulls
-        sat = rec.sat
-        saturated = int(sat[0] + sat[1] + sat[2] + sat[3])
+        f = rec.actuator_force
+        slack = sum(is_slack(-f[c]) for c in self._cables)  # servo forces: minus the pulls
+        saturated = int(sum(rec.sat))
         w = self.weights
         cost = w.saturation * saturated + w.slack * slack
         if rec.error is not None:

@@ -33,12 +33,20 @@ OBSERVATION_SPEC = collections.OrderedDict(
     ref_rate=3,  # its rate [m/s, m/s, rad/s]
     progress=1,  # along the path, 0 to 1 [-]
 )
-"""The dm_env observation: name -> size, in ``envs.OBSERVATION`` order."""
-_SLICES = {}
-_start = 0
-for _name, _n in OBSERVATION_SPEC.items():
-    _SLICES[_name] = slice(_start, _start + _n)
-    _start += _n
+"""The dm_env observation: name -> size, in ``envs.OBSERVATION`` order (a stack: q = 2N)."""
+
+
+def _spec(core: RcmTracking) -> collections.OrderedDict:
+    """The observation spec of a task's robot: ``OBSERVATION_SPEC`` with its n_q."""
+    return collections.OrderedDict(OBSERVATION_SPEC, q=len(core.high))
+
+
+def _slices(core: RcmTracking) -> dict[str, slice]:
+    out, start = {}, 0
+    for name, n in _spec(core).items():
+        out[name] = slice(start, start + n)
+        start += n
+    return out
 
 
 class TensegrityPhysics(mujoco.Physics):
@@ -55,7 +63,7 @@ class TensegrityPhysics(mujoco.Physics):
     def of(cls, core: RcmTracking) -> TensegrityPhysics:
         """The Physics over ``core.loop.plant``'s model and data (shared, not copied)."""
         physics = cls.__new__(cls)
-        physics.__setstate__((core, None, np.zeros(4)))
+        physics.__setstate__((core, None, np.zeros(len(core.high))))
         return physics
 
     def __getstate__(self) -> tuple[RcmTracking, StepResult | None, np.ndarray]:
@@ -73,7 +81,7 @@ class TensegrityPhysics(mujoco.Physics):
         would overwrite the constraint solver's warm start that the next step continues from."""
 
     def set_control(self, control) -> None:
-        """The actuator velocities qdot [m/s] of the next tick, shape (4,)."""
+        """The actuator velocities qdot [m/s] of the next tick, shape (n_q,)."""
         self._qdot = np.asarray(control, dtype=float)
 
     def step(self, nstep: int = 1) -> None:
@@ -115,20 +123,20 @@ class RcmTrackingTask(control.Task):
         physics.set_control(action)
 
     def action_spec(self, physics: TensegrityPhysics) -> specs.BoundedArray:
-        """qdot [m/s], shape (4,), within ± the task's bound."""
+        """qdot [m/s], shape (n_q,) (4, or a stack's 2N), within ± the task's bound."""
         high = physics.core.high
-        return specs.BoundedArray((4,), np.float64, -high, high, name="qdot")
+        return specs.BoundedArray(high.shape, np.float64, -high, high, name="qdot")
 
     def observation_spec(self, physics: TensegrityPhysics) -> collections.OrderedDict:
-        """``OBSERVATION_SPEC`` as float64 arrays."""
+        """``OBSERVATION_SPEC`` (q: the robot's n_q) as float64 arrays."""
         return collections.OrderedDict(
-            (k, specs.Array((n,), np.float64, name=k)) for k, n in OBSERVATION_SPEC.items()
+            (k, specs.Array((n,), np.float64, name=k)) for k, n in _spec(physics.core).items()
         )
 
     def get_observation(self, physics: TensegrityPhysics) -> collections.OrderedDict:
         """The state reached (or the episode's first) as ``OBSERVATION_SPEC``."""
         v = physics.result.observation if physics.result is not None else self._first
-        return collections.OrderedDict((k, v[s]) for k, s in _SLICES.items())
+        return collections.OrderedDict((k, v[s]) for k, s in _slices(physics.core).items())
 
     def get_reward(self, physics: TensegrityPhysics) -> float:
         """The step's reward (``envs.core``)."""

@@ -15,10 +15,10 @@ import numpy as np
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.envs.core import (
     ENV_ID,
-    OBSERVATION,
     RcmTracking,
     RewardWeights,
     load_env_scenario,
+    observation_names,
 )
 
 __all__ = ["ENV_ID", "RcmTrackingEnv", "register"]
@@ -29,10 +29,11 @@ _RENDER_SIZE = (640, 480)
 class RcmTrackingEnv(gym.Env):
     """RCM path tracking of a scenario; one step is one control tick of its closed loop.
 
-    Action: actuator velocities qdot [m/s], shape (4,), within ±``action_space.high`` (the
-    scenario's speed limit, else 0.05 m/s), integrated over the tick and clipped to the joint
-    limits as ``run`` does. Observation: ``OBSERVATION`` (measured lengths, fed-back pose,
-    reference and its rate, progress), shape (14,), float64. Reward, termination, truncation:
+    Action: actuator velocities qdot [m/s], shape (4,) (a stack of N crosses: (2N,)), within
+    ±``action_space.high`` (the scenario's speed limit, else 0.05 m/s), integrated over the
+    tick and clipped to the joint limits as ``run`` does. Observation: ``OBSERVATION``
+    (measured lengths, fed-back pose, reference and its rate, progress), shape (14,) (a stack:
+    ``observation_names``, (2N + 10,)), float64. Reward, termination, truncation:
     ``envs.core``. ``render()`` (render_mode ``rgb_array``): the videos' front view with their
     overlays.
 
@@ -67,9 +68,10 @@ class RcmTrackingEnv(gym.Env):
         self.task = RcmTracking(self.scenario, weights, record=record)
         high = self.task.high
         self.action_space = gym.spaces.Box(-high, high, dtype=np.float64)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (len(OBSERVATION),),
+        names = observation_names(self.scenario)  # a stack: its 2N lengths first
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (len(names),),
                                                 dtype=np.float64)  # fmt: skip
-        self.observation_names = OBSERVATION
+        self.observation_names = names
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=1.0 / self.task.loop.dt)
         self._render_size = render_size

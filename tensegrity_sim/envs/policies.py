@@ -41,7 +41,7 @@ class ControllerPolicy:
         self.time_indexed = type(c).set_time is not Controller.set_time
 
     def __call__(self, observation, info: dict[str, Any] | None = None) -> np.ndarray:
-        """qdot [m/s], shape (4,), for an observation (``envs.OBSERVATION`` order, or the
+        """qdot [m/s], shape (n_q,), for an observation (``envs.OBSERVATION`` order, or the
         dm_env dictionary).
 
         Args:
@@ -54,7 +54,8 @@ class ControllerPolicy:
             ref, rate = o["ref"].tolist(), o["ref_rate"].tolist()
         else:
             v = np.asarray(observation).tolist()
-            q, fb, ref, rate = v[0:4], v[4:7], v[7:10], v[10:13]
+            n = len(v) - 10  # the measured lengths come first: 4, or a stack's 2N
+            q, fb, ref, rate = v[0:n], v[n : n + 3], v[n + 3 : n + 6], v[n + 6 : n + 9]
         if info is not None and "t" in info:
             self._set_time(info["t"])  # as the loop does before every velocity
         elif self.time_indexed:

@@ -28,7 +28,12 @@ from gymnasium.vector.vector_env import AutoresetMode
 
 from controllers.errors import ConfigError
 from tensegrity_sim.config.scenario import Scenario
-from tensegrity_sim.envs.core import OBSERVATION, RcmTracking, RewardWeights, load_env_scenario
+from tensegrity_sim.envs.core import (
+    RcmTracking,
+    RewardWeights,
+    load_env_scenario,
+    observation_names,
+)
 
 __all__ = ["INFO_KEYS", "RcmTrackingVector"]
 
@@ -42,9 +47,10 @@ class _Group:
     def __init__(self, scenario: Scenario, weights: RewardWeights | None, n: int) -> None:
         self.tasks = [RcmTracking(scenario, weights, record=False) for _ in range(n)]
         self.done = [False] * n
+        self.width = len(observation_names(scenario))
 
     def reset(self, seeds: list[int | None]) -> np.ndarray:
-        obs = np.empty((len(self.tasks), len(OBSERVATION)))
+        obs = np.empty((len(self.tasks), self.width))
         for i, task in enumerate(self.tasks):
             obs[i] = task.reset(seeds[i])[0]
         self.done = [False] * len(self.tasks)
@@ -52,7 +58,7 @@ class _Group:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.tasks)
-        obs = np.empty((n, len(OBSERVATION)))
+        obs = np.empty((n, self.width))
         out = np.zeros((n, 3 + len(INFO_KEYS)))  # reward, terminated, truncated, info
         for i, task in enumerate(self.tasks):
             if self.done[i]:  # next-step autoreset: the action is ignored
@@ -122,8 +128,10 @@ class RcmTrackingVector(VectorEnv):
             raise ConfigError(f"workers = {workers!r}: allowed a whole number >= 1")
         self.num_envs, self.workers = num_envs, w
         high = action_bound(self.scenario)
+        self._n_q = len(high)  # 4, or a stack's 2N
         self.single_action_space = gym.spaces.Box(-high, high, dtype=np.float64)
-        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (len(OBSERVATION),),
+        self._width = len(observation_names(self.scenario))  # 14; a stack's 2N + 10
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self._width,),
                                                        dtype=np.float64)  # fmt: skip
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -164,19 +172,19 @@ class RcmTrackingVector(VectorEnv):
         remote = self._groups[1:]
         for conn, group in zip(self._conns, remote, strict=True):
             conn.send(("reset", [seeds[i] for i in group]))
-        obs = np.empty((n, len(OBSERVATION)))
+        obs = np.empty((n, self._width))
         obs[self._groups[0]] = self._local.reset([seeds[i] for i in self._groups[0]])
         for conn, group in zip(self._conns, remote, strict=True):
             obs[group] = conn.recv()
         return obs, {}
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        """One control tick of every environment; actions [m/s], shape (num_envs, 4)."""
-        a = np.asarray(actions, dtype=float).reshape(self.num_envs, 4)
+        """One control tick of every environment; actions [m/s], shape (num_envs, n_q)."""
+        a = np.asarray(actions, dtype=float).reshape(self.num_envs, self._n_q)
         remote = self._groups[1:]
         for conn, group in zip(self._conns, remote, strict=True):
             conn.send(("step", a[group]))
-        obs = np.empty((self.num_envs, len(OBSERVATION)))
+        obs = np.empty((self.num_envs, self._width))
         out = np.empty((self.num_envs, 3 + len(INFO_KEYS)))
         obs[self._groups[0]], out[self._groups[0]] = self._local.step(a[self._groups[0]])
         for conn, group in zip(self._conns, remote, strict=True):

@@ -19,10 +19,12 @@ import numpy as np
 
 from controllers.errors import TensegrityError
 from controllers.model.kinematics import forward_terms
+from controllers.model.params import Params
 from tensegrity_sim.config.path import Reference
 from tensegrity_sim.plant.mjcf import ModelOptions
-from tensegrity_sim.plant.plant import Plant, Reading
+from tensegrity_sim.plant.plant import Reading
 from tensegrity_sim.plant.runlog import COLUMNS, N_LOGGED
+from tensegrity_sim.plant.stack_plant import make_plant
 from tensegrity_sim.plant.tracker import Tracker
 
 if TYPE_CHECKING:
@@ -122,14 +124,15 @@ class ClosedLoop:
                  log_rows: int | None = None) -> None:  # fmt: skip
         sim = scenario.sim
         p = scenario.params
-        self.plant = Plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
-                           check_every_step=False, mass=scenario.mass_model(),
-                           load=scenario.load() if scenario.has_load() else None)  # fmt: skip
+        self.plant = make_plant(p, ModelOptions(timestep=sim.timestep, gravity=sim.gravity),
+                                check_every_step=False, mass=scenario.mass_model(),
+                                load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
         self._reference = scenario.path.reference
-        self._L, self._lp = p.L, p.lp
+        # the joint feedback's closed form (a stack's loop, stack_tick, has its own)
+        self._L, self._lp = (p.L, p.lp) if isinstance(p, Params) else (0.0, 0.0)
         self._lo, self._hi = tuple(p.q_min), tuple(p.q_max)
         self._box = (*self._lo, *self._hi)
         f = scenario.feedback

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from tensegrity_sim.plant.layout import cable_tendons
 from tensegrity_sim.render.overlays import (
     SHIFT_REF,
     SHIFT_TRACE,
@@ -136,7 +137,7 @@ class LiveScene:
         self.model = m = replay_model(scenario)
         hide_tool_stub(m)
         self.data = mujoco.MjData(m)
-        self._cables = (m.tendon("cable_c1").id, m.tendon("cable_c2").id)
+        self._cables = tuple(m.tendon(t).id for t in cable_tendons(scenario.params))
         self._cable_rgba = m.tendon_rgba[list(self._cables)].copy()
         self._cable_width = m.tendon_width[list(self._cables)].copy()
         path = scenario.path
@@ -187,7 +188,7 @@ class LiveScene:
         self.data.time = loop.plant.time
         self.data.qpos[:] = loop.plant.data.qpos
         mujoco.mj_forward(self.model, self.data)
-        pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))[:2]
+        pull = loop.plant.ids.axial_forces(np.asarray(rec.actuator_force))  # cables first
         for k, tid in enumerate(self._cables):
             slack = is_slack(pull[k])
             self.model.tendon_rgba[tid] = SLACK_RGBA if slack else self._cable_rgba[k]

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from tensegrity_sim.plant.layout import layout_of
 from tensegrity_sim.render.replay import set_replay_state
 from tensegrity_sim.runs.health import is_slack
 
@@ -229,7 +230,8 @@ def panel_ribbons(p: Panel) -> tuple[Ribbons, Ribbons]:
 def style_cables(p: Panel, j: int) -> None:
     """Cables slack (``is_slack``) at timeseries row j: grey and thinner."""
     m, s = p.model, p.run.series
-    for k, (tid, col) in enumerate(zip(p.cables, ("tension_c1", "tension_c2"), strict=True)):
+    columns = layout_of(p.run.scenario.params).groups["cable_tension"]
+    for k, (tid, col) in enumerate(zip(p.cables, columns, strict=True)):
         slack = is_slack(s[col][j])
         m.tendon_rgba[tid] = SLACK_RGBA if slack else p.cable_rgba[k]
         m.tendon_width[tid] = 0.5 * p.cable_width[k] if slack else p.cable_width[k]

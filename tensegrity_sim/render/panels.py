@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from tensegrity_sim.plant.layout import cable_tendons
 from tensegrity_sim.render.overlays import (
     AXIS_BEYOND,
     SHIFT_REF,
@@ -196,7 +197,7 @@ def _make_panel(run: Run, model, data, camera: str, size, shadows: bool, fit) ->
     ref = pose_from_rcm(rp[:, 0], rp[:, 1], rcm, path.convention)
     s = run.series
     idx = decimate(s["x"], s["y"], 3.0 * m_per_px, _MAX_TRACE)  # ~3 px apart
-    cables = (model.tendon("cable_c1").id, model.tendon("cable_c2").id)
+    cables = tuple(model.tendon(t).id for t in cable_tendons(run.scenario.params))
     return Panel(
         run=run,
         model=model,

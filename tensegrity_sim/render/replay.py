@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from controllers.errors import TensegrityError
+from tensegrity_sim.plant.layout import layout_of
 
 if TYPE_CHECKING:
     import mujoco
@@ -141,8 +142,8 @@ def load_run(folder: str | Path, name: str | None = None) -> Run:
             f"array of shape {states.shape}"
         )
     series = read_timeseries(folder / "timeseries.csv")
-    need = ("t", "x", "y", "phi", "R0_ref", "radius_error", "angle_error", "tension_c1",
-            "tension_c2")  # fmt: skip
+    cables = layout_of(scenario.params).groups["cable_tension"]  # the paper's: tension_c1, c2
+    need = ("t", "x", "y", "phi", "R0_ref", "radius_error", "angle_error", *cables)
     absent = [c for c in need if c not in series]
     if absent:
         raise RenderError(f"{folder / 'timeseries.csv'}: missing columns {', '.join(absent)}")

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from controllers.model import kinematics
+from controllers.model import robots
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -127,7 +127,7 @@ def count_chunk(
     if not n:
         return 0, 0, 0, 0.0
     slack = np.any(is_slack(np.asarray(cable_tension)), axis=1)
-    ranges = kinematics.spring_ranges(scenario.params)
+    ranges = robots.spring_ranges(scenario.params)
     ell = np.asarray(spring_lengths)
     out = np.any((ell < ranges[:, 0]) | (ell > ranges[:, 1]), axis=1)
     return n, int(slack.sum()), int(out.sum()), float(np.sum(radius_error))

@@ -19,8 +19,10 @@ from controllers.laws.base import Controller
 from tensegrity_sim.config.path import pose_from_rcm
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.io.progress import SIM_TIME, Progress
+from tensegrity_sim.plant.layout import layout_of
 from tensegrity_sim.plant.plant import Plant
-from tensegrity_sim.plant.runlog import COLUMNS, RunLog, column, group
+from tensegrity_sim.plant.runlog import COLUMNS, RunLog
+from tensegrity_sim.plant.stack_tick import closed_loop
 from tensegrity_sim.plant.tick import ClosedLoop, TickBuffer, TickRecord
 from tensegrity_sim.preparation import global_plan as _plan  # noqa: F401  (registers global_plan's preparation)
 from tensegrity_sim.preparation.loaded import loaded_initial_q  # (and registers gravity_aware's)
@@ -75,7 +77,8 @@ def build_controller(scenario: Scenario, plan: Preparation | None = None) -> Con
 
 
 def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -> np.ndarray:
-    """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,).
+    """q0 by the scenario's rule: given, or optimal at the first waypoint [m], shape (4,) (a
+    stack: (2N,)).
 
     A run whose law has a preparation with a starting configuration (``global_plan``: on its
     plan, q*(0)) starts there, unless q0 is given.
@@ -125,7 +128,7 @@ def simulate(
         The log; on divergence (MuJoCo warning, NaN, branch flip) or Ctrl-C the rows logged so
         far, marked ``failed`` or ``interrupted``.
     """
-    loop = ClosedLoop(scenario, log=True, log_rows=None if sink is None else CHUNK_ROWS)
+    loop = closed_loop(scenario, log=True, log_rows=None if sink is None else CHUNK_ROWS)
     log = loop.log
 
     def flush() -> None:  # hand the rows over and empty the log (streaming only)
@@ -179,15 +182,18 @@ def simulate(
 
 def derive_log(scenario: Scenario, plant: Plant, log: TickBuffer) -> np.ndarray:
     """The time series of a tick log with its derived columns (tensions, spring lengths, h,
-    RCM errors), shape (rows, len(COLUMNS)): what ``simulate`` logs (and an environment's
-    episode, ``envs.RcmTracking.episode_log``)."""
+    RCM errors), shape (rows, len(COLUMNS)) (a stack: its ``layout_of`` columns): what
+    ``simulate`` logs (and an environment's episode, ``envs.RcmTracking.episode_log``)."""
     from tensegrity_sim.runs.metrics import rcm_errors
 
     n = log.rows
     D = log.data()
-    tension = plant.ids.axial_forces(log.actuator_force)  # [c1, c2, b1, b2]
-    group(D, "cable_tension")[:] = tension[:, :2]
-    group(D, "bar_tension")[:] = tension[:, 2:]
+    lay = layout_of(scenario.params)
+    column, group = lay.column, lay.group
+    tension = plant.ids.axial_forces(log.actuator_force)  # [cables..., bars...]
+    nc = len(lay.groups["cable_tension"])
+    group(D, "cable_tension")[:] = tension[:, :nc]
+    group(D, "bar_tension")[:] = tension[:, nc:]
     group(D, "spring")[:] = plant.ids.spring_lengths(log.tendon_lengths)
     q = group(D, "q")
     column(D, "h")[:] = build_cost(scenario).value(q) if n else np.zeros(0)

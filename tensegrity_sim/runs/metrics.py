@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from controllers.laws.costs import JointLimitCost
-from controllers.model import kinematics, statics
-from controllers.model.params import Params
+from controllers.model import robots
 from controllers.model.quadrature import trapezoid_weights
+from controllers.model.stack import Robot
 from tensegrity_sim.config.path import rcm_from_pose, tool_axis
+from tensegrity_sim.plant.layout import layout_of
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -82,7 +83,7 @@ def summary_metrics(
     saturated: np.ndarray,
     cable_tension: np.ndarray,
     spring_lengths: np.ndarray,
-    params: Params,
+    params: Robot,
     rcm,
     convention: str,
     q: np.ndarray | None = None,
@@ -115,10 +116,10 @@ def summary_metrics(
             is written in chunks); None: ``t[0]``.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
-    ranges = kinematics.spring_ranges(params)
+    ranges = robots.spring_ranges(params)
     below = spring_lengths < ranges[:, 0]
     above = spring_lengths > ranges[:, 1]
-    names = kinematics.SPRING_NAMES
+    names = robots.spring_names(params)
     out = {
         "mean_radius_error_mm": float(np.mean(e.radius) * 1e3),
         "max_radius_error_mm": float(np.max(e.radius) * 1e3),
@@ -160,14 +161,14 @@ def _timed(t: np.ndarray, start: float, saturated: np.ndarray,
     }  # fmt: skip
 
 
-def _of_configuration(x: np.ndarray, q: np.ndarray, params: Params,
+def _of_configuration(x: np.ndarray, q: np.ndarray, params: Robot,
                       t: np.ndarray | None) -> dict[str, Any]:  # fmt: skip
     """The metrics of the measured actuator lengths q [m] (and of the times t [s], if any)."""
     margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
     ha = JointLimitCost(params).value(q)
-    U = statics.potential_energy(q, params)
+    U = robots.potential_energy(q, params)
     # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
-    dev = x - kinematics.forward(q, params)
+    dev = x - robots.forward(q, params)
     dxy = np.hypot(dev[:, 0], dev[:, 1])
     out = {
         "mean_dynamic_deviation_mm": float(np.mean(dxy) * 1e3),
@@ -292,9 +293,11 @@ def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -
         log: ``runlog.RunLog`` with at least one row.
         t_start: When the run began [s], if the log holds a later part of it.
     """
+    lay = layout_of(scenario.params)  # the robot's columns (a stack's have its names)
+    D, column, group = log.data, lay.column, lay.group
     return summary_metrics(
-        log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
-        log.group("cable_tension"), log.group("spring"), scenario.params,
-        scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
+        group(D, "pose"), column(D, "R0_ref"), column(D, "phi_ref"), group(D, "sat"),
+        group(D, "cable_tension"), group(D, "spring"), scenario.params,
+        scenario.path.rcm, scenario.path.convention, q=group(D, "q"), t=column(D, "t"),
         t_start=t_start,
     )  # fmt: skip

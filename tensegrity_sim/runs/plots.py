@@ -18,10 +18,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controllers.errors import ConfigError
-from controllers.model import kinematics
+from controllers.model import kinematics, robots
+from controllers.model.stack import Stack
 from tensegrity_sim.config.path import pose_from_rcm
 from tensegrity_sim.config.scenario import Scenario, load_scenario
 from tensegrity_sim.io.store import atomic_write_bytes
+from tensegrity_sim.plant.layout import layout_of
 from tensegrity_sim.runs.results import read_timeseries
 
 if TYPE_CHECKING:
@@ -203,31 +205,44 @@ def _waypoint_lines(axes, s: Scenario) -> None:
 
 def _fig_actuators(runs: Sequence[ComparedRun]) -> Figure:
     p = runs[0].scenario.params
-    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
-    for ax, a, lo, hi in zip(axes.flat, ("b1", "b2", "c1", "c2"), p.q_min, p.q_max, strict=True):
+    names = robots.actuator_names(p)  # a stack: one column of axes per stage
+    cols = len(names) // 2
+    fig, axes = plt.subplots(2, cols, figsize=(4.5 * cols, 5.5), sharex=True, squeeze=False)
+    axes = axes.T if cols > 2 else axes  # a stack's stage k: column k (the paper's: 2 x 2)
+    for ax, a, lo, hi in zip(axes.flat, names, p.q_min, p.q_max, strict=True):
         for name, s, ts, style in runs:
-            ax.plot(ts["t"], ts[f"rho_{a}"] * 1e3, label=_label(name, s), **style)
+            if f"rho_{a}" in ts:  # runs of other robots have other actuators
+                ax.plot(ts["t"], ts[f"rho_{a}"] * 1e3, label=_label(name, s), **style)
         for lim in (lo, hi):
             ax.axhline(lim * 1e3, color="k", lw=1, ls="--")
         ax.set_ylabel(f"ρ_{a} [mm]")
         ax.grid(alpha=0.3)
-    for ax in axes[1]:
+    for ax in axes[1] if cols <= 2 else axes[:, -1]:
         ax.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=7)
+    axes.flat[0].legend(fontsize=7)
     fig.suptitle("Actuator lengths (measured) and their limits (dashed)")
     return fig
 
 
+def _stage_springs(p) -> list[tuple[str, tuple[float, float], str]]:
+    """Each cross's bottom spring column, its range [m] and a title."""
+    if not isinstance(p, Stack):
+        r = kinematics.spring_ranges(p)
+        return [("spring_b_bottom", r[0], "bar-actuated cross, side s (Eq. 1)"),
+                ("spring_c_bottom", r[4], "cable-actuated cross, a = L_A3B3 (Eq. 2)")]  # fmt: skip
+    return [(f"spring_stage{k}_bottom", (st.l0, st.l0 + st.delta),
+             f"stage {k}: {st.actuation}, side {'a (Eq. 2)' if st.is_cables else 's (Eq. 1)'}")
+            for k, st in enumerate(p.stages, start=1)]  # fmt: skip
+
+
 def _fig_springs(runs: Sequence[ComparedRun]) -> Figure:
-    p = runs[0].scenario.params
-    r = kinematics.spring_ranges(p)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharex=True)
-    for ax, spring, (lo, hi), title in (
-        (axes[0], "spring_b_bottom", r[0], "bar-actuated cross, side s (Eq. 1)"),
-        (axes[1], "spring_c_bottom", r[4], "cable-actuated cross, a = L_A3B3 (Eq. 2)"),
-    ):
+    stages = _stage_springs(runs[0].scenario.params)
+    n = len(stages)
+    fig, axes = plt.subplots(1, n, figsize=(4.5 * n, 3.6), sharex=True, squeeze=False)
+    for ax, (spring, (lo, hi), title) in zip(axes[0], stages, strict=True):
         for name, s, ts, style in runs:
-            ax.plot(ts["t"], ts[spring] * 1e3, label=_label(name, s), **style)
+            if spring in ts:
+                ax.plot(ts["t"], ts[spring] * 1e3, label=_label(name, s), **style)
         ax.axhspan(lo * 1e3, hi * 1e3, color="tab:green", alpha=0.08, label="[l0, l0 + δ]")
         for lim in (lo, hi):
             ax.axhline(lim * 1e3, color="k", lw=1, ls="--")
@@ -235,16 +250,18 @@ def _fig_springs(runs: Sequence[ComparedRun]) -> Figure:
         ax.set_ylabel("spring length [mm]")
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[0, 0].legend(fontsize=7)
     return fig
 
 
 def _fig_tensions(runs: Sequence[ComparedRun]) -> Figure:
     fig, ax = plt.subplots(figsize=(8, 3.4))
     for name, s, ts, style in runs:
-        for c, alpha in (("c1", 1.0), ("c2", 0.5)):
-            ax.plot(ts["t"], ts[f"tension_{c}"], label=f"{c}: {_label(name, s)}", alpha=alpha,
-                    **style)  # fmt: skip
+        cables = layout_of(s.params).groups["cable_tension"]
+        for k, col in enumerate(cables):
+            c = col.removeprefix("tension_")
+            ax.plot(ts["t"], ts[col], label=f"{c}: {_label(name, s)}",
+                    alpha=1.0 if k % 2 == 0 else 0.5, **style)  # fmt: skip
     ax.axhline(0, color="k", lw=1)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("cable tension [N]")

@@ -28,7 +28,9 @@ from typing import IO, TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
-from tensegrity_sim.plant.runlog import COLUMNS, RunLog, column, group
+from controllers.model.stack import Robot, Stack
+from tensegrity_sim.plant.layout import layout_of
+from tensegrity_sim.plant.runlog import RunLog
 from tensegrity_sim.runs.health import count_chunk, health_of_counts, status_with_health
 from tensegrity_sim.runs.metrics import combine_metrics, log_metrics
 
@@ -117,7 +119,7 @@ class RunWriter:
         self.scenario, self.columns, self._metrics = scenario, tuple(columns), metrics
         self.rows, self._n_state = 0, None
         index = {c: i for i, c in enumerate(self.columns)}
-        self._tension = [index["tension_c1"], index["tension_c2"]]
+        self._tension = [index[c] for c in layout_of(scenario.params).groups["cable_tension"]]
         self._springs = [i for c, i in index.items() if c.startswith("spring_")]
         self._radius = index["radius_error"]
         self._counts = np.zeros(4)  # health.count_chunk, summed
@@ -266,7 +268,7 @@ def run_to_folder(scenario: Scenario, out_dir: str | Path, *, progress: bool | N
     """
     from tensegrity_sim.runs.loop import simulate
 
-    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
+    w = RunWriter(out_dir, scenario, layout_of(scenario.params).columns, chunk_metrics)
     try:
         log = simulate(scenario, progress=progress, sink=w.append, on_tick=on_tick)
     except Exception as e:
@@ -294,7 +296,7 @@ def write_log(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
     """Write a run folder from a log in memory (``results.write_run``); the summary."""
     from tensegrity_sim.runs.loop import CHUNK_ROWS
 
-    w = RunWriter(out_dir, scenario, COLUMNS, chunk_metrics)
+    w = RunWriter(out_dir, scenario, layout_of(scenario.params).columns, chunk_metrics)
     try:
         for i in range(0, len(log.data), CHUNK_ROWS):
             w.append(log.data[i : i + CHUNK_ROWS], log.states[i : i + CHUNK_ROWS])
@@ -305,10 +307,13 @@ def write_log(out_dir: str | Path, scenario: Scenario, log: RunLog) -> dict[str,
 
 
 def run_entries(scenario: Scenario, log: RunLog) -> dict[str, Any]:
-    """The summary's entries that are not metrics of the rows (status, times, reports)."""
+    """The summary's entries that are not metrics of the rows (status, times, reports); a
+    stack's also name its actuators (``actuators``, the order of ``saturation_fraction``)."""
     from tensegrity_sim import __version__
 
-    return {
+    robot = scenario.params
+    named = {"actuators": list(robot.actuator_names)} if isinstance(robot, Stack) else {}
+    return named | {
         "status": log.status,
         "error": log.error,
         "scenario_name": scenario.name,
@@ -327,15 +332,9 @@ def run_entries(scenario: Scenario, log: RunLog) -> dict[str, Any]:
 
 
 class _Rows(NamedTuple):
-    """Rows of a run's time series, read by name as ``RunLog`` reads its own."""
+    """Rows of a run's time series (what ``metrics.log_metrics`` reads of a ``RunLog``)."""
 
     data: np.ndarray
-
-    def column(self, name: str) -> np.ndarray:
-        return column(self.data, name)
-
-    def group(self, name: str) -> np.ndarray:
-        return group(self.data, name)
 
 
 def chunk_metrics(scenario: Scenario, data: np.ndarray, t_start: float) -> dict[str, Any]:
@@ -347,7 +346,8 @@ def run_budget(scenario: Scenario) -> tuple[int, int]:
     """(rows, upper bound of the bytes its run folder needs) of a scenario's run."""
     sim = scenario.sim
     rows = rows_for(scenario.duration, sim.substeps * sim.timestep)
-    return rows, estimate_bytes(rows, len(COLUMNS), 1 + _nq())
+    columns = len(layout_of(scenario.params).columns)
+    return rows, estimate_bytes(rows, columns, 1 + _nq(scenario.params))
 
 
 def check_budget(scenarios: Sequence[Scenario], out_dir: str | Path) -> tuple[int, int]:
@@ -373,11 +373,12 @@ def size_text(n: float) -> str:
     return _size(n)
 
 
-@functools.cache
-def _nq() -> int:
-    """Generalised coordinates of the robot (the same for every parameter set)."""
+@functools.lru_cache(maxsize=16)
+def _nq(robot: Robot) -> int:
+    """Generalised coordinates of the robot's model (the paper's: the same for every
+    parameter set; a stack's: its own)."""
     import mujoco
 
     from tensegrity_sim.plant.mjcf import robot_xml
 
-    return mujoco.MjModel.from_xml_string(robot_xml()).nq
+    return mujoco.MjModel.from_xml_string(robot_xml(robot if isinstance(robot, Stack) else None)).nq

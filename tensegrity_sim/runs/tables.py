@@ -43,14 +43,23 @@ PLOT_METRICS = (
 """The numeric columns of ``flat_metrics`` (what ``sweep --metric`` may plot)."""
 
 
+def actuator_names(summary: Mapping[str, Any]) -> tuple[str, ...]:
+    """The actuators of a run summary's robot: b1, b2, c1, c2 (the paper's), or a stack's
+    ``stage<k>_bar_<i>`` / ``stage<k>_cable_<i>`` (its summary's ``actuators``)."""
+    return tuple(summary.get("actuators") or ("b1", "b2", "c1", "c2"))
+
+
 def flat_metrics(summary: Mapping[str, Any]) -> dict[str, Any]:
     """The scalar metrics of a run summary, saturation and spring violations flattened."""
     row: dict[str, Any] = {"status": summary.get("status")}
     for k, _ in METRICS:
         row[k] = summary.get(k)
-    for a, v in zip(("b1", "b2", "c1", "c2"), summary.get("saturation_fraction") or [None] * 4,
+    names = actuator_names(summary)
+    for a, v in zip(names, summary.get("saturation_fraction") or [None] * len(names),
                     strict=True):  # fmt: skip
         row[f"saturation_{a}"] = v
+    if len(names) != 4:  # a stack: also any actuator (stacks of different N compare on it)
+        row["saturation_any"] = summary.get("saturation_any_fraction")
     row["spring_violation_fraction"] = (summary.get("spring_range_violations") or {}).get(
         "any_fraction"
     )
@@ -81,12 +90,16 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
     lines = [f"# Comparison: {index['scenario']}", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]  # fmt: skip
     rows = [(k, label, False) for k, label in METRICS]
-    rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True)
-             for a in ("b1", "b2", "c1", "c2")]  # fmt: skip
+    flat = {n: flat_metrics(runs[n]) for n in names if n in runs}
+    acts = list(dict.fromkeys(a for n in names if n in runs for a in actuator_names(runs[n])))
+    if not acts:
+        acts = ["b1", "b2", "c1", "c2"]
+    rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True) for a in acts]
+    if any("saturation_any" in f for f in flat.values()):
+        rows += [("saturation_any", "saturation of any actuator [% of ticks]", True)]
     rows += [("spring_violation_fraction", "spring-range violations [% of ticks]", True),
              ("task_infeasible_fraction", "task infeasible, scaled (sns) [% of ticks]", True),
              ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip
-    flat = {n: flat_metrics(runs[n]) for n in names if n in runs}
     for key, label, pct in rows:
         cells = [label]
         for n in names:
