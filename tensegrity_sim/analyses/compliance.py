@@ -15,6 +15,11 @@ wrench at O_m (springs, gravity pre-stress, servo stiffness). Reported per pose:
 
 Poses whose loaded equilibrium is not admissible (slack cable, spring below free length,
 unstable) or not reachable are NaN and counted.
+
+A stack of crosses (gravity and loads are modelled for the paper's robot only, so a stack's
+scenario has none) is mapped at its gravity-free equilibrium: C = D K^-1 D^T with K the
+Hessian of its springs' and servos' energy (``controllers.model.dynamics.stiffness_matrix``,
+the paper's formula without the loads' pre-stress) and D = d pose/dz.
 """
 
 from __future__ import annotations
@@ -25,12 +30,15 @@ import numpy as np
 
 from controllers.errors import TensegrityError
 from controllers.laws import ik
+from controllers.model import dynamics
 from controllers.model.equilibrium import (
     NoEquilibriumError,
     compliance,
     equilibrium_loaded,
     project_to_pose_loaded,
 )
+from controllers.model.stack import Stack
+from controllers.model.stack_coordinates import pose_jacobian
 from tensegrity_sim.config.path import pose_from_rcm, tool_axis
 from tensegrity_sim.io.progress import Progress
 
@@ -108,6 +116,14 @@ def compliance_map(
             for j, ph in enumerate(phi):
                 bar.update(i * m + j + 1)
                 x = pose_from_rcm(r0, ph, rcm, conv)
+                if isinstance(p, Stack):
+                    try:
+                        C = _stack_compliance(ik.self_motion_optimum(x, p, cost), p)
+                    except TensegrityError as e:
+                        reason[i, j] = str(e).split(":")[0] or "unreachable"
+                        continue
+                    K[i, j], tool[i, j], at_rcm[i, j], kmin[i, j] = _figures(C, r0, ph, conv)
+                    continue
                 try:
                     q = ik.self_motion_optimum(x, p, cost)
                     if loaded:
@@ -120,15 +136,30 @@ def compliance_map(
                     reason[i, j] = "; ".join(eq.problems)
                     continue
                 C = compliance(eq, p).compliance
-                K[i, j] = np.linalg.inv(C)
-                Cxx = C[:2, :2]
-                tool[i, j] = np.sqrt(np.linalg.eigvalsh(Cxx @ Cxx.T).max()) * 1e3
-                rx, ry = float(r0) * tool_axis(ph, conv)
-                G = np.array([[1.0, 0.0], [0.0, 1.0], [-ry, rx]])  # force at P -> wrench at O_m
-                CP = G.T @ C @ G  # and the pose change -> motion of P (the same map)
-                at_rcm[i, j] = np.abs(np.linalg.eigvalsh(0.5 * (CP + CP.T))).max() * 1e3
-                kmin[i, j] = np.linalg.eigvalsh(np.linalg.inv(Cxx)).min() * 1e-3
+                K[i, j], tool[i, j], at_rcm[i, j], kmin[i, j] = _figures(C, r0, ph, conv)
     return ComplianceMap(np.asarray(R0), np.asarray(phi), K, tool, at_rcm, kmin, reason)
+
+
+def _figures(C: np.ndarray, r0: float, ph: float, conv: str):
+    """(stiffness, O_m [mm/N], the RCM point [mm/N], smallest stiffness [N/mm]) of C."""
+    Cxx = C[:2, :2]
+    tool = np.sqrt(np.linalg.eigvalsh(Cxx @ Cxx.T).max()) * 1e3
+    rx, ry = float(r0) * tool_axis(ph, conv)
+    G = np.array([[1.0, 0.0], [0.0, 1.0], [-ry, rx]])  # force at P -> wrench at O_m
+    CP = G.T @ C @ G  # and the pose change -> motion of P (the same map)
+    at_rcm = np.abs(np.linalg.eigvalsh(0.5 * (CP + CP.T))).max() * 1e3
+    kmin = np.linalg.eigvalsh(np.linalg.inv(Cxx)).min() * 1e-3
+    return np.linalg.inv(C), tool, at_rcm, kmin
+
+
+def _stack_compliance(q: np.ndarray, stack: Stack) -> np.ndarray:
+    """The 3x3 compliance of a stack's pose at O_m at the gravity-free equilibrium of q:
+    D K^-1 D^T (springs and servos held at their set-points)."""
+    z0, u0 = dynamics.equilibrium(q, stack)
+    K = dynamics.stiffness_matrix(z0, u0, stack)
+    _, D = pose_jacobian(z0, stack)
+    C = D @ np.linalg.solve(K, D.T)
+    return 0.5 * (C + C.T)
 
 
 def plot_compliance(cm: ComplianceMap, scenario: Scenario, out_stem: str) -> list[str]:

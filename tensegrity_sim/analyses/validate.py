@@ -120,8 +120,10 @@ def validate(
     Each sample starts from a reset at the model's reference configuration, ramps the commands
     to the sample, settles, and compares ``pose()`` with ``forward(measured_q())``: the
     paper's closed form, or a stack's composition of its crosses
-    (``controllers.model.stack_kinematics``). A stack settles for up to 60 s (its slowest
-    modes are slower than the paper's: e.g. -0.37 +- 3.5i 1/s for the four-stage test stack).
+    (``controllers.model.stack_kinematics``). A stack is ramped over 3 s (a taller, softer
+    stack overshoots a 1 s ramp: six 0.5-scale cable crosses flipped a cross near its flat
+    configuration) and settles for up to 60 s (its slowest modes are slower than the paper's:
+    e.g. -0.37 +- 3.5i 1/s for the four-stage test stack).
     """
     p = params or Params()
     rng = np.random.default_rng(seed)
@@ -139,7 +141,10 @@ def validate(
         for i, q in enumerate(qs):
             plant.reset(q_start)
             try:
-                ramp_and_settle(plant, q, max_settle=60.0 if stack else 15.0)
+                if stack:
+                    ramp_and_settle(plant, q, ramp_time=3.0, max_settle=60.0)
+                else:
+                    ramp_and_settle(plant, q)
             except SimulationError as e:
                 fails.append(f"sample {i} q={np.round(q, 6).tolist()}: {e}")
                 pos.append(np.inf), ang.append(np.inf), trk.append(np.inf), ten.append(0.0)

@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import time
 from typing import NamedTuple
 
+from controllers.model.params import Params
+from controllers.model.stack import Component, Platform, Stack, Stage
 from tensegrity_sim.config.scenario import Scenario
-from tensegrity_sim.plant.tick import ClosedLoop
+from tensegrity_sim.plant.stack_tick import closed_loop
 from tensegrity_sim.runs.loop import initial_configuration, simulate
 
-__all__ = ["BenchResult", "ThroughputResult", "bench_closed_loop", "bench_throughput"]
+__all__ = [
+    "FAMILY_SCALES",
+    "BenchResult",
+    "ThroughputResult",
+    "bench_closed_loop",
+    "bench_stacks",
+    "bench_throughput",
+    "stack_family",
+]
+
+FAMILY_SCALES = {2: 1.0, 3: 0.8, 4: 0.65, 5: 0.55, 6: 0.5}
+"""The length scale of ``stack_family(n)``'s crosses: each fits the paper's path under its RCM."""
 
 
 class BenchResult(NamedTuple):
@@ -45,7 +59,7 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
     Bare physics is ``Plant.advance`` over all the run's physics steps at once (the same
     integration as the loop's ticks, commands held); the closed loop is ``loop.simulate``.
     """
-    loop = ClosedLoop(scenario)
+    loop = closed_loop(scenario)
     steps = loop.ticks * loop.substeps
     q0 = initial_configuration(scenario)
     bare, closed, total = [], [], []
@@ -60,6 +74,34 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
         closed.append(log.wall_time)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return BenchResult(steps * loop.plant.timestep, steps, min(bare), min(closed), min(total), rss)
+
+
+def _scaled(stage: Stage, f: float) -> Stage:
+    """A stage with every length scaled by f (its stiffness, damping and mass kept)."""
+    L = None if stage.L is None else stage.L * f
+    return dataclasses.replace(stage, l0=stage.l0 * f, delta=stage.delta * f,
+                               rho_min=stage.rho_min * f, rho_max=stage.rho_max * f,
+                               rail_half_width=stage.rail_half_width * f, L=L)  # fmt: skip
+
+
+def stack_family(n: int) -> Stack:
+    """The benchmark's stack of n crosses (2 to 6): Table 1's bar cross (lengths x 0.9 s) under
+    n - 1 of its cable crosses (x s), s = ``FAMILY_SCALES[n]``; each reaches the paper's path."""
+    bars, cables = Stack.from_params(Params()).stages
+    s = FAMILY_SCALES[n]
+    lp = 0.02 if n < 4 else 0.01
+    stages = (_scaled(bars, 0.9 * s), *[_scaled(cables, s) for _ in range(n - 1)])
+    return Stack(stages, (Component(0.25, lp),) * (n - 1), Platform(0.25))
+
+
+def bench_stacks(scenario: Scenario, repeat: int = 3) -> dict[str, BenchResult]:
+    """``bench_closed_loop`` of the scenario with the paper's robot and with ``stack_family(n)``
+    for n = 2..6 (the general path, also for n = 2), by label."""
+    out = {"paper (Params)": bench_closed_loop(scenario, repeat)}
+    for n in FAMILY_SCALES:
+        s = scenario.with_overrides({"robot": stack_family(n).to_dict()})
+        out[f"N = {n}"] = bench_closed_loop(s, repeat)
+    return out
 
 
 class ThroughputResult(NamedTuple):

@@ -29,6 +29,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--points", type=common.int_option(1, 10_000),
                    help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
     p.add_argument(
+        "--stacks",
+        action="store_true",
+        help="instead: the closed loop and bare physics of the scenario with stacks of N = 2..6 "
+        "crosses (bench.loop.stack_family) and with the paper's robot",
+    )
+    p.add_argument(
         "--env",
         action="store_true",
         help="instead: a step of the learning environments (Eq. 14 as the policy) against a "
@@ -66,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = common.load_scenario_arg(args)
     if args.env:
         return _env(scenario, args.repeat)
+    if args.stacks:
+        return _stacks(scenario, args.repeat)
     if args.throughput:
         jobs = args.jobs or os.cpu_count() or 1
         points = args.points or 2 * jobs
@@ -100,6 +108,28 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"  ratio closed loop / bare physics = {r.ratio:.3f}  (target <= 1.2)")
     print(f"  peak memory {r.peak_rss_mb:.0f} MB")
+    return 0
+
+
+def _stacks(scenario, repeat: int) -> int:
+    import mujoco
+
+    from tensegrity_sim.bench.loop import bench_stacks
+
+    rows = bench_stacks(scenario, repeat)
+    first = next(iter(rows.values()))
+    print(f"bench --stacks {scenario.name}: {first.sim_time:.2f} s simulated at "
+          f"{scenario.sim.control_rate:g} Hz, {first.physics_steps} physics steps (best of "
+          f"{repeat}, MuJoCo {mujoco.__version__})")  # fmt: skip
+    print("  robot            bare us/step  closed loop [s]  bare [s]  ratio  loop us/tick")
+    ticks = first.physics_steps * scenario.sim.control_rate * scenario.sim.timestep
+    for label, r in rows.items():
+        tick = 1e6 * (r.closed_loop - r.bare_physics) / ticks  # [us] the loop adds per tick
+        step = 1e6 * r.bare_physics / r.physics_steps
+        print(
+            f"  {label:16s} {step:12.2f} {r.closed_loop:16.3f} {r.bare_physics:9.3f} "
+            f"{r.ratio:6.2f} {tick:13.1f}"
+        )
     return 0
 
 

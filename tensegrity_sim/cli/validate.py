@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from controllers.errors import ConfigError
+from controllers.model.stack import Stack
 from tensegrity_sim.cli import common
 
 __all__ = ["add_parser", "run"]
@@ -82,9 +83,10 @@ def run(args: argparse.Namespace) -> int:
     samples = 100 if args.samples is None else args.samples
     r = validate(p, samples=samples, seed=args.seed, progress=not args.quiet)
     ok = np.isfinite(r.position_error)
+    what = f" ({p.label()})" if isinstance(p, Stack) else ""
     print(
         f"static validation: {len(r.q)} samples, seed {args.seed}, "
-        f"params {args.params or 'Table 1'}"
+        f"params {args.params or 'Table 1'}{what}"
     )
     if ok.any():
         print(
@@ -102,7 +104,9 @@ def run(args: argparse.Namespace) -> int:
             f"{r.tracking_error[ok].max() * 1e3:.4f} mm  mean "
             f"{r.tracking_error[ok].mean() * 1e3:.4f} mm (servo compliance)"
         )
-        print(f"  min cable tension {r.min_cable_tension.min():.4f} N (must be > 0)")
+        cab = r.min_cable_tension.min()
+        print(f"  min cable tension {cab:.4f} N (must be > 0)" if np.isfinite(cab) else
+              "  min cable tension: no cables (a stack of bar crosses)")  # fmt: skip
     print(f"  failures (warnings, flips): {len(r.failures)}")
     for f in r.failures[:10]:
         print(f"    {f}")
@@ -135,6 +139,12 @@ def _run_gravity(args: argparse.Namespace) -> int:
 
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")
+    robot = common.load_params_arg(args.params)
+    if isinstance(robot, Stack):
+        raise ConfigError(f"validate --gravity --params {args.params}: gravity and loads are "
+                          "modelled for the paper's two-stage robot only (its loaded "
+                          f"equilibrium); this robot is a {robot.label()}: validate it without "
+                          "--gravity (statics) or with --dynamics")  # fmt: skip
     if not (math.isfinite(args.payload) and 0.0 <= args.payload <= 10.0):
         raise ConfigError(f"validate --payload {args.payload}: allowed 0 to 10 kg")
     load = Load(
@@ -146,7 +156,7 @@ def _run_gravity(args: argparse.Namespace) -> int:
     )
     samples = 50 if args.samples is None else args.samples
     r = validate_gravity(
-        common.load_params_arg(args.params), samples, args.seed, args.payload, load,
+        robot, samples, args.seed, args.payload, load,
         progress=not args.quiet,
     )  # fmt: skip
     print(format_report(r, args.params or "Table 1", args.payload, load))
