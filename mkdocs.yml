@@ -54,6 +54,7 @@ nav:
       - Dynamics: dynamics.md
       - Dynamics at speed: dynamics-at-speed.md
       - Gravity: gravity-study.md
+      - Design of stacks: design-study.md
   - Using it:
       - Rendering: rendering.md
       - Environments: environments.md

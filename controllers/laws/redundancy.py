@@ -24,22 +24,27 @@ velocity and J, ``linalg``'s J^+ v and null vector, the cost's gradient), about 
 
 For any stack of crosses (``controllers.model.stack.Stack``) the same laws are built as their
 ``Stack...`` variants (``TaskController.stack_variant``): J is the stack's 3 x 2N Jacobian
-(``stack_kinematics``), J^+ = J^T (J J^T + lambda^2 I)^-1 by a 3x3 solve and the null-space
-projector I - J^T (J J^T)^-1 J (any null-space dimension 2N - 3), in numpy.
+(``stack_kinematics``), J^+ = J^T (J J^T + lambda^2 I)^-1 by the 3x3 cofactor inverse and the
+null-space projector I - J^T (J J^T)^-1 J (any null-space dimension 2N - 3), on Python floats.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
+from operator import mul
 
 from controllers.errors import ConfigError, InadmissibleError
 from controllers.laws.base import Controller, Floats
 from controllers.laws.registry import CONTROLLERS, make_controller, register_law
 from controllers.laws.task import NullSpaceSettings, TaskController, TaskLawSettings
-from controllers.model.linalg import null_terms, null_vector, pinv_3x4, pinv_apply_terms
+from controllers.model.linalg import (
+    null_terms,
+    null_vector,
+    pinv_3x4,
+    pinv_apply_terms,
+    symmetric_inverse_3x3,
+)
 from controllers.model.stack import Stack
 from controllers.model.stack_kinematics import jacobian_list
 
@@ -153,7 +158,10 @@ class _OnAStack:
     def velocity_list(
         self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
     ) -> list[float]:
-        """Eqs. 13-14 for the stack's 2N actuators (arguments in ``Controller.velocity_list``).
+        """Eqs. 13-14 for the stack's 2N actuators (arguments in ``Controller.velocity_list``),
+        on Python floats: J^+ v = J^T (J J^T + lambda^2 I)^-1 v by the 3x3 cofactor inverse
+        (``linalg.symmetric_inverse_3x3``), the projector's term grad h - J^T (J J^T)^-1 J
+        grad h likewise.
 
         Raises:
             InadmissibleError: q outside the model's domain (a cable cross cannot close), or
@@ -162,21 +170,39 @@ class _OnAStack:
         st = self._params
         if len(q) != st.n_actuators or len(x) != 3 or len(x_ref) != 3:
             raise ValueError(f"velocity_list needs q of {st.n_actuators}, x and x_ref of 3 floats")
-        v = np.array(self.task_velocity(x, x_ref, xdot_ref))
+        v0, v1, v2 = self.task_velocity(x, x_ref, xdot_ref)
         try:
-            J = np.array(jacobian_list(q, st))
-            G = J @ J.T
-            qd = J.T @ np.linalg.solve(G + self._lam2 * np.eye(3) if self._lam2 else G, v)
+            r0, r1, r2 = jacobian_list(q, st)
+            a, b, c = _dot(r0, r0), _dot(r0, r1), _dot(r0, r2)
+            d, e, f = _dot(r1, r1), _dot(r1, r2), _dot(r2, r2)
+            lam2 = self._lam2
+            i00, i01, i02, i11, i12, i22 = symmetric_inverse_3x3(a + lam2, b, c, d + lam2, e,
+                                                                f + lam2)  # fmt: skip
+            w0 = i00 * v0 + i01 * v1 + i02 * v2
+            w1 = i01 * v0 + i11 * v1 + i12 * v2
+            w2 = i02 * v0 + i12 * v1 + i22 * v2
+            qd = [x0 * w0 + x1 * w1 + x2 * w2 for x0, x1, x2 in zip(r0, r1, r2, strict=True)]
             if self._k:
-                gh = np.asarray(self._cost.gradient_list(list(q)))
-                qd -= self._k * (gh - J.T @ np.linalg.solve(G, J @ gh))
-        except (ValueError, ZeroDivisionError, np.linalg.LinAlgError):
+                gh = self._cost.gradient_list(list(q))
+                if lam2:  # the projector is the exact one: the undamped Gram inverse
+                    i00, i01, i02, i11, i12, i22 = symmetric_inverse_3x3(a, b, c, d, e, f)
+                t0, t1, t2 = _dot(r0, gh), _dot(r1, gh), _dot(r2, gh)
+                u0 = i00 * t0 + i01 * t1 + i02 * t2
+                u1 = i01 * t0 + i11 * t1 + i12 * t2
+                u2 = i02 * t0 + i12 * t1 + i22 * t2
+                k = self._k
+                qd = [p - k * (g - (x0 * u0 + x1 * u1 + x2 * u2))
+                      for p, g, x0, x1, x2 in zip(qd, gh, r0, r1, r2, strict=True)]  # fmt: skip
+        except (ValueError, ZeroDivisionError):
             raise InadmissibleError(
                 f"velocity(q = {list(q)} m): J is undefined or J J^T is singular (a cable "
                 "cross cannot close, or rank J < 3)"
             ) from None
-        out = qd.tolist()
-        return out if self._vmax is None else self.limit_speed(out)
+        return qd if self._vmax is None else self.limit_speed(qd)
+
+
+def _dot(u: list[float], w: list[float]) -> float:
+    return sum(map(mul, u, w))
 
 
 class StackPseudoInverseController(_OnAStack, PseudoInverseController):

@@ -21,6 +21,7 @@ handled numerically, all in numpy on the analytic model (``controllers.model.sta
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -156,10 +157,17 @@ def _walk(q: np.ndarray, x: np.ndarray, stack: Stack, max_iter: int = 300) -> np
     return q if v == 0.0 else None
 
 
-def _seeds(x: np.ndarray, stack: Stack, rng: np.random.Generator) -> np.ndarray:
+@functools.lru_cache(maxsize=32)
+def _cloud(stack: Stack, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The seeds' candidates: admissible configurations (seeded) and their poses, drawn once
+    per stack and seed (a map or a path asks for many poses)."""
+    qs = ss.sample_admissible(stack, _SEED_SAMPLES, np.random.default_rng(seed))
+    return qs, sk.forward(qs, stack)
+
+
+def _seeds(x: np.ndarray, stack: Stack, seed: int) -> np.ndarray:
     """Admissible configurations whose poses are nearest to x (``PHI_LENGTH`` weighting)."""
-    qs = ss.sample_admissible(stack, _SEED_SAMPLES, rng)
-    f = sk.forward(qs, stack)
+    qs, f = _cloud(stack, seed)
     d = np.hypot(f[:, 0] - x[0], f[:, 1] - x[1]) + PHI_LENGTH * np.abs(f[:, 2] - x[2])
     return qs[np.argsort(d)[:_SEEDS]]
 
@@ -181,7 +189,7 @@ def reach(x: np.ndarray, stack: Stack, q_hint: np.ndarray | None = None,
     x = np.asarray(x, dtype=float)
     starts = [] if q_hint is None else [np.asarray(q_hint, dtype=float)]
     best, best_v = None, math.inf
-    for i, s in enumerate([*starts, *_seeds(x, stack, np.random.default_rng(seed))]):
+    for i, s in enumerate([*starts, *_seeds(x, stack, seed)]):
         if i == len(starts) and best is not None and best_v == 0.0:
             break
         q = project(s, x, stack)

@@ -27,6 +27,7 @@ __all__ = [
     "null_vector",
     "pinv_3x4",
     "pinv_apply_terms",
+    "symmetric_inverse_3x3",
 ]
 
 _sqrt = math.sqrt
@@ -41,6 +42,15 @@ def _gram_inverse(j, lam2):
     d = j10 * j10 + j11 * j11 + j12 * j12 + j13 * j13 + lam2
     e = j10 * j20 + j11 * j21 + j12 * j22 + j13 * j23
     f = j20 * j20 + j21 * j21 + j22 * j22 + j23 * j23 + lam2
+    return symmetric_inverse_3x3(a, b, c, d, e, f)
+
+
+def symmetric_inverse_3x3(a, b, c, d, e, f):
+    """The inverse of the symmetric [[a, b, c], [b, d, e], [c, e, f]] by cofactors: its 6
+    distinct entries i00, i01, i02, i11, i12, i22 (ZeroDivisionError where it is singular).
+
+    The Gram matrix J J^T of any 3 x n Jacobian (the paper's 3 x 4, a stack's 3 x 2N).
+    """
     c00 = d * f - e * e
     c01 = c * e - b * f
     c02 = b * e - c * d

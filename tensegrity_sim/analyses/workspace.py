@@ -9,6 +9,9 @@ q-space, and the best distance to the actuator limits):
   the boundary of the reachable workspace;
 * ``map_to_json``, ``clearance_to_json``: plain JSON data (mm, degrees, NaN as null).
 
+A stack of crosses (``Stack``) is mapped by ``tensegrity_sim.analyses.stack_self_motion`` (its
+reachability, margin and self-motion extent; no a-range) on the same grids.
+
 Numpy only; the figure is ``tensegrity_sim.analyses.workspace_figures.plot_workspace`` and the
 ``workspace`` sub-command is ``tensegrity_sim.cli.workspace``.
 """
@@ -22,8 +25,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
-from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.analyses.self_motion import SelfMotion, manifold_stats, reachable
+from tensegrity_sim.analyses.stack_self_motion import stack_manifold_stats, stack_reachable
 from tensegrity_sim.config.path import CONVENTIONS, RcmPath, pose_from_rcm
 
 __all__ = [
@@ -77,8 +81,14 @@ class WorkspaceMap(NamedTuple):
         return float(np.mean(self.reachable))
 
 
+def _stats(x: np.ndarray, params: Robot, n_a: int) -> SelfMotion:
+    if isinstance(params, Stack):
+        return stack_manifold_stats(x, params)
+    return manifold_stats(x, params, n_a)
+
+
 def workspace_map(
-    params: Params,
+    params: Robot,
     rcm: Sequence[float],
     convention: str,
     R0_grid: np.ndarray,
@@ -109,8 +119,7 @@ def workspace_map(
     phi = np.asarray(phi_grid, dtype=float).ravel()
     rcm_t = (float(rcm[0]), float(rcm[1]))
     rows = [
-        manifold_stats(pose_from_rcm(np.full_like(phi, r), phi, rcm_t, convention), params, n_a)
-        for r in R0
+        _stats(pose_from_rcm(np.full_like(phi, r), phi, rcm_t, convention), params, n_a) for r in R0
     ]
     f = {k: np.stack([getattr(s, k) for s in rows]) for k in SelfMotion._fields}
     return WorkspaceMap(
@@ -217,7 +226,7 @@ class PathClearance(NamedTuple):
 
 def path_clearance(
     path: RcmPath,
-    params: Params,
+    params: Robot,
     step: float = 2e-3,
     n_a: int = 401,
     radial_span: float = RADIAL_SPAN,
@@ -248,7 +257,7 @@ def path_clearance(
     seg_len = [abs(b.R0 - a.R0) + a.R0 * abs(b.phi - a.phi) for a, b in itertools.pairwise(wp)]
     seg = np.clip(np.searchsorted(np.cumsum(seg_len), s - 1e-12, side="left"), 0, len(labels) - 1)
     poses = pose_from_rcm(R0, phi, path.rcm, path.convention)
-    stats = manifold_stats(poses, params, n_a)
+    stats = _stats(poses, params, n_a)
 
     def reach_at(idx: np.ndarray, sign: float, offset) -> np.ndarray:
         """Whether the points idx are reachable with R0 moved by sign * offset (R0 > 0)."""
@@ -257,7 +266,10 @@ def path_clearance(
         ok = np.zeros(len(idx), bool)
         if valid.any():
             x = pose_from_rcm(r[valid], phi[idx][valid], path.rcm, path.convention)
-            ok[valid] = reachable(x, params, n_a)
+            if isinstance(params, Stack):
+                ok[valid] = stack_reachable(x, params)
+            else:
+                ok[valid] = reachable(x, params, n_a)
         return ok
 
     def radial(sign: float) -> np.ndarray:

@@ -23,8 +23,11 @@ __all__ = [
     "stack_family",
 ]
 
-FAMILY_SCALES = {2: 1.0, 3: 0.8, 4: 0.65, 5: 0.55, 6: 0.5}
-"""The length scale of ``stack_family(n)``'s crosses: each fits the paper's path under its RCM."""
+FAMILY_SCALES = {2: 1.0, 3: 0.6914, 4: 0.6056, 5: 0.4821, 6: 0.4602}
+"""The length scale of ``stack_family(n)``'s crosses: O_m at the centre of each stack's stroke
+box is then at the paper's 382.5 mm (as the design study's stacks), so the paper's path lies
+inside (h_a-optimal starts 3.6 to 8 mm from every bound at A)."""
+_FAMILY_LP = {2: 0.02, 3: 0.02, 4: 0.01, 5: 0.01, 6: 0.005}  # [m]: thinner components up high
 
 
 class BenchResult(NamedTuple):
@@ -85,22 +88,24 @@ def _scaled(stage: Stage, f: float) -> Stage:
 
 
 def stack_family(n: int) -> Stack:
-    """The benchmark's stack of n crosses (2 to 6): Table 1's bar cross (lengths x 0.9 s) under
-    n - 1 of its cable crosses (x s), s = ``FAMILY_SCALES[n]``; each reaches the paper's path."""
+    """The benchmark's stack of n crosses (2 to 6): Table 1's bar cross under n - 1 of its
+    cable crosses, every length x ``FAMILY_SCALES[n]`` (n = 2: Table 1's values, run as a
+    general stack), the components' lp 20, 20, 10, 10, 5 mm."""
     bars, cables = Stack.from_params(Params()).stages
     s = FAMILY_SCALES[n]
-    lp = 0.02 if n < 4 else 0.01
-    stages = (_scaled(bars, 0.9 * s), *[_scaled(cables, s) for _ in range(n - 1)])
-    return Stack(stages, (Component(0.25, lp),) * (n - 1), Platform(0.25))
+    stages = (_scaled(bars, s), *[_scaled(cables, s) for _ in range(n - 1)])
+    return Stack(stages, (Component(0.25, _FAMILY_LP[n]),) * (n - 1), Platform(0.25))
 
 
 def bench_stacks(scenario: Scenario, repeat: int = 3) -> dict[str, BenchResult]:
-    """``bench_closed_loop`` of the scenario with the paper's robot and with ``stack_family(n)``
-    for n = 2..6 (the general path, also for n = 2), by label."""
-    out = {"paper (Params)": bench_closed_loop(scenario, repeat)}
+    """``bench_closed_loop`` of the scenario with the paper's robot (its closed form) and with
+    ``stack_family(n)`` for n = 2..6 on the general path, by label (n = 2 is the paper's
+    robot's values: a scenario would read it as ``Params``; here it is kept a ``Stack``)."""
+    out = {"paper, closed form": bench_closed_loop(scenario, repeat)}
     for n in FAMILY_SCALES:
         s = scenario.with_overrides({"robot": stack_family(n).to_dict()})
-        out[f"N = {n}"] = bench_closed_loop(s, repeat)
+        s = dataclasses.replace(s, params=stack_family(n))  # n = 2: the general path too
+        out[f"N = {n}, general"] = bench_closed_loop(s, repeat)
     return out
 
 

@@ -121,13 +121,13 @@ def _stacks(scenario, repeat: int) -> int:
     print(f"bench --stacks {scenario.name}: {first.sim_time:.2f} s simulated at "
           f"{scenario.sim.control_rate:g} Hz, {first.physics_steps} physics steps (best of "
           f"{repeat}, MuJoCo {mujoco.__version__})")  # fmt: skip
-    print("  robot            bare us/step  closed loop [s]  bare [s]  ratio  loop us/tick")
+    print("  robot               bare us/step  closed loop [s]  bare [s]  ratio  loop us/tick")
     ticks = first.physics_steps * scenario.sim.control_rate * scenario.sim.timestep
     for label, r in rows.items():
         tick = 1e6 * (r.closed_loop - r.bare_physics) / ticks  # [us] the loop adds per tick
         step = 1e6 * r.bare_physics / r.physics_steps
         print(
-            f"  {label:16s} {step:12.2f} {r.closed_loop:16.3f} {r.bare_physics:9.3f} "
+            f"  {label:19s} {step:12.2f} {r.closed_loop:16.3f} {r.bare_physics:9.3f} "
             f"{r.ratio:6.2f} {tick:13.1f}"
         )
     return 0

@@ -130,6 +130,12 @@ class StackPlant(Plant):
         self.ids = ids = StackIds.of(self.model, self.params)
         self._n = len(ids.actuator)
         self._i_pose = (3 * ids.om, 3 * ids.om + 2, 9 * ids.platform + 6, 9 * ids.platform)
+        # per stage: cable cross?, flat site_xpos of O_bot and O_top, flat xmat of the body
+        # below (-1: the world) and above (column 2 of xmat, the body's z axis: [2], [8])
+        self._i_stages = tuple(
+            (st.is_cables, 3 * ob, 3 * ot, -1 if below < 0 else 9 * below, 9 * above)
+            for st, (ob, ot, below, above) in zip(self.params.stages, ids.branch, strict=True)
+        )
 
     def _rest(self, q: np.ndarray, loaded: bool) -> tuple[dict[str, float], np.ndarray]:
         problems = stack_statics.admissibility(q, self.params)
@@ -169,13 +175,12 @@ class StackPlant(Plant):
     def branch_ok(self) -> bool:
         """True while every cross is on the analytic branch: its top rail centre above its
         bottom one along the rail below's normal, and a bar cross's top rail upright."""
-        sx, R = self.data.site_xpos, self.data.xmat
-        for (st, (ob, ot, below, above)) in zip(self.params.stages, self.ids.branch,
-                                                 strict=True):  # fmt: skip
-            up = np.array([0.0, 0.0, 1.0]) if below < 0 else R[below].reshape(3, 3)[:, 2]
-            if float((sx[ot] - sx[ob]) @ up) <= 0.0:
+        sx, R = self._m_sx, self._m_xmat  # flat views (read every tick: no numpy)
+        for cables, ob, ot, below, above in self._i_stages:
+            ux, uz = (0.0, 1.0) if below < 0 else (R[below + 2], R[below + 8])
+            if (sx[ot] - sx[ob]) * ux + (sx[ot + 2] - sx[ob + 2]) * uz <= 0.0:
                 return False
-            if not st.is_cables and float(R[above].reshape(3, 3)[:, 2] @ up) <= 0.0:
+            if not cables and R[above + 2] * ux + R[above + 8] * uz <= 0.0:
                 return False
         return True
 
