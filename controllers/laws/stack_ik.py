@@ -36,7 +36,7 @@ __all__ = ["PHI_LENGTH", "margins", "optimum", "project", "reach", "violation"]
 
 PHI_LENGTH = 0.1  # [m/rad]: how far a radian of phi counts as, when seeds are ranked by pose
 _SEED_SAMPLES = 3000  # configurations drawn for the seeds
-_SEEDS = 12  # the nearest of them tried
+_SEEDS = 8  # the nearest of them tried
 
 
 def _residual(q: np.ndarray, x: np.ndarray, stack: Stack) -> np.ndarray | None:
@@ -132,7 +132,7 @@ def violation(q: np.ndarray, stack: Stack) -> tuple[float, np.ndarray]:
     return float(-g[bad].sum()), -G[bad].sum(axis=0)
 
 
-def _walk(q: np.ndarray, x: np.ndarray, stack: Stack, max_iter: int = 300) -> np.ndarray | None:
+def _walk(q: np.ndarray, x: np.ndarray, stack: Stack, max_iter: int = 80) -> np.ndarray | None:
     """Walk along the self-motion manifold at x from q to an admissible point (V = 0)."""
     v, gv = violation(q, stack)
     for _ in range(max_iter):
@@ -144,7 +144,7 @@ def _walk(q: np.ndarray, x: np.ndarray, stack: Stack, max_iter: int = 300) -> np
         if nd < 1e-14:
             return None
         t = min(1.0, 2.0 * v / (nd * nd)) if v > 0 else 1.0  # a Newton step on V, then halved
-        for _ in range(30):
+        for _ in range(20):
             qt = project(q + t * d, x, stack)
             if qt is not None:
                 vt, gt = violation(qt, stack)

@@ -111,6 +111,18 @@ def forward_list(q: Sequence[float], stack: Stack) -> tuple[float, float, float]
     return x, y, th
 
 
+def _one(fun, q: np.ndarray, stack: Stack) -> np.ndarray:
+    """``fun`` (a ``*_list`` function) of one configuration as an array, or InadmissibleError
+    where a cable cross cannot close."""
+    try:
+        return np.array(fun(q.tolist(), stack))
+    except (ValueError, ZeroDivisionError):
+        raise InadmissibleError(
+            f"{fun.__name__.removesuffix('_list')}(q = {q.tolist()} m): a cable cross cannot "
+            "close (needs rho_1 rho_2 < L^2 and |rho_1 - rho_2| < 2a)"
+        ) from None
+
+
 def forward(q: np.ndarray, stack: Stack) -> np.ndarray:
     """End-effector pose of the stack, the composition of the crosses' transforms.
 
@@ -126,13 +138,7 @@ def forward(q: np.ndarray, stack: Stack) -> np.ndarray:
     """
     q = as_q(q, stack)
     if q.ndim == 1:
-        try:
-            return np.array(forward_list(q.tolist(), stack))
-        except (ValueError, ZeroDivisionError):
-            raise InadmissibleError(
-                f"forward(q = {q.tolist()} m): a cable cross cannot close (needs rho_1 rho_2 "
-                "< L^2 and |rho_1 - rho_2| < 2a)"
-            ) from None
+        return _one(forward_list, q, stack)
     with np.errstate(invalid="ignore", divide="ignore"):
         cols = [q[:, i] for i in range(q.shape[1])]
         _, tf = _frames(stage_tops(cols, stack, np), stack, np)
@@ -191,11 +197,7 @@ def jacobian(q: np.ndarray, stack: Stack) -> np.ndarray:
     """
     q = as_q(q, stack)
     if q.ndim == 1:
-        try:
-            return np.array(jacobian_list(q.tolist(), stack))
-        except (ValueError, ZeroDivisionError):
-            raise InadmissibleError(f"jacobian(q = {q.tolist()} m): a cable cross cannot "
-                                    "close") from None  # fmt: skip
+        return _one(jacobian_list, q, stack)
     with np.errstate(invalid="ignore", divide="ignore"):
         cols = _jacobian_columns([q[:, i] for i in range(q.shape[1])], stack, np)
     n = q.shape[0]
