@@ -262,7 +262,10 @@ def optimum(x: np.ndarray, stack: Stack, cost, q0: np.ndarray | None = None,
             gz = Z.T @ grad
             if np.linalg.norm(gz) < 1e-12 * max(1.0, np.linalg.norm(grad)):
                 break
-            d = -Z @ np.linalg.solve(Z.T @ H @ Z + 1e-12 * np.eye(Z.shape[1]), gz)
+            try:
+                d = -Z @ np.linalg.solve(Z.T @ H @ Z + 1e-12 * np.eye(Z.shape[1]), gz)
+            except np.linalg.LinAlgError:  # a singular reduced Hessian: steepest descent
+                d = -Z @ gz
             f0, t, moved = _barrier(cost, q, stack, mu), 1.0, False
             slope = 1e-4 * float(gz @ (Z.T @ d))  # Armijo: a share of the predicted decrease
             for _ in range(40):

@@ -5,6 +5,7 @@ outputs of the study's commands.
     python docs/examples/design_study.py workspaces DIR...      # docs/design-study-workspaces.png
     python docs/examples/design_study.py compliance             # the compliance table
     python docs/examples/design_study.py runs DIR5 DIR50        # the tracking table
+    python docs/examples/design_study.py tension                # the tension-feasible table
 
 ``workspaces`` reads the ``workspace.json`` of each stack's ``tensegrity-sim workspace`` folder
 (DIR...: one per stack, in the order of ``STACKS``); ``runs`` the two ``compare`` folders of
@@ -152,7 +153,58 @@ def runs(dir5: str, dir50: str) -> None:
                   f"{s['wall_time_s']:.1f} |")  # fmt: skip
 
 
+WAYPOINTS = {"A": (0.235, 0.0), "B": (0.235, -35.0), "C": (0.2, -35.0), "D": (0.2, 35.0),
+             "E": (0.235, 35.0)}  # fmt: skip
+"""The path's corners: R0 [m], phi [deg] (convention ``paper``, B at -35 deg)."""
+T_MINS = (1.0, 3.0, 5.0)  # [N] the least pulls asked of every cable
+
+
+def _manifold_cloud(x: np.ndarray, stack, n: int, seed: int) -> np.ndarray:
+    """Admissible configurations on forward(q) = x: n seeded draws from the admissible joint
+    box, each projected onto the pose (Newton), those that converge admissibly; shape (m, 2N).
+    The cloud covers the (2N - 3)-dimensional self-motion but is not uniform on it."""
+    from controllers.laws import stack_ik
+    from controllers.model import stack_statics as ss
+
+    draws = ss.sample_admissible(stack, n, np.random.default_rng(seed))
+    got = [stack_ik.project(q, x, stack) for q in draws]
+    return np.array([q for q in got if q is not None and ss.is_admissible(q, stack)])
+
+
+def tension(n: int = 400, seed: int = 0) -> None:
+    """The tension-feasible share of each stack's self-motion at the path's corners
+    (gravity-free equilibrium pulls, ``controllers.model.stack_statics.tensions``)."""
+    from controllers.model import stack_statics as ss
+    from controllers.model.params import Params
+    from controllers.model.stack import Stack
+
+    print("| stack | dim of the self-motion | corner | configurations found | share with every "
+          "cable pulling ≥ " + " / ".join(f"{t:g}" for t in T_MINS) + " N | best least pull "
+          "[N] |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name in STACKS:
+        robot = _robot(name)
+        stack = Stack.from_params(robot) if isinstance(robot, Params) else robot
+        for corner, (R0, phi) in WAYPOINTS.items():
+            x = pose_from_rcm_paper(R0, np.radians(phi))
+            cloud = _manifold_cloud(x, stack, n, seed)
+            cables = [i for i, s in enumerate(stack.stages) if s.is_cables]
+            cols = [c for k in cables for c in (2 * k, 2 * k + 1)]
+            least = ss.tensions(cloud, stack).actuators[:, cols].min(axis=1) if len(cloud) else []
+            share = " / ".join(f"{100 * np.mean(np.asarray(least) >= t):.0f} %" for t in T_MINS)
+            best = f"{np.max(least):.2f}" if len(cloud) else "—"
+            print(f"| {name} | {2 * stack.n_stages - 3} | {corner} | {len(cloud)} | {share} | "
+                  f"{best} |")  # fmt: skip
+
+
+def pose_from_rcm_paper(R0: float, phi: float) -> np.ndarray:
+    """The pose [x, y, phi] of O_m for a tool R0 [m] from the paper's RCM at phi [rad]."""
+    from tensegrity_sim.config.path import pose_from_rcm
+
+    return pose_from_rcm(R0, phi, RCM, "paper")
+
+
 if __name__ == "__main__":
     cmd, *rest = sys.argv[1:] or ["stills"]
     {"stills": lambda: stills(), "workspaces": lambda: workspaces(rest),
-     "compliance": compliance, "runs": lambda: runs(*rest)}[cmd]()  # fmt: skip
+     "compliance": compliance, "runs": lambda: runs(*rest), "tension": tension}[cmd]()  # fmt: skip

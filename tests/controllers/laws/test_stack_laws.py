@@ -132,3 +132,17 @@ def test_laws_of_the_one_dimensional_null_space_refuse_stacks():
         with pytest.raises(ConfigError, match="'gradient_projection', 'pinv'"):
             registry.make_controller(law, st)
     assert registry.make_controller("pinv", Params()).name == "pinv"
+
+
+def test_ik_optimum_survives_a_singular_reduced_hessian():
+    """A pose where h_d's reduced Hessian is singular (found by the design study's workspace
+    map) still gives an admissible optimum on the pose, not a LinAlgError."""
+    from pathlib import Path
+
+    from controllers.model.robotfile import load_robot
+
+    root = Path(__file__).resolve().parents[3]
+    st = load_robot(root / "scenarios" / "robots" / "bars_cables_cables.toml")
+    x = np.array([0.14554844419260582, 0.3778703541595575, -0.8726646259971648])
+    q = stack_ik.optimum(x, st, registry.make_cost("distance_to_limits", st))
+    assert ss.is_admissible(q, st) and np.abs(sk.forward(q, st) - x).max() < 1e-11

@@ -47,6 +47,17 @@ def test_existing_parameter_files_load_unchanged():
     assert load_robot(ROBOTS / "heavy_platform.toml") == Params(mp=1.0)
 
 
+@pytest.mark.parametrize(("name", "form"), [
+    ("one_bar", ["bars"]), ("one_cable", ["cables"]), ("cables_bars", ["cables", "bars"]),
+    ("bars_cables_cables", ["bars", "cables", "cables"]), ("tapered3", ["cables"] * 3),
+    ("four_stage", ["bars"] + ["cables"] * 3),
+])  # fmt: skip
+def test_the_bundled_robot_files_are_the_stacks_they_say(name, form):
+    """Each bundled stack's file loads, passes its checks and has the crosses its header names."""
+    st = load_robot(ROBOTS / f"{name}.toml")
+    assert isinstance(st, Stack) and [s.actuation for s in st.stages] == form
+
+
 def test_to_dict_round_trips(tmp_path):
     """A stack written as a robot file reads back equal (value for value)."""
     from controllers.model import tomlio
