@@ -94,7 +94,10 @@ class StepResult(NamedTuple):
         terminated: The plant diverged (``info["error"]`` says how).
         truncated: The scenario's duration is over.
         info: ``t`` [s] (of the observation), ``radius_error`` [m], ``angle_error`` [rad],
-            ``saturated`` and ``slack`` (counts), ``error`` (str or None).
+            ``saturated`` and ``slack`` (counts), ``pull_margin`` (the smaller cable pull of the
+            step minus ``tension.min_pull`` [N]), ``constraint_cost`` (max(-pull_margin, 0)
+            [N]: a safe-RL cost, 0 while both cables pull at least T_min), ``error`` (str or
+            None).
     """
 
     observation: np.ndarray
@@ -179,6 +182,7 @@ class RcmTracking:
         cables = p.cable_actuators if isinstance(p, Stack) else (2, 3)
         self._cables = tuple(int(act[i]) for i in cables)  # their servo forces: minus the pulls
         self._n = len(act)
+        self._t_min = scenario.tension.min_pull
         self._first_reset = True
         self._count = 0
         self._done = True
@@ -229,7 +233,10 @@ class RcmTracking:
         rec = self.last_record = self.loop.step(qdot)  # logs it when recording
         self._count += 1
         f = rec.actuator_force
-        slack = sum(is_slack(-f[c]) for c in self._cables)  # servo forces: minus the pulls
+        pulls = [-f[c] for c in self._cables]  # servo forces: minus the pulls
+        slack = sum(is_slack(t) for t in pulls)
+        margin = min(pulls) - self._t_min  # the pull margin over T_min [N]
+        pull = {"pull_margin": margin, "constraint_cost": max(-margin, 0.0)}
         saturated = int(sum(rec.sat))
         w = self.weights
         cost = w.saturation * saturated + w.slack * slack
@@ -237,7 +244,7 @@ class RcmTracking:
             self._done, self._error = True, rec.error
             self._t_end = time.perf_counter()
             info = {"t": rec.obs.reading.t, "radius_error": math.nan, "angle_error": math.nan,
-                    "saturated": saturated, "slack": slack, "error": rec.error}  # fmt: skip
+                    "saturated": saturated, "slack": slack, **pull, "error": rec.error}  # fmt: skip
             return StepResult(self._vector(rec.obs), -(cost + w.failure), True, False, info)
         obs = self.loop.observe()
         x, y, phi = obs.reading.pose
@@ -249,7 +256,7 @@ class RcmTracking:
         if truncated:
             self._done, self._t_end = True, time.perf_counter()
         info = {"t": obs.reading.t, "radius_error": radius, "angle_error": angle,
-                "saturated": saturated, "slack": slack, "error": None}  # fmt: skip
+                "saturated": saturated, "slack": slack, **pull, "error": None}  # fmt: skip
         return StepResult(self._vector(obs), -cost, False, truncated, info)
 
     def _vector(self, obs) -> np.ndarray:

@@ -75,6 +75,10 @@ class ModelOptions:
         bar_force_max: Largest force of a bar servo, either way [N].
         kv_bar: Velocity gain of the bar position servos [N s/m].
         kv_cable: Velocity gain of the cable length servos [N s/m].
+        drive: ``"hold"``: position servos whose set-point (ctrl) is held between control
+            ticks; ``"ramp"``: the same servos with the set-point in an integrator activation
+            (act, ``dyntype="integrator"`` as MuJoCo's ``intvelocity``) that moves at the rate
+            ctrl every physics step, clamped to the stroke (``actrange``).
 
     The servo gains' defaults are ``controllers.model.dynamics.ServoGains()``, which the analytic
     dynamics model uses too; the bodies' masses are ``controllers.model.inertia``'s.
@@ -88,6 +92,7 @@ class ModelOptions:
     bar_force_max: float = 200.0
     kv_bar: float = ServoGains.kv_bar
     kv_cable: float = ServoGains.kv_cable
+    drive: str = "hold"
 
 
 def reference_q(params: Robot) -> np.ndarray:
@@ -183,7 +188,9 @@ def _closures(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> N
 
 def _actuators(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> None:
     """Position servos on the bars' slides and, pulling only, on the cables' lengths, stage
-    by stage (the paper: b1, b2, c1, c2)."""
+    by stage (the paper: b1, b2, c1, c2; ``ramp``: the set-point is the activation,
+    integrating the rate in ctrl; force kp (act - length) - kv rate, the same as a position
+    servo's with act as its ctrl)."""
     bar_force = [-o.bar_force_max, o.bar_force_max] if o.bar_force_max else None
     cable_force = [-o.cable_force_max, 0.0]
     for st, nm in zip(asm.stack.stages, asm.names, strict=True):
@@ -192,6 +199,15 @@ def _actuators(root: mjcf.RootElement, asm: parts.Assembly, o: ModelOptions) -> 
                                       if st.is_cables else
                                       ("joint", o.kp_bar, o.kv_bar, bar_force))  # fmt: skip
         for name, target in zip(nm.actuators, nm.drives, strict=True):
+            if o.drive == "ramp":
+                act = root.actuator.add(
+                    "general", name=f"act_{name}", dyntype="integrator", gainprm=[kp],
+                    biastype="affine", biasprm=[0.0, -kp, -kv], actlimited=True,
+                    actrange=[st.rho_min, st.rho_max], **{drives: target},
+                )  # fmt: skip
+                if forcerange is not None:
+                    act.forcerange = forcerange
+                continue
             act = root.actuator.add(
                 "position", name=f"act_{name}", kp=kp, ctrlrange=[st.rho_min, st.rho_max],
                 **{drives: target},

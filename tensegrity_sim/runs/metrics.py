@@ -16,9 +16,10 @@ import numpy as np
 from controllers.laws.costs import JointLimitCost
 from controllers.model import robots
 from controllers.model.quadrature import trapezoid_weights
-from controllers.model.stack import Robot
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.config.path import rcm_from_pose, tool_axis
 from tensegrity_sim.plant.layout import layout_of
+from tensegrity_sim.runs.health import SLACK_N
 
 if TYPE_CHECKING:
     from tensegrity_sim.config.scenario import Scenario
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 ACT = ("b1", "b2", "c1", "c2")
+CABLES = ("c1", "c2")
 
 
 class RcmErrors(NamedTuple):
@@ -89,6 +91,7 @@ def summary_metrics(
     q: np.ndarray | None = None,
     t: np.ndarray | None = None,
     t_start: float | None = None,
+    min_pull: float = 0.0,
 ) -> dict[str, Any]:
     """The summary numbers of a run (units in the key names; people read these).
 
@@ -114,6 +117,9 @@ def summary_metrics(
             h_a and of U1 + U2 (trapezoidal rule, with ``q``).
         t_start: When the run began [s] (the samples may be a later part of it, as when a run
             is written in chunks); None: ``t[0]``.
+        min_pull: T_min [N] (``tension.min_pull``): with ``t``, adds per cable the least pull
+            (and after the first second), the time below T_min (below ``SLACK_N`` when T_min
+            is 0: slack) and the tension margin, least pull after 1 s - T_min.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
     ranges = robots.spring_ranges(params)
@@ -141,6 +147,8 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         out |= _timed(t, t[0] if t_start is None else t_start, saturated, cable_tension)
+        out |= _pulls(t, t[0] if t_start is None else t_start, cable_tension, min_pull,
+                      _cable_names(params))
     if q is not None:
         out |= _of_configuration(np.asarray(x, dtype=float), q, params, t)
     return out
@@ -159,6 +167,40 @@ def _timed(t: np.ndarray, start: float, saturated: np.ndarray,
             [float(t[any_sat].min()), float(t[any_sat].max())] if any_sat.any() else None
         ),
     }  # fmt: skip
+
+
+def _cable_names(params: Robot) -> tuple[str, ...]:
+    """The cables' names in the order of the ``cable_tension`` columns (the paper's c1, c2)."""
+    if isinstance(params, Stack):
+        return tuple(params.actuator_names[i] for i in params.cable_actuators)
+    return CABLES
+
+
+def _pulls(t: np.ndarray, start: float, cable_tension: np.ndarray, min_pull: float,
+           cables: tuple[str, ...] = CABLES) -> dict[str, Any]:  # fmt: skip
+    """Per cable (c1, c2, or a stack's): least pull, least after 1 s, time below T_min, margin
+    [N, s]."""
+    T = np.asarray(cable_tension, dtype=float)
+    late = t >= start + 1.0
+    floor = max(min_pull, SLACK_N)
+    below = ~(floor <= T)  # NaN (a diverged run) counts as below
+    w = trapezoid_weights(t)
+    least = T.min(axis=0)
+    after = T[late].min(axis=0) if late.any() else [None] * len(cables)
+    return {
+        "min_pull_setting_N": float(min_pull),
+        "cable_min_pull_N": {c: float(v) for c, v in zip(cables, least, strict=True)},
+        "cable_min_pull_after_1s_N": {
+            c: None if v is None else float(v) for c, v in zip(cables, after, strict=True)
+        },
+        "cable_time_below_min_pull_s": {
+            c: float(np.sum(w * below[:, i])) for i, c in enumerate(cables)
+        },
+        "tension_margin_N": {
+            c: None if v is None else float(v) - min_pull
+            for c, v in zip(cables, after, strict=True)
+        },
+    }
 
 
 def _of_configuration(x: np.ndarray, q: np.ndarray, params: Robot,
@@ -225,6 +267,11 @@ COMBINE: Mapping[str, Combine] = MappingProxyType({
     "spring_range_violations": MEAN,
     "min_cable_tension_after_1s_N": MIN,
     "saturation_t_range_s": SPAN,
+    "min_pull_setting_N": MIN,
+    "cable_min_pull_N": MIN,
+    "cable_min_pull_after_1s_N": MIN,
+    "cable_time_below_min_pull_s": INTEGRAL,
+    "tension_margin_N": MIN,
     "mean_dynamic_deviation_mm": MEAN,
     "max_dynamic_deviation_mm": MAX,
     "mean_dynamic_deviation_deg": MEAN,
@@ -266,10 +313,17 @@ def combine_metrics(parts: Sequence[tuple[int, Mapping[str, Any]]],
                 spans = [v for v in values if v is not None]
                 out[key] = [min(s[0] for s in spans), max(s[1] for s in spans)] if spans else None
             case "integral":
-                out[key] = float(sum(values) + sum(s[key] for s in seams))
+                out[key] = _summed([*values, *(s[key] for s in seams)])
             case _:
                 out[key] = _elementwise(rule.how, values, weights)
     return out
+
+
+def _summed(values: list[Any]) -> Any:
+    """The sum of the values, key by key in tables (the integrals of the chunks and seams)."""
+    if isinstance(values[0], Mapping):
+        return {k: _summed([v[k] for v in values]) for k in values[0]}
+    return float(sum(values))
 
 
 def _elementwise(how: str, values: list[Any], weights: np.ndarray) -> Any:
@@ -299,5 +353,5 @@ def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -
         group(D, "pose"), column(D, "R0_ref"), column(D, "phi_ref"), group(D, "sat"),
         group(D, "cable_tension"), group(D, "spring"), scenario.params,
         scenario.path.rcm, scenario.path.convention, q=group(D, "q"), t=column(D, "t"),
-        t_start=t_start,
+        t_start=t_start, min_pull=scenario.tension.min_pull,
     )  # fmt: skip
