@@ -3,7 +3,7 @@
 Numpy only; this package never imports MuJoCo (a test proves it). Laws and costs are
 plug-ins: each registers itself in ``controllers.laws.registry`` when its module is imported; the
 built-in ones are imported here (``costs``, ``redundancy``, ``limits``, ``planned``,
-``shape_lag``, ``tension_qp``).
+``shape_lag``, ``tension_qp`` and ``stack_tension_qp``, its variant for any stack).
 """
 
 from controllers.laws import (
@@ -11,9 +11,11 @@ from controllers.laws import (
     ik,
     limits,
     planned,
+    pull_balance,
     redundancy,
     registry,
     shape_lag,
+    stack_tension_qp,
     tension_qp,
     units,
 )
@@ -57,12 +59,14 @@ __all__ = [
     "null_vector",
     "pinv_3x4",
     "planned",
+    "pull_balance",
     "redundancy",
     "register_cost",
     "register_law",
     "registry",
     "self_motion_optimum",
     "shape_lag",
+    "stack_tension_qp",
     "statics",
     "tension_qp",
     "units",

@@ -148,11 +148,16 @@ class _OnAStack:
 
     def __init__(self, params: Stack, settings: TaskLawSettings | None = None) -> None:
         super().__init__(params, settings)
-        v, n = self._vmax, params.n_actuators
+        self._stack_speed_limit()
+
+    def _stack_speed_limit(self) -> None:
+        """One speed limit for all the stack's 2N actuators (a list of 4 is the paper's)."""
+        v, n = self._vmax, self._params.n_actuators
         if v is not None and len(v) != n:
             if len(set(v)) > 1:
-                raise ConfigError(f"controller.speed_limit = {list(v)}: this {params.label()} "
-                                  f"has {n} actuators; give one speed for all")  # fmt: skip
+                raise ConfigError(f"controller.speed_limit = {list(v)}: this "
+                                  f"{self._params.label()} has {n} actuators; give one speed "
+                                  "for all")  # fmt: skip
             self._vmax = (v[0],) * n
 
     def velocity_list(

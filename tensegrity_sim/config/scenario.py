@@ -328,7 +328,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 def _check_stack(scenario: Scenario) -> None:
     """A stack must span the task (rank J = 3) and run without gravity and loads (their
-    equilibrium is modelled for the paper's robot only)."""
+    equilibrium is modelled for the paper's robot only) and with ``hold`` drives."""
     from controllers.model.stack_kinematics import task_problem
 
     where, st = scenario.source, scenario.params
@@ -341,6 +341,19 @@ def _check_stack(scenario: Scenario) -> None:
         raise ConfigError(f"{where}: sim.gravity / [load]: gravity, payloads and tool loads "
                           "are modelled for the paper's two-stage robot only (its loaded "
                           f"equilibrium); this robot is a {st.label()}: turn them off")  # fmt: skip
+    cost = getattr(scenario.controller, "cost", None)
+    if cost is not None:  # a cost defined for the paper's robot only refuses the stack
+        from controllers.laws.registry import make_cost
+
+        try:
+            make_cost(cost, st)
+        except ConfigError as e:
+            raise ConfigError(f"{where}: {e}") from None
+    drive = scenario.sections["drive"].model
+    if drive != "hold":
+        raise ConfigError(f"{where}: drive.model = {drive!r}: a stack's plant holds its "
+                          "set-points between control ticks ('hold'); the 'ramp' drive is the "
+                          "paper's two-stage robot's")  # fmt: skip
 
 
 def check_scenario(scenario: Scenario) -> None:

@@ -28,6 +28,7 @@ import numpy as np
 from controllers.laws.settings import Setting, setting
 from controllers.model import checks
 from controllers.model.feasible import SelfMotionModel, best_min_pulls
+from controllers.model.stack import Stack
 from tensegrity_sim.config.path import pose_from_rcm
 from tensegrity_sim.config.section import Section
 
@@ -171,9 +172,10 @@ def _loaded_best(params, points, rcm, convention, load, mass, need) -> np.ndarra
 def check_tension_feasible(scenario: Scenario) -> None:
     """Raise ConfigError if ``tension.min_pull`` exceeds, at some point of the path, the best
     min pull any self-motion can hold (with the scenario's loads); nothing to check when
-    ``min_pull`` is 0."""
+    ``min_pull`` is 0, or on a stack of crosses (its self-motion has 2N - 3 dimensions, which
+    the one-dimensional sampling here does not cover: the run reports the time below T_min)."""
     t_min = scenario.sections["tension"].min_pull
-    if not t_min:
+    if not t_min or isinstance(scenario.params, Stack):
         return
     pts, best = path_best_pulls(scenario)
     bad = np.flatnonzero(~(best >= t_min))

@@ -55,16 +55,9 @@ class Plant:
             ``options.gravity``). The constant force and torque are set in ``reset``.
     """
 
-    def __init__(
-        self,
-        params: Params | None = None,
-        options: ModelOptions | None = None,
-        *,
-        gravity: bool | None = None,
-        check_every_step: bool = True,
-        mass: MassModel | None = None,
-        load: Load | None = None,
-    ) -> None:
+    def __init__(self, params: Params | None = None, options: ModelOptions | None = None, *,
+                 gravity: bool | None = None, check_every_step: bool = True,
+                 mass: MassModel | None = None, load: Load | None = None) -> None:  # fmt: skip
         self.params = params or Params()
         o = options or ModelOptions()
         if gravity is not None and gravity != o.gravity:
@@ -84,8 +77,7 @@ class Plant:
 
     # --- set-up -----------------------------------------------------------------------
     def _index(self) -> None:
-        """Look up the model's parts by name once: ``ids`` and the flat indices that the
-        per-tick reading and the branch check use."""
+        """``ids`` and the flat indices of the per-tick reading and branch check, once."""
         self.ids = ids = PlantIds.of(self.model)
         (b1, b2), (c1, c2), om, oc = ids.bar_qpos, ids.cable_tendon, 3 * ids.om, 3 * ids.oc
         plat, mid = 9 * ids.platform, ids.mid

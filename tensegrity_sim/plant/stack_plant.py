@@ -150,8 +150,9 @@ class StackPlant(Plant):
         axial = stack_statics.tensions(q, self.params).actuators
         return q - axial / self.model.actuator_gainprm[list(self.ids.actuator), 0]
 
-    def command(self, q: Sequence[float]) -> None:
-        """Set the 2N actuator set-points [m], bottom-up."""
+    def command(self, q: Sequence[float], rate: Sequence[float] | None = None) -> None:
+        """Set the 2N actuator set-points [m], bottom-up (``rate``: unused, a stack's drives
+        hold their set-points)."""
         c = self._m_ctrl
         for i, v in enumerate(q):
             c[i] = v

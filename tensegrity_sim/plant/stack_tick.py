@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.errors import TensegrityError
 from controllers.model.stack import Stack
 from controllers.model.stack_kinematics import forward_list
 from tensegrity_sim.plant.layout import Layout, layout_of
@@ -95,30 +94,15 @@ class StackLoop(ClosedLoop):
         obs = self._obs or self.observe()
         self._obs = None
         dt = self.dt
-        cmd = [c + v * dt for c, v in zip(self._cmd, qdot, strict=True)]
+        v = qdot if self._vmax is None else self._limited(qdot)
+        cmd = [c + w * dt for c, w in zip(self._cmd, v, strict=True)]
         sat = [0.0] * len(cmd)
         for j, (lo, hi) in enumerate(zip(self._lo, self._hi, strict=True)):
             if cmd[j] < lo:
                 cmd[j], sat[j] = lo, 1.0
             elif cmd[j] > hi:
                 cmd[j], sat[j] = hi, 1.0
-        self._cmd = cmd
-        # the rest is ClosedLoop.step's (kept apart from its unrolled 4-actuator fast path)
-        plant, log = self.plant, self.log
-        if log is not None:
-            if log.rows == log.capacity:
-                raise TensegrityError(f"StackLoop: the log holds {log.capacity} ticks; reset")
-            plant.record(log.geometry_view, log.rows * log.geometry_stride)
-        if all(map(math.isfinite, cmd)):
-            plant.command(cmd)
-            force = plant.advance(self.substeps)
-            rec = _new(TickRecord, (obs, qdot, cmd, sat, force, plant.failure()))
-        else:
-            error = f"non-finite command at t = {obs.reading.t:.4f} s: {cmd}"
-            rec = _new(TickRecord, (obs, qdot, cmd, sat, [0.0] * len(cmd), error))
-        if log is not None:
-            log.append(rec)
-        return rec
+        return self._apply(obs, qdot, cmd, sat, all(map(math.isfinite, cmd)), None)
 
 
 def closed_loop(scenario: Scenario, *, log: bool = False,

@@ -218,14 +218,23 @@ class ClosedLoop:
         else:
             cmd, sat = _clip([c0, c1, c2, c3], self._lo, self._hi)
             finite = all(map(math.isfinite, cmd))
+        return self._apply(obs, qdot, cmd, sat, finite, (v0, v1, v2, v3) if self._ramp else None)
+
+    def _apply(self, obs: Observation, qdot: Sequence[float], cmd: list[float],
+               sat: list[float], finite: bool,
+               rate: Sequence[float] | None) -> TickRecord:  # fmt: skip
+        """The tick's end, for any robot: the geometry at t logged, the (clipped) set-points
+        ``cmd`` [m] commanded (with the ramp drives' ``rate`` [m/s]) and the plant advanced
+        over the tick; a non-finite command applies nothing and ends the run."""
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
             if log.rows == log.capacity:
-                raise TensegrityError(f"ClosedLoop: the log holds {log.capacity} ticks; reset")
+                raise TensegrityError(f"{type(self).__name__}: the log holds {log.capacity} "
+                                      "ticks; reset")  # fmt: skip
             plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
-            plant.command(cmd, (v0, v1, v2, v3) if self._ramp else None)
+            plant.command(cmd, rate)
             force = plant.advance(self.substeps)
             rec = _new(TickRecord, (obs, qdot, cmd, sat, force, plant.failure()))
         else:

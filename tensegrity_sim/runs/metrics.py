@@ -147,8 +147,9 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         out |= _timed(t, t[0] if t_start is None else t_start, saturated, cable_tension)
-        out |= _pulls(t, t[0] if t_start is None else t_start, cable_tension, min_pull,
-                      _cable_names(params))
+        out |= _pulls(
+            t, t[0] if t_start is None else t_start, cable_tension, min_pull, _cable_names(params)
+        )
     if q is not None:
         out |= _of_configuration(np.asarray(x, dtype=float), q, params, t)
     return out
