@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from controllers.errors import ConfigError
+from controllers.model.stack import Stack
 from tensegrity_sim.cli import common
 
 __all__ = ["MAX_ROW", "add_parser", "run"]
@@ -90,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
         "path": clearance_to_json(pc, conv),
     }
     closest = data["path"]["closest"]
+    if not args.no_tension and isinstance(p, Stack):  # its map samples one dimension only
+        print("tension map: skipped for a stack of crosses (a 2N - 3 dimensional self-motion; "
+              "docs/design-study.md samples it)")  # fmt: skip
+        args.no_tension = True
     if not args.no_tension:
         data["tension"] = _tension(scenario, args, R0, phi, out)
     atomic_write_json(out / "workspace.json", data)
