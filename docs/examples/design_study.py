@@ -4,7 +4,7 @@ outputs of the study's commands.
     python docs/examples/design_study.py stills                 # docs/design-study-stacks.png
     python docs/examples/design_study.py workspaces DIR...      # docs/design-study-workspaces.png
     python docs/examples/design_study.py compliance             # the compliance table
-    python docs/examples/design_study.py runs DIR5 DIR50        # the tracking table
+    python docs/examples/design_study.py runs DIR5 DIR50        # a tracking table (Eq. 14, QP)
     python docs/examples/design_study.py tension                # the tension-feasible table
 
 ``workspaces`` reads the ``workspace.json`` of each stack's ``tensegrity-sim workspace`` folder
@@ -140,16 +140,19 @@ def compliance() -> None:
 def runs(dir5: str, dir50: str) -> None:
     """Eq. 14's tracking errors, pulls, saturation and cost at 5 and 50 mm/s, per stack."""
     print("| stack | speed | mean / max radius error [mm] | mean angle error [deg] | min cable "
-          "pull [N] | slack ticks [%] | saturated [% ticks] | wall time [s] |")  # fmt: skip
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "pull [N] | slack ticks [%] | saturated [% ticks] | QP solved [% ticks] | wall time "
+          "[s] |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name in STACKS:
         for d, speed in ((dir5, 5), (dir50, 50)):
             s = json.loads((Path(d) / name / "summary.json").read_text())
             pull = round(s["min_cable_tension_N"], 2) + 0.0  # a slack cable: 0, not -0.00
             slack, sat = s["health"]["slack_fraction"], s["saturation_any_fraction"]
+            rep = s.get("controller_report") or {}  # tension_qp's counters
+            qp = f"{100 * rep['qp_ticks'] / rep['ticks']:.1f}" if "qp_ticks" in rep else "—"
             print(f"| {name} | {speed} mm/s | {s['mean_radius_error_mm']:.3f} / "
                   f"{s['max_radius_error_mm']:.2f} | {s['mean_angle_error_deg']:.3f} | "
-                  f"{pull:.2f} | {100 * slack:.1f} | {100 * sat:.1f} | "
+                  f"{pull:.2f} | {100 * slack:.1f} | {100 * sat:.1f} | {qp} | "
                   f"{s['wall_time_s']:.1f} |")  # fmt: skip
 
 
