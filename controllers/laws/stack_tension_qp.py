@@ -145,26 +145,9 @@ class StackTensionQpController(_OnAStack, TensionQpController):
 
     def _solve_stack(self, J, v, qd, lo, hi, G, h, soft, qs, active) -> list[float]:
         """The QP of a tick where some row is active at qdot*; counted in ``stats``."""
-        st = self.stats
-        st["qp_ticks"] += 1
-        for name in active:
-            st["active_ticks"][name] = st["active_ticks"].get(name, 0) + 1
+        self._count_active(active)
         res = solve_task_qp(J, v, qd, self._lam2, lo, hi, G, h, soft)
-        if res.stage == 0:
-            st["fallback_ticks"] += 1
-            return np.clip(qs, lo, hi).tolist()
-        if res.stage >= 2 and res.task_residual > 1e-6:
-            st["infeasible_ticks"] += 1
-            st["max_task_residual"] = max(st["max_task_residual"], res.task_residual)
-            iv, n = st["infeasible_intervals_s"], st["ticks"]
-            if iv and self._bad_tick == n - 1:
-                iv[-1][1] = self._t
-            else:
-                iv.append([self._t, self._t])
-            self._bad_tick = n
-        st["pull_relaxed_ticks"] += res.pull_slack > 1e-9
-        st["relaxed_ticks"] += res.stage == 3
-        return res.qdot.tolist()
+        return self._answer(res, qs.tolist(), lo.tolist(), hi.tolist())
 
 
 TensionQpController.stack_variant = StackTensionQpController

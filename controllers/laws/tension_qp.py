@@ -229,10 +229,7 @@ class TensionQpController(TaskController):
 
     def _solve(self, j, v, qd, lo, hi, rows, gq, qs, active) -> list[float]:
         """The QP of a tick where some limit is active at qdot*; counted in ``stats``."""
-        st = self.stats
-        st["qp_ticks"] += 1
-        for name in active:
-            st["active_ticks"][name] = st["active_ticks"].get(name, 0) + 1
+        self._count_active(active)
         exact = self._along_null_vector(j, lo, hi, rows, gq, qs)
         if exact is not None:
             return exact
@@ -240,6 +237,19 @@ class TensionQpController(TaskController):
         G = np.array([r.g for r in rows]) if rows else np.zeros((0, 4))
         res = solve_task_qp(J, v, qd, self._lam2, lo, hi, G, [r.h for r in rows],
                             [r.soft for r in rows])  # fmt: skip
+        return self._answer(res, qs, lo, hi)
+
+    def _count_active(self, active: list[str]) -> None:
+        """Count a tick where some limit is active at qdot*, and which (``stats``)."""
+        st = self.stats
+        st["qp_ticks"] += 1
+        for name in active:
+            st["active_ticks"][name] = st["active_ticks"].get(name, 0) + 1
+
+    def _answer(self, res, qs, lo, hi) -> list[float]:
+        """The rates of a solved tick [m/s] (qdot* within the rate bounds if the solver
+        failed), its outcome counted in ``stats``."""
+        st = self.stats
         if res.stage == 0:  # the solver failed: qdot* within the rate bounds
             st["fallback_ticks"] += 1
             return [min(max(a, lo_), hi_) for a, lo_, hi_ in zip(qs, lo, hi, strict=True)]
