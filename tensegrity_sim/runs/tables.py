@@ -21,6 +21,7 @@ __all__ = [
     "rows_csv",
     "summary_markdown",
     "sweep_rows",
+    "tension_metrics",
 ]
 
 METRICS = (
@@ -39,17 +40,22 @@ METRICS = (
 )
 
 
-TENSION_METRICS = (
-    ("min_pull_setting_N", "T_min (tension.min_pull) [N]"),
-    ("min_pull_after_1s_c1_N", "min pull c1 after 1 s [N]"),
-    ("min_pull_after_1s_c2_N", "min pull c2 after 1 s [N]"),
-    ("tension_margin_N", "tension margin: min pull after 1 s - T_min [N]"),
-    ("time_below_min_pull_c1_s", "time c1 below T_min (slack if T_min = 0) [s]"),
-    ("time_below_min_pull_c2_s", "time c2 below T_min (slack if T_min = 0) [s]"),
-    ("qp_infeasible_ticks", "tension_qp: task infeasible, least-violating [ticks]"),
-    ("qp_pull_relaxed_ticks", "tension_qp: pulls relaxed [ticks]"),
-    ("qp_fallback_ticks", "tension_qp: solver fallback [ticks]"),
-)
+def tension_metrics(cables: Sequence[str] = ("c1", "c2")) -> tuple[tuple[str, str], ...]:
+    """The rows on the cables' pulls, (key, label), per cable of the robot (the paper's c1,
+    c2; a stack's indexed names), in the order summary.md shows them."""
+    return (
+        ("min_pull_setting_N", "T_min (tension.min_pull) [N]"),
+        *((f"min_pull_after_1s_{c}_N", f"min pull {c} after 1 s [N]") for c in cables),
+        ("tension_margin_N", "tension margin: min pull after 1 s - T_min [N]"),
+        *((f"time_below_min_pull_{c}_s", f"time {c} below T_min (slack if T_min = 0) [s]")
+          for c in cables),
+        ("qp_infeasible_ticks", "tension_qp: task infeasible, least-violating [ticks]"),
+        ("qp_pull_relaxed_ticks", "tension_qp: pulls relaxed [ticks]"),
+        ("qp_fallback_ticks", "tension_qp: solver fallback [ticks]"),
+    )  # fmt: skip
+
+
+TENSION_METRICS = tension_metrics()
 """The rows on the cables' pulls (summary.md shows them after the saturation rows)."""
 
 PLOT_METRICS = (
@@ -99,11 +105,12 @@ def _tension_row(summary: Mapping[str, Any], report: Mapping[str, Any]) -> dict[
     below = summary.get("cable_time_below_min_pull_s") or {}
     margins = [v for v in (summary.get("tension_margin_N") or {}).values() if v is not None]
     qp = "qp_ticks" in report  # a tension_qp run's report
+    cables = tuple(after) or ("c1", "c2")  # the robot's cables (a stack's indexed names)
     return {
         "min_pull_setting_N": summary.get("min_pull_setting_N"),
-        **{f"min_pull_after_1s_{c}_N": after.get(c) for c in ("c1", "c2")},
+        **{f"min_pull_after_1s_{c}_N": after.get(c) for c in cables},
         "tension_margin_N": min(margins) if margins else None,
-        **{f"time_below_min_pull_{c}_s": below.get(c) for c in ("c1", "c2")},
+        **{f"time_below_min_pull_{c}_s": below.get(c) for c in cables},
         **{f"qp_{k}": report.get(f"{k}") if qp else None
            for k in ("infeasible_ticks", "pull_relaxed_ticks", "fallback_ticks")},
     }  # fmt: skip
@@ -137,7 +144,9 @@ def summary_markdown(index: Mapping[str, Any]) -> str:
     rows += [(f"saturation_{a}", f"saturation {a} [% of ticks]", True) for a in acts]
     if any("saturation_any" in f for f in flat.values()):
         rows += [("saturation_any", "saturation of any actuator [% of ticks]", True)]
-    rows += [(k, label, False) for k, label in TENSION_METRICS]
+    pulls = [runs[n].get("cable_min_pull_after_1s_N") or {} for n in names if n in runs]
+    cables = list(dict.fromkeys(c for p in pulls for c in p))  # the robots' cables, in order
+    rows += [(k, label, False) for k, label in tension_metrics(cables or ("c1", "c2"))]
     rows += [("spring_violation_fraction", "spring-range violations [% of ticks]", True),
              ("task_infeasible_fraction", "task infeasible, scaled (sns) [% of ticks]", True),
              ("status", "status", False), ("wall_time_s", "wall time [s]", False)]  # fmt: skip

@@ -44,6 +44,13 @@ def test_run_writes_the_stacks_indexed_columns(run_dir):
         assert any(name in h for h in header), (name, header)
     s = json.loads((run_dir / "summary.json").read_text())
     assert np.isfinite(s["mean_radius_error_mm"])
+    from tensegrity_sim.runs.tables import flat_metrics, summary_markdown
+
+    row = flat_metrics(s)  # the pulls' rows per cable of the stack, by its names
+    assert all(f"time_below_min_pull_stage{k}_cable_{i}_s" in row for k in (1, 2, 3)
+               for i in (1, 2))  # fmt: skip
+    md = summary_markdown({"scenario": "s", "variants": ["t3"], "runs": {"t3": s}})
+    assert "min pull stage3_cable_2 after 1 s [N]" in md and "min pull c1" not in md
 
 
 def test_render_replays_every_stage(run_dir, tmp_path):
