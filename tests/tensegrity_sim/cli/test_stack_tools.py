@@ -86,8 +86,9 @@ def test_workspace_and_compliance_maps(scenario, tmp_path):
 
 
 def test_environments_follow_n(scenario):
-    """Both environments of a three-stage stack: 6 actions, the 6 lengths observed first, and
-    the scenario's controller as a policy finishes the episode."""
+    """Both environments of a three-stage stack: 6 actions, the 6 lengths observed first, the
+    scenario's controller as a policy finishes the episode, and a frame of the live viewer's
+    scene (``render_mode="rgb_array"``)."""
     sc = load_scenario(scenario, {"sim.duration": 0.2})
     env = envs.make_dm_env(sc)
     assert env.action_spec().shape == (6,) and env.observation_spec()["q"].shape == (6,)
@@ -98,7 +99,10 @@ def test_environments_follow_n(scenario):
     assert env.physics.core.episode_log().status == "ok"
     import gymnasium as gym
 
-    g = gym.make(envs.ENV_ID, scenario=sc)
+    g = gym.make(envs.ENV_ID, scenario=sc, render_mode="rgb_array", render_size=(160, 120))
     obs, _ = g.reset(seed=0)
     assert g.action_space.shape == (6,) and obs.shape == g.observation_space.shape
+    g.step(np.zeros(6))
+    frame = g.render()  # the live viewer's scene (LiveScene: every stage, its cables' pulls)
+    assert frame.shape == (120, 160, 3) and frame.std() > 0
     g.close()
