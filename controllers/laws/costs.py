@@ -13,7 +13,10 @@ Each cost is a small frozen dataclass with
 Each cost has a settings dataclass (its scenario keys, e.g. ``p1``, ``p2`` for h_a) and is
 registered by name (``controllers.laws.registry``): ``COSTS`` maps names to classes and
 ``make_cost(name, params, **settings)`` builds one, raising ConfigError on unknown names or
-settings. q = ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m] throughout.
+settings. q = ``[rho_b1, rho_b2, rho_c1, rho_c2]`` [m] for the paper's robot; for a stack
+(``controllers.model.stack.Stack``) its 2N lengths bottom-up, each cost generalised stage by
+stage (h_a's p1 weighs the bar actuators, p2 the cable ones, normalised by the number of
+actuators; the spring energy sums every cross's).
 """
 
 from __future__ import annotations
@@ -25,9 +28,9 @@ import numpy as np
 
 from controllers.laws.registry import COSTS, make_cost, register_cost
 from controllers.laws.settings import CostSettings, Setting, setting
-from controllers.model import kinematics, statics, tension
+from controllers.model import kinematics, stack_kinematics, stack_statics, statics
 from controllers.model.kinematics import _as_q
-from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack
 
 __all__ = [
     "COSTS",
@@ -36,14 +39,17 @@ __all__ = [
     "DistanceToLimitsSettings",
     "JointLimitCost",
     "JointLimitSettings",
-    "PullBalanceCost",
-    "PullBalanceSettings",
     "SpringEnergyCost",
     "SpringEnergySettings",
     "make_cost",
 ]
 
 _DIMENSIONLESS_K = ("mm²/s", "m²/s")  # k of a dimensionless h: [length^2/s]
+
+
+def _q_of(q: np.ndarray, params: Robot) -> np.ndarray:
+    """q as an array of the robot's shape: (4,) or (n, 4) for the paper's, (2N,) or (n, 2N)."""
+    return stack_kinematics.as_q(q, params) if isinstance(params, Stack) else _as_q(q)
 
 
 @runtime_checkable
@@ -114,9 +120,11 @@ class JointLimitCost:
     alpha_b = (rho_bmax + rho_bmin)/2, alpha_c = (rho_cmax + rho_cmin)/2.
 
     h_a = 0 at the centre of the joint box and p1/4 (resp. p2/4) per actuator at its limit.
+    For a stack: h_a = 1/(2N) sum over its 2N actuators of p ((rho - alpha)/(rho_max - alpha))^2,
+    p = p1 for a bar actuator, p2 for a cable one.
 
     Attributes:
-        params: Robot parameters (the strokes are read from it).
+        params: The robot (the strokes are read from it).
         p1: Weight of the bar actuators [dimensionless].
         p2: Weight of the cable actuators [dimensionless].
         centre: alpha of each actuator (b1, b2, c1, c2) [m], derived.
@@ -124,7 +132,7 @@ class JointLimitCost:
             h_a = sum coef_i (rho_i - centre_i)^2.
     """
 
-    params: Params
+    params: Robot
     p1: float = 1.0
     p2: float = 1.0
     name: ClassVar[str] = "joint_limits"
@@ -142,9 +150,13 @@ class JointLimitCost:
         object.__setattr__(self, "p2", p2)
         lo, hi = self.params.q_min, self.params.q_max
         centre = tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True))
-        w = (p1, p1, p2, p2)
-        # h_a = sum_i c_i (q_i - alpha_i)^2 with c_i = w_i / (4 (max_i - alpha_i)^2)
-        coef = tuple(wi / (4.0 * (b - c) ** 2) for wi, b, c in zip(w, hi, centre, strict=True))
+        if isinstance(self.params, Stack):
+            w = tuple(p2 if s.is_cables else p1 for s in self.params.stages for _ in (1, 2))
+        else:
+            w = (p1, p1, p2, p2)
+        n = float(len(w))  # the paper's 1/4: one over the number of actuators
+        # h_a = sum_i c_i (q_i - alpha_i)^2 with c_i = w_i / (n (max_i - alpha_i)^2)
+        coef = tuple(wi / (n * (b - c) ** 2) for wi, b, c in zip(w, hi, centre, strict=True))
         object.__setattr__(self, "centre", centre)
         object.__setattr__(self, "coef", coef)
 
@@ -152,12 +164,12 @@ class JointLimitCost:
         """h_a(q), Eq. 15 [dimensionless].
 
         Args:
-            q: Actuator lengths [m], shape (4,) or (n, 4).
+            q: Actuator lengths [m], shape (4,) or (n, 4) (a stack: (2N,) or (n, 2N)).
 
         Returns:
             A float, or an array of shape (n,).
         """
-        q = _as_q(q)
+        q = _q_of(q, self.params)
         h = np.sum(np.asarray(self.coef) * (q - np.asarray(self.centre)) ** 2, axis=-1)
         return float(h) if q.ndim == 1 else h
 
@@ -165,16 +177,19 @@ class JointLimitCost:
         """dh_a/dq_i = 2 c_i (q_i - alpha_i), c_i = p_i / (4 (max_i - alpha_i)^2) [1/m].
 
         Args:
-            q: Actuator lengths [m], shape (4,) or (n, 4).
+            q: Actuator lengths [m], shape (4,) or (n, 4) (a stack: (2N,) or (n, 2N)).
 
         Returns:
             Shape of q.
         """
-        q = _as_q(q)
+        q = _q_of(q, self.params)
         return 2.0 * np.asarray(self.coef) * (q - np.asarray(self.centre))
 
     def gradient_list(self, q: list[float]) -> list[float]:
-        """Fast path of ``gradient`` for one configuration: 4 floats [m] -> 4 floats [1/m]."""
+        """Fast path of ``gradient`` for one configuration: 4 floats [m] -> 4 floats [1/m]
+        (a stack: 2N floats)."""
+        if len(q) != 4:
+            return [2.0 * c * (x - a) for c, a, x in zip(self.coef, self.centre, q, strict=True)]
         c0, c1, c2, c3 = self.coef
         a0, a1, a2, a3 = self.centre
         q0, q1, q2, q3 = q
@@ -191,13 +206,14 @@ class SpringEnergyCost:
     """Elastic energy U1 + U2 stored at the analytic equilibrium (Eqs. 1, 2, 4) [J].
 
     U = 2 K (s - l0b)^2 + K (a - l0c)^2 with s = |q_b|/2 (Eq. 1), a = sqrt(L^2 - rho_c1 rho_c2)
-    (Eq. 2); see ``statics.potential_energy``. Minimising it lowers the spring tensions.
+    (Eq. 2); see ``statics.potential_energy``. Minimising it lowers the spring tensions. For a
+    stack: the sum over its crosses (``stack_statics.potential_energy``).
 
     Attributes:
-        params: Robot parameters.
+        params: The robot.
     """
 
-    params: Params
+    params: Robot
     name: ClassVar[str] = "spring_energy"
     unit: ClassVar[str] = "J"
     gradient_unit: ClassVar[str] = "N"
@@ -206,19 +222,27 @@ class SpringEnergyCost:
 
     def value(self, q: np.ndarray) -> float | np.ndarray:
         """U1 + U2 [J] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
-        u = statics.potential_energy(q, self.params)
+        if isinstance(self.params, Stack):
+            u = stack_statics.potential_energy(q, self.params)
+        else:
+            u = statics.potential_energy(q, self.params)
         return float(u) if np.ndim(u) == 0 else u
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
         """d(U1 + U2)/dq [N], shape of q; see ``statics.potential_energy_gradient``."""
+        if isinstance(self.params, Stack):
+            return stack_statics.potential_energy_gradient(q, self.params)
         return statics.potential_energy_gradient(q, self.params)
 
     def gradient_list(self, q: list[float]) -> list[float]:
         """Fast path of ``gradient``: 4 floats [m] -> 4 floats [N].
 
         dU/drho_bi = K (s - l0b) rho_bi / s;  dU/drho_c1 = -K (a - l0c) rho_c2 / a (1 <-> 2).
+        A stack: its 2N floats, through ``gradient``.
         """
         p = self.params
+        if isinstance(p, Stack):
+            return self.gradient(np.asarray(q, dtype=float)).tolist()
         rb1, rb2, rc1, rc2 = q
         s = kinematics.bar_cross_side(rb1, rb2)
         a = kinematics.cable_cross_spring(rc1, rc2, p.L)
@@ -231,7 +255,8 @@ class SpringEnergyCost:
 class DistanceToLimitsCost:
     """Barrier on the actuator strokes, normalised to 1 at the centre of the box [dimensionless].
 
-    h_d = 1/4 sum_i (d_i / 4) (f(q_i - q_min,i) + f(q_max,i - q_i)),  d_i = q_max,i - q_min,i,
+    h_d = 1/n sum_i (d_i / 4) (f(q_i - q_min,i) + f(q_max,i - q_i)),  d_i = q_max,i - q_min,i,
+    over the n actuators (the paper's robot: n = 4),
 
     with f(r) = 1/r. Each term is 1 at the centre of its stroke and grows like 1/r towards the
     limits, so, unlike h_a (Eq. 15), it barely acts in the middle of the box and strongly near
@@ -241,12 +266,12 @@ class DistanceToLimitsCost:
     f stays C2 and keeps pushing inwards.
 
     Attributes:
-        params: Robot parameters.
+        params: The robot.
         eps: Where the barrier switches to its quadratic continuation, as a fraction of each
             stroke [dimensionless].
     """
 
-    params: Params
+    params: Robot
     eps: float = 1e-3
     name: ClassVar[str] = "distance_to_limits"
     unit: ClassVar[str] = "1"
@@ -275,9 +300,9 @@ class DistanceToLimitsCost:
 
     def value(self, q: np.ndarray) -> float | np.ndarray:
         """h_d(q) [dimensionless] for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
-        q = _as_q(q)
+        q = _q_of(q, self.params)
         fl, fu, d = self._terms(q, deriv=False)
-        h = np.sum(d * (fl + fu), axis=-1) / 16.0
+        h = np.sum(d * (fl + fu), axis=-1) / (4.0 * len(d))  # the paper's robot: 1/16
         return float(h) if q.ndim == 1 else h
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
@@ -285,13 +310,14 @@ class DistanceToLimitsCost:
 
         f'(r) = -1/r^2 (r >= m), -1/m^2 + 2 (r - m)/m^3 (r < m).
         """
-        q = _as_q(q)
+        q = _q_of(q, self.params)
         gl, gu, d = self._terms(q, deriv=True)
-        return d * (gl - gu) / 16.0
+        return d * (gl - gu) / (4.0 * len(d))
 
     def gradient_list(self, q: list[float]) -> list[float]:
         """Fast path of ``gradient``: 4 floats [m] -> 4 floats [1/m]."""
         out = []
+        norm = 4.0 * len(q)  # the paper's robot: 16
         for qi, lo, hi in zip(q, self.params.q_min, self.params.q_max, strict=True):
             d = hi - lo
             m = self.eps * d
@@ -299,101 +325,10 @@ class DistanceToLimitsCost:
             for r, sign in ((qi - lo, 1.0), (hi - qi, -1.0)):
                 fp = -1.0 / (r * r) if r >= m else -1.0 / (m * m) + 2.0 * (r - m) / (m * m * m)
                 g += sign * fp
-            out.append(d * g / 16.0)
+            out.append(d * g / norm)
         return out
-
-
-@dataclass(frozen=True)
-class PullBalanceSettings(CostSettings):
-    """Scenario keys of the tension-centring cost h_T.
-
-    Attributes:
-        pull_ref: The pull scale T_ref [N].
-        joint_weight: Weight of h_a (Eq. 15, p1 = p2 = 1) added to it [-].
-    """
-
-    pull_ref: float = setting(
-        5.0, Setting.number(lo=0.0, lo_open=True, unit="N", doc="pull scale of h_T")
-    )
-    joint_weight: float = setting(0.0, Setting.number(lo=0.0, doc="weight of h_a in h_T [-]"))
-    symbol: ClassVar[str] = "h_T"
-
-
-@dataclass(frozen=True)
-class PullBalanceCost:
-    """Tension centring: h_T = 1/4 sum_i (T_ref / T_i)^2 + w h_a [dimensionless].
-
-    T_i = the cable pulls at the free equilibrium (``controllers.model.tension.pull_terms``);
-    minimising h_T raises the smaller pull first (the self-motion towards taut cables), and w
-    h_a (Eq. 15, p1 = p2 = 1) keeps the joints centred as well. Where a pull is <= 0 (outside
-    the admissible set) h_T is continued by its value and slope at T_ref / 100.
-
-    Attributes:
-        params: Robot parameters.
-        pull_ref: T_ref [N].
-        joint_weight: w [-].
-    """
-
-    params: Params
-    pull_ref: float = 5.0
-    joint_weight: float = 0.0
-    name: ClassVar[str] = "pull_balance"
-    unit: ClassVar[str] = "1"
-    gradient_unit: ClassVar[str] = "1/m"
-    h_paper_to_si: ClassVar[float] = 1.0  # dimensionless
-    k_units: ClassVar[tuple[str, str]] = _DIMENSIONLESS_K
-
-    def _pulls(self, q: np.ndarray):
-        p = self.params
-        return tension.pull_terms(q[..., 2], q[..., 3], p.K, p.l0c, p.L, np.sqrt)
-
-    def value(self, q: np.ndarray) -> float | np.ndarray:
-        """h_T(q) for q [m] of shape (4,) (a float) or (n, 4) (shape (n,))."""
-        q = _as_q(q)
-        c1, c2, *_ = self._pulls(q)
-        lo = self.pull_ref / 100.0
-        h = sum(self._f(np.asarray(c), lo) for c in (c1, c2))
-        if self.joint_weight:
-            h = h + self.joint_weight * JointLimitCost(self.params).value(q)
-        return float(h) if q.ndim == 1 else h
-
-    def _f(self, T: np.ndarray, lo: float) -> np.ndarray:
-        r = self.pull_ref
-        above = 0.25 * (r / np.maximum(T, lo)) ** 2
-        below = 0.25 * (r / lo) ** 2 - 0.5 * r * r / lo**3 * (T - lo)  # its tangent at lo
-        return np.where(lo <= T, above, below)
-
-    def _df(self, T, lo: float):
-        r = self.pull_ref
-        return -0.5 * r * r / max(T, lo) ** 3 if np.ndim(T) == 0 else (
-            -0.5 * r * r / np.maximum(T, lo) ** 3)  # fmt: skip
-
-    def gradient(self, q: np.ndarray) -> np.ndarray:
-        """dh_T/dq [1/m], shape of q: -1/2 T_ref^2 sum_i (dT_i/dq) / T_i^3 (+ w dh_a/dq)."""
-        q = _as_q(q)
-        c1, c2, d11, d12, d21, d22 = self._pulls(q)
-        lo = self.pull_ref / 100.0
-        f1, f2 = self._df(c1, lo), self._df(c2, lo)
-        z = np.zeros_like(np.asarray(c1))
-        g = np.stack([z, z, f1 * d11 + f2 * d21, f1 * d12 + f2 * d22], axis=-1)
-        if self.joint_weight:
-            g = g + self.joint_weight * JointLimitCost(self.params).gradient(q)
-        return g
-
-    def gradient_list(self, q: list[float]) -> list[float]:
-        """Fast path of ``gradient``: 4 floats [m] -> 4 floats [1/m]."""
-        p = self.params
-        c1, c2, d11, d12, d21, d22 = tension.pull_terms(q[2], q[3], p.K, p.l0c, p.L)
-        lo = self.pull_ref / 100.0
-        f1, f2 = self._df(c1, lo), self._df(c2, lo)
-        g = [0.0, 0.0, f1 * d11 + f2 * d21, f1 * d12 + f2 * d22]
-        if self.joint_weight:
-            ga = JointLimitCost(p).gradient_list(q)
-            g = [a + self.joint_weight * b for a, b in zip(g, ga, strict=True)]
-        return g
 
 
 register_cost("joint_limits", JointLimitCost, JointLimitSettings)
 register_cost("spring_energy", SpringEnergyCost, SpringEnergySettings)
 register_cost("distance_to_limits", DistanceToLimitsCost, DistanceToLimitsSettings)
-register_cost("pull_balance", PullBalanceCost, PullBalanceSettings)

@@ -2,24 +2,36 @@
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import statistics
 import time
 from typing import NamedTuple
 
 from tensegrity_sim.config import physics
+from controllers.model.params import Params
+from controllers.model.stack import Component, Platform, Stack, Stage
 from tensegrity_sim.config.scenario import Scenario
-from tensegrity_sim.plant.tick import ClosedLoop
+from tensegrity_sim.plant.stack_tick import closed_loop
 from tensegrity_sim.runs.loop import initial_configuration, simulate
 
 __all__ = [
+    "FAMILY_SCALES",
     "BenchResult",
     "LawBench",
     "ThroughputResult",
     "bench_closed_loop",
     "bench_law",
+    "bench_stacks",
     "bench_throughput",
+    "stack_family",
 ]
+
+FAMILY_SCALES = {2: 1.0, 3: 0.6914, 4: 0.6056, 5: 0.4821, 6: 0.4602}
+"""The length scale of ``stack_family(n)``'s crosses: O_m at the centre of each stack's stroke
+box is then at the paper's 382.5 mm (as the design study's stacks), so the paper's path lies
+inside (h_a-optimal starts 3.6 to 8 mm from every bound at A)."""
+_FAMILY_LP = {2: 0.02, 3: 0.02, 4: 0.01, 5: 0.01, 6: 0.005}  # [m]: thinner components up high
 
 
 class BenchResult(NamedTuple):
@@ -66,8 +78,8 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
     the ``legacy`` setting; the closed loop is ``loop.simulate``. The three alternate,
     ``repeat`` times; medians.
     """
-    loop = ClosedLoop(scenario)
-    legacy = ClosedLoop(scenario.with_overrides(physics.named("legacy")))
+    loop = closed_loop(scenario)
+    legacy = closed_loop(scenario.with_overrides(physics.named("legacy")))
     steps = loop.ticks * loop.substeps
     sim_time = steps * loop.plant.timestep
     legacy_steps = round(sim_time / legacy.plant.timestep)
@@ -87,6 +99,36 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
     med = statistics.median
     return BenchResult(sim_time, steps, med(bare), med(closed), med(total), rss, med(old),
                        legacy_steps)  # fmt: skip
+
+
+def _scaled(stage: Stage, f: float) -> Stage:
+    """A stage with every length scaled by f (its stiffness, damping and mass kept)."""
+    L = None if stage.L is None else stage.L * f
+    return dataclasses.replace(stage, l0=stage.l0 * f, delta=stage.delta * f,
+                               rho_min=stage.rho_min * f, rho_max=stage.rho_max * f,
+                               rail_half_width=stage.rail_half_width * f, L=L)  # fmt: skip
+
+
+def stack_family(n: int) -> Stack:
+    """The benchmark's stack of n crosses (2 to 6): Table 1's bar cross under n - 1 of its
+    cable crosses, every length x ``FAMILY_SCALES[n]`` (n = 2: Table 1's values, run as a
+    general stack), the components' lp 20, 20, 10, 10, 5 mm."""
+    bars, cables = Stack.from_params(Params()).stages
+    s = FAMILY_SCALES[n]
+    stages = (_scaled(bars, s), *[_scaled(cables, s) for _ in range(n - 1)])
+    return Stack(stages, (Component(0.25, _FAMILY_LP[n]),) * (n - 1), Platform(0.25))
+
+
+def bench_stacks(scenario: Scenario, repeat: int = 3) -> dict[str, BenchResult]:
+    """``bench_closed_loop`` of the scenario with the paper's robot (its closed form) and with
+    ``stack_family(n)`` for n = 2..6 on the general path, by label (n = 2 is the paper's
+    robot's values: a scenario would read it as ``Params``; here it is kept a ``Stack``)."""
+    out = {"paper, closed form": bench_closed_loop(scenario, repeat)}
+    for n in FAMILY_SCALES:
+        s = scenario.with_overrides({"robot": stack_family(n).to_dict()})
+        s = dataclasses.replace(s, params=stack_family(n))  # n = 2: the general path too
+        out[f"N = {n}, general"] = bench_closed_loop(s, repeat)
+    return out
 
 
 class LawBench(NamedTuple):

@@ -31,6 +31,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
     flag = {"action": "store_true"}
     options = (
+        ("--stacks", flag, "instead: the closed loop and bare physics of the scenario with "
+         "stacks of N = 2..6 crosses (bench.loop.stack_family) and with the paper's robot"),
         ("--env", flag, "instead: a step of the learning environments (Eq. 14 as the policy) "
          "against a closed-loop tick of run"),
         ("--vector", {"type": common.int_option(2, 256), "metavar": "N"},
@@ -78,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         return _tick(scenario)
     if args.env:
         return _env(scenario, args.repeat)
+    if args.stacks:
+        return _stacks(scenario, args.repeat)
     if args.throughput:
         jobs = args.jobs or os.cpu_count() or 1
         points = args.points or 2 * jobs
@@ -184,6 +188,28 @@ def _batch(scenario, sims: int, threads: int | None) -> int:
         print(f"  {label:28s} {b.steps_per_s(wall):10.0f}  ({wall:.3f} s)")
     print(f"  batch / loop x{b.loop / b.batch:.2f}; with the law x{b.loop_law / b.batch_law:.2f};"
           f" states bit-identical: {'yes' if b.identical else 'NO'}")  # fmt: skip
+    return 0
+
+
+def _stacks(scenario, repeat: int) -> int:
+    import mujoco
+
+    from tensegrity_sim.bench.loop import bench_stacks
+
+    rows = bench_stacks(scenario, repeat)
+    first = next(iter(rows.values()))
+    print(f"bench --stacks {scenario.name}: {first.sim_time:.2f} s simulated at "
+          f"{scenario.sim.control_rate:g} Hz, {first.physics_steps} physics steps (best of "
+          f"{repeat}, MuJoCo {mujoco.__version__})")  # fmt: skip
+    print("  robot               bare us/step  closed loop [s]  bare [s]  ratio  loop us/tick")
+    ticks = first.physics_steps * scenario.sim.control_rate * scenario.sim.timestep
+    for label, r in rows.items():
+        tick = 1e6 * (r.closed_loop - r.bare_physics) / ticks  # [us] the loop adds per tick
+        step = 1e6 * r.bare_physics / r.physics_steps
+        print(
+            f"  {label:19s} {step:12.2f} {r.closed_loop:16.3f} {r.bare_physics:9.3f} "
+            f"{r.ratio:6.2f} {tick:13.1f}"
+        )
     return 0
 
 

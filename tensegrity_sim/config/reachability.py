@@ -3,8 +3,10 @@
 Uses the closed-form self-motion manifold ``kinematics.inverse``: every configuration reaching
 a pose x is q(x, a) for a cable-cross spring length a in [l0c, l0c + delta_ec], so a pose is
 reachable iff some a on a fine grid gives an admissible q (joint limits, spring ranges, taut
-cables). ``check_path_reachable`` is scenario validation's check of a path; ``joint_margin`` is
-the distance to the actuator limits used by the plan and the workspace map. Numpy only: this
+cables). A stack of crosses (``Stack``) has no such closed form: its points are reached
+numerically (``controllers.laws.stack_ik.reach``), each from the previous one along the path.
+``check_path_reachable`` is scenario validation's check of a path; ``joint_margin`` is the
+distance to the actuator limits used by the plan and the workspace map. Numpy only: this
 module imports neither the scenario nor the plan.
 """
 
@@ -17,8 +19,10 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.errors import ConfigError
-from controllers.model import kinematics
+from controllers.laws import stack_ik
+from controllers.model import kinematics, stack_statics
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.config.path import RcmPath, Waypoint, pose_from_rcm
 
 __all__ = ["Reach", "a_grid", "check_path_reachable", "joint_margin", "reach", "violation"]
@@ -79,22 +83,24 @@ def reach(x: np.ndarray, params: Params, n_a: int = 801) -> Reach:
     return Reach(False, (math.nan, math.nan), q[i])
 
 
-def check_path_reachable(path: RcmPath, params: Params, where: str, step: float = 2e-3) -> None:
+def check_path_reachable(path: RcmPath, params: Robot, where: str, step: float = 2e-3) -> None:
     """Raise ConfigError if any waypoint, or any point every ``step`` [m] of the path, is out of
     reach; the message names the waypoint (or segment), the pose and the violated limits.
 
     The answer depends on the waypoints, the RCM, the convention, the parameters and the step
-    only, and is kept per process (a sweep's points share their path: the check costs 0.2 s).
+    only, and is kept per process for the paper's robot (a sweep's points share their path:
+    the check costs 0.2 s); a stack's is searched each time (its numerical reach walks the path).
     """
-    problem = _path_problem(tuple(path.waypoints), tuple(path.rcm), path.convention, params,
-                            step)  # fmt: skip
+    args = (tuple(path.waypoints), tuple(path.rcm), path.convention, params, step)
+    find = _path_problem if isinstance(params, Params) else _path_problem.__wrapped__
+    problem = find(*args)
     if problem is not None:
         raise ConfigError(f"{where}: {problem}")
 
 
 @functools.lru_cache(maxsize=64)
 def _path_problem(waypoints: tuple[Waypoint, ...], rcm: tuple[float, float], convention: str,
-                  params: Params, step: float) -> str | None:  # fmt: skip
+                  params: Robot, step: float) -> str | None:  # fmt: skip
     """The first point of the path out of reach, as the message says it, or None."""
     names = [w.name or f"W{i}" for i, w in enumerate(waypoints)]
     points = [(w.R0, w.phi, f"path waypoint {names[i]!r}") for i, w in enumerate(waypoints)]
@@ -105,21 +111,35 @@ def _path_problem(waypoints: tuple[Waypoint, ...], rcm: tuple[float, float], con
             (a.R0 + f * (b.R0 - a.R0), a.phi + f * (b.phi - a.phi), label)
             for f in np.linspace(0, 1, max(2, math.ceil(length / step) + 1))[1:-1]
         ]
+    hint: list[np.ndarray | None] = [None]  # a stack's last reached q: the next one's start
     for R0, phi, label in points:
-        problem = _point_problem(rcm, convention, params, R0, phi, label)
+        problem = _point_problem(rcm, convention, params, R0, phi, label, hint)
         if problem is not None:
             return problem
     return None
 
 
-def _point_problem(rcm, convention, params, R0, phi, label) -> str | None:
-    r = reach(pose_from_rcm(R0, phi, rcm, convention), params)
+def _point_problem(rcm, convention, params, R0, phi, label, hint) -> str | None:
+    x = pose_from_rcm(R0, phi, rcm, convention)
+    if isinstance(params, Stack):
+        ok, q = stack_ik.reach(x, params, hint[0])
+        hint[0] = q if ok else hint[0]
+        if ok:
+            return None
+        why = ("; ".join(stack_statics.admissibility(q, params)) if q is not None
+               else "no closed configuration (the pose is beyond the crosses' reach)")  # fmt: skip
+        return _problem(R0, phi, label, convention, why)
+    r = reach(x, params)
     if r.ok:
         return None
     if np.all(np.isfinite(r.q_closest)):
         why = "; ".join(kinematics.admissibility(r.q_closest, params))
     else:
         why = "no closed configuration (the pose is beyond the crosses' reach)"
+    return _problem(R0, phi, label, convention, why)
+
+
+def _problem(R0, phi, label, convention, why) -> str:
     return (
         f"{label} at R0 = {R0 * 1e3:.2f} mm, phi = {math.degrees(phi):.2f} deg "
         f"(convention {convention!r}) is outside the reachable workspace: the closest "

@@ -19,10 +19,12 @@ import numpy as np
 
 from controllers.errors import TensegrityError
 from controllers.model.kinematics import forward_terms
+from controllers.model.params import Params
 from tensegrity_sim.config.path import Reference
 from tensegrity_sim.plant.mjcf import ModelOptions
-from tensegrity_sim.plant.plant import Plant, Reading
+from tensegrity_sim.plant.plant import Reading
 from tensegrity_sim.plant.runlog import COLUMNS, N_LOGGED
+from tensegrity_sim.plant.stack_plant import make_plant
 from tensegrity_sim.plant.tracker import Tracker
 
 if TYPE_CHECKING:
@@ -125,17 +127,18 @@ class ClosedLoop:
                  log_rows: int | None = None) -> None:  # fmt: skip
         sim, drv = scenario.sim, scenario.drive
         p = scenario.params
-        self.plant = Plant(p, ModelOptions.of(sim, scenario.physics, drive=drv.model,
-                                              bar_force_max=drv.bar_force_limit,
-                                              cable_force_max=drv.cable_force_limit),
-                           check_every_step=False, mass=scenario.mass_model(),
-                           load=scenario.load() if scenario.has_load() else None)  # fmt: skip
+        opt = ModelOptions.of(sim, scenario.physics, drive=drv.model,
+                              bar_force_max=drv.bar_force_limit,
+                              cable_force_max=drv.cable_force_limit)  # fmt: skip
+        self.plant = make_plant(p, opt, check_every_step=False, mass=scenario.mass_model(),
+                                load=scenario.load() if scenario.has_load() else None)  # fmt: skip
         self._ramp, self._vmax = drv.model == "ramp", drv.velocity_limit
         self.substeps = sim.substeps
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
         self._reference = scenario.path.reference
-        self._L, self._lp = p.L, p.lp
+        # the joint feedback's closed form (a stack's loop, stack_tick, has its own)
+        self._L, self._lp = (p.L, p.lp) if isinstance(p, Params) else (0.0, 0.0)
         self._lo, self._hi = tuple(p.q_min), tuple(p.q_max)
         self._box = (*self._lo, *self._hi)
         f = scenario.feedback
@@ -215,14 +218,23 @@ class ClosedLoop:
         else:
             cmd, sat = _clip([c0, c1, c2, c3], self._lo, self._hi)
             finite = all(map(math.isfinite, cmd))
+        return self._apply(obs, qdot, cmd, sat, finite, (v0, v1, v2, v3) if self._ramp else None)
+
+    def _apply(self, obs: Observation, qdot: Sequence[float], cmd: list[float],
+               sat: list[float], finite: bool,
+               rate: Sequence[float] | None) -> TickRecord:  # fmt: skip
+        """The tick's end, for any robot: the geometry at t logged, the (clipped) set-points
+        ``cmd`` [m] commanded (with the ramp drives' ``rate`` [m/s]) and the plant advanced
+        over the tick; a non-finite command applies nothing and ends the run."""
         self._cmd = cmd
         plant, log = self.plant, self.log
         if log is not None:
             if log.rows == log.capacity:
-                raise TensegrityError(f"ClosedLoop: the log holds {log.capacity} ticks; reset")
+                raise TensegrityError(f"{type(self).__name__}: the log holds {log.capacity} "
+                                      "ticks; reset")  # fmt: skip
             plant.record(log.geometry_view, log.rows * log.geometry_stride)
         if finite:
-            plant.command(cmd, (v0, v1, v2, v3) if self._ramp else None)
+            plant.command(cmd, rate)
             force = plant.advance(self.substeps)
             rec = _new(TickRecord, (obs, qdot, cmd, sat, force, plant.failure()))
         else:

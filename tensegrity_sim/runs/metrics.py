@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from controllers.laws.costs import JointLimitCost
-from controllers.model import kinematics, statics
-from controllers.model.params import Params
+from controllers.model import robots
 from controllers.model.quadrature import trapezoid_weights
+from controllers.model.stack import Robot, Stack
 from tensegrity_sim.config.path import rcm_from_pose, tool_axis
+from tensegrity_sim.plant.layout import layout_of
 from tensegrity_sim.runs.health import SLACK_N
 
 if TYPE_CHECKING:
@@ -84,7 +85,7 @@ def summary_metrics(
     saturated: np.ndarray,
     cable_tension: np.ndarray,
     spring_lengths: np.ndarray,
-    params: Params,
+    params: Robot,
     rcm,
     convention: str,
     q: np.ndarray | None = None,
@@ -121,10 +122,10 @@ def summary_metrics(
             is 0: slack) and the tension margin, least pull after 1 s - T_min.
     """
     e = rcm_errors(x, R0_ref, phi_ref, rcm, convention)
-    ranges = kinematics.spring_ranges(params)
+    ranges = robots.spring_ranges(params)
     below = spring_lengths < ranges[:, 0]
     above = spring_lengths > ranges[:, 1]
-    names = kinematics.SPRING_NAMES
+    names = robots.spring_names(params)
     out = {
         "mean_radius_error_mm": float(np.mean(e.radius) * 1e3),
         "max_radius_error_mm": float(np.max(e.radius) * 1e3),
@@ -146,7 +147,9 @@ def summary_metrics(
     if t is not None:
         t = np.asarray(t, dtype=float)
         out |= _timed(t, t[0] if t_start is None else t_start, saturated, cable_tension)
-        out |= _pulls(t, t[0] if t_start is None else t_start, cable_tension, min_pull)
+        out |= _pulls(
+            t, t[0] if t_start is None else t_start, cable_tension, min_pull, _cable_names(params)
+        )
     if q is not None:
         out |= _of_configuration(np.asarray(x, dtype=float), q, params, t)
     return out
@@ -167,40 +170,48 @@ def _timed(t: np.ndarray, start: float, saturated: np.ndarray,
     }  # fmt: skip
 
 
-def _pulls(t: np.ndarray, start: float, cable_tension: np.ndarray,
-           min_pull: float) -> dict[str, Any]:  # fmt: skip
-    """Per cable (c1, c2): least pull, least after 1 s, time below T_min, margin [N, s]."""
+def _cable_names(params: Robot) -> tuple[str, ...]:
+    """The cables' names in the order of the ``cable_tension`` columns (the paper's c1, c2)."""
+    if isinstance(params, Stack):
+        return tuple(params.actuator_names[i] for i in params.cable_actuators)
+    return CABLES
+
+
+def _pulls(t: np.ndarray, start: float, cable_tension: np.ndarray, min_pull: float,
+           cables: tuple[str, ...] = CABLES) -> dict[str, Any]:  # fmt: skip
+    """Per cable (c1, c2, or a stack's): least pull, least after 1 s, time below T_min, margin
+    [N, s]."""
     T = np.asarray(cable_tension, dtype=float)
     late = t >= start + 1.0
     floor = max(min_pull, SLACK_N)
     below = ~(floor <= T)  # NaN (a diverged run) counts as below
     w = trapezoid_weights(t)
     least = T.min(axis=0)
-    after = T[late].min(axis=0) if late.any() else [None, None]
+    after = T[late].min(axis=0) if late.any() else [None] * len(cables)
     return {
         "min_pull_setting_N": float(min_pull),
-        "cable_min_pull_N": {c: float(v) for c, v in zip(CABLES, least, strict=True)},
+        "cable_min_pull_N": {c: float(v) for c, v in zip(cables, least, strict=True)},
         "cable_min_pull_after_1s_N": {
-            c: None if v is None else float(v) for c, v in zip(CABLES, after, strict=True)
+            c: None if v is None else float(v) for c, v in zip(cables, after, strict=True)
         },
         "cable_time_below_min_pull_s": {
-            c: float(np.sum(w * below[:, i])) for i, c in enumerate(CABLES)
+            c: float(np.sum(w * below[:, i])) for i, c in enumerate(cables)
         },
         "tension_margin_N": {
             c: None if v is None else float(v) - min_pull
-            for c, v in zip(CABLES, after, strict=True)
+            for c, v in zip(cables, after, strict=True)
         },
     }
 
 
-def _of_configuration(x: np.ndarray, q: np.ndarray, params: Params,
+def _of_configuration(x: np.ndarray, q: np.ndarray, params: Robot,
                       t: np.ndarray | None) -> dict[str, Any]:  # fmt: skip
     """The metrics of the measured actuator lengths q [m] (and of the times t [s], if any)."""
     margin = np.min(np.minimum(q - np.asarray(params.q_min), np.asarray(params.q_max) - q), 1)
     ha = JointLimitCost(params).value(q)
-    U = statics.potential_energy(q, params)
+    U = robots.potential_energy(q, params)
     # the dynamic deviation: true pose - forward(measured q) (0 for a quasi-static plant)
-    dev = x - kinematics.forward(q, params)
+    dev = x - robots.forward(q, params)
     dxy = np.hypot(dev[:, 0], dev[:, 1])
     out = {
         "mean_dynamic_deviation_mm": float(np.mean(dxy) * 1e3),
@@ -337,9 +348,11 @@ def log_metrics(scenario: Scenario, log: RunLog, t_start: float | None = None) -
         log: ``runlog.RunLog`` with at least one row.
         t_start: When the run began [s], if the log holds a later part of it.
     """
+    lay = layout_of(scenario.params)  # the robot's columns (a stack's have its names)
+    D, column, group = log.data, lay.column, lay.group
     return summary_metrics(
-        log.group("pose"), log.column("R0_ref"), log.column("phi_ref"), log.group("sat"),
-        log.group("cable_tension"), log.group("spring"), scenario.params,
-        scenario.path.rcm, scenario.path.convention, q=log.group("q"), t=log.column("t"),
+        group(D, "pose"), column(D, "R0_ref"), column(D, "phi_ref"), group(D, "sat"),
+        group(D, "cable_tension"), group(D, "spring"), scenario.params,
+        scenario.path.rcm, scenario.path.convention, q=group(D, "q"), t=column(D, "t"),
         t_start=t_start, min_pull=scenario.tension.min_pull,
     )  # fmt: skip
