@@ -8,9 +8,9 @@ import statistics
 import time
 from typing import NamedTuple
 
-from tensegrity_sim.config import physics
 from controllers.model.params import Params
 from controllers.model.stack import Component, Platform, Stack, Stage
+from tensegrity_sim.config import physics
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.plant.stack_tick import closed_loop
 from tensegrity_sim.runs.loop import initial_configuration, simulate

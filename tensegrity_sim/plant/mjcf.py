@@ -37,11 +37,11 @@ from controllers.model.dynamics import ServoGains
 from controllers.model.inertia import MassModel
 from controllers.model.loads import GRAVITY, Load
 from controllers.model.params import Params
+from controllers.model.stack import Robot, Stack, as_stack
+from controllers.model.stack_names import stage_names
 from tensegrity_sim.config import physics
 from tensegrity_sim.config.physics import PhysicsSettings
 from tensegrity_sim.config.sections import SimSettings
-from controllers.model.stack import Robot, Stack, as_stack
-from controllers.model.stack_names import stage_names
 from tensegrity_sim.plant import subassemblies as parts
 from tensegrity_sim.plant import tendons
 
