@@ -4,8 +4,9 @@ Each part of ``tick.ClosedLoop``'s tick is timed alone on a live loop of the sce
 5 x ``number`` calls): reading the sensors (``Plant._reading``, after ``mj_step1``), the law
 (``velocity_list``), the reference, the joint feedback (``forward_terms``), the checks
 (``Plant.failure``), the log (``Plant.record`` + ``TickBuffer.append``); then whole ticks
-against bare physics over the same steps (process CPU time, alternating ``rounds`` times,
-medians): what the tick adds to its physics steps.
+against bare physics over the same steps, at rest and under the commands the ticks gave
+(replayed: the physics of the run's motion, the same MuJoCo calls per tick), process CPU
+time, alternating ``rounds`` times, medians: what the tick adds to its physics steps.
 """
 
 from __future__ import annotations
@@ -32,14 +33,16 @@ class TickProfile(NamedTuple):
     Attributes:
         parts: Name -> CPU time of one call [us], each timed alone.
         tick: A whole tick (observe, law, step) [us], CPU time.
-        physics: Bare physics of the tick's steps [us], CPU time.
+        physics: Bare physics of the tick's steps [us], CPU time, commands held (at rest).
         substeps: Physics steps per tick.
+        replayed: Bare physics of the tick's steps under the ticks' own commands [us].
     """
 
     parts: dict[str, float]
     tick: float
     physics: float
     substeps: int
+    replayed: float
 
     @property
     def overhead(self) -> float:
@@ -81,7 +84,9 @@ def profile_tick(scenario: Scenario, number: int = 20_000, ticks: int = 3000,
         "checks (Plant.failure)": _each(plant.failure, number),
         "log (record + append)": _each(logging, number),
     }  # fmt: skip
-    tick, bare = [], []
+    tick, bare, replayed, commands = [], [], [], []
+    step1, step2, step, rest = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, loop.substeps - 1
+    rk4 = m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     for _ in range(rounds):
         loop.reset(q0)
         t0 = time.process_time()
@@ -89,11 +94,27 @@ def profile_tick(scenario: Scenario, number: int = 20_000, ticks: int = 3000,
             o = loop.observe()
             rr, rf = o.reading, o.ref
             law.set_time(rr.t)
-            loop.step(law.velocity_list(rr.q, o.feedback, rf.x, rf.xdot))
+            rec = loop.step(law.velocity_list(rr.q, o.feedback, rf.x, rf.xdot))
+            commands.append((rec.cmd, rec.qdot))
         tick.append(time.process_time() - t0)
         loop.reset(q0)
         t0 = time.process_time()
         plant.advance(ticks * loop.substeps)
         bare.append(time.process_time() - t0)
+        loop.reset(q0)
+        ramp = plant.options.drive == "ramp"
+        t0 = time.process_time()
+        for cmd, qdot in commands[:ticks]:  # the first round's (every round's are the same)
+            if rk4:  # (mj_step2 would integrate with Euler)
+                plant.command(cmd, qdot if ramp else None)
+                step(m, d, loop.substeps)
+                continue
+            step1(m, d)
+            plant.command(cmd, qdot if ramp else None)
+            step2(m, d)
+            if rest:
+                step(m, d, rest)
+        replayed.append(time.process_time() - t0)
     med = statistics.median
-    return TickProfile(parts, 1e6 * med(tick) / ticks, 1e6 * med(bare) / ticks, loop.substeps)
+    return TickProfile(parts, 1e6 * med(tick) / ticks, 1e6 * med(bare) / ticks, loop.substeps,
+                       1e6 * med(replayed) / ticks)  # fmt: skip

@@ -160,6 +160,9 @@ def _tick(scenario) -> int:
     print(f"  whole tick {t.tick:.1f} us = bare physics {t.physics:.1f} us + {t.overhead:.1f} us "
           "(the parts above but mj_step1, the tick's own code, and the physics slowed by "
           "the Python between its steps)")  # fmt: skip
+    print(f"  bare physics under the ticks' commands (replayed) {t.replayed:.1f} us: the run's "
+          f"motion costs {t.replayed - t.physics:.1f} us of physics, the tick's Python "
+          f"{t.tick - t.replayed:.1f} us")  # fmt: skip
     return 0
 
 

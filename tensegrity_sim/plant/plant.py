@@ -30,10 +30,8 @@ _WARNINGS = [w for w in mujoco.mjtWarning.__members__ if w != "mjNWARNING"]
 # State saved for replay and restarts: time, positions, velocities, controls, warm start.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
-
-# Builds the per-tick Reading without the NamedTuple's Python-level __new__ (a frame less per
-# tick); the fields are passed in their declared order.
-_new = tuple.__new__
+# The per-tick Reading without the NamedTuple's Python-level __new__ (a frame less per tick);
+_new = tuple.__new__  # the fields are passed in their declared order
 
 
 def _flat(a: np.ndarray) -> memoryview:
@@ -132,12 +130,9 @@ class Plant:
         self._warn_base = self._warnings.tolist()
 
     def _bind_views(self) -> None:
-        """Views into the data's fixed buffers, bound once (and again after a copy).
-
-        The control tick reads ~15 scalars of the data per step: from flat memoryviews (indexing
-        one costs a third of ndarray.item(), and building a view, e.g. warning.number, more
-        than the reading).
-        """
+        """Views into the data's fixed buffers, bound once (and again after a copy): the tick
+        reads ~15 scalars per step from flat memoryviews (indexing one costs a third of
+        ndarray.item(); building a view, e.g. warning.number, more than the reading)."""
         d = self.data
         self._m_qpos, self._m_ten = _flat(d.qpos), _flat(d.ten_length)
         self._m_sx, self._m_xmat, self._m_xpos = _flat(d.site_xpos), _flat(d.xmat), _flat(d.xpos)

@@ -254,10 +254,11 @@ class TickBuffer:
         geometry_view: ``geometry`` as a writable byte view.
         geometry_stride: Bytes per row of ``geometry``.
         rows: Ticks appended so far.
+        capacity: Room for this many ticks.
     """
 
-    __slots__ = ("_buf", "_mem", "_nq", "_pack", "_row_bytes", "geometry", "geometry_stride",
-                 "geometry_view", "rows")  # fmt: skip
+    __slots__ = ("_buf", "_mem", "_nq", "_pack", "_row_bytes", "capacity", "geometry",
+                 "geometry_stride", "geometry_view", "rows")  # fmt: skip
 
     def __init__(self, n: int, model: mujoco.MjModel) -> None:
         width = N_LOGGED + model.nu  # a row: the LOGGED columns, then the servo forces
@@ -266,6 +267,7 @@ class TickBuffer:
     def _bind(self, buf: np.ndarray, geometry: np.ndarray, nq: int, rows: int) -> None:
         """Hold the two arrays and bind the views into them (again after a copy)."""
         self._buf, self.geometry, self._nq, self.rows = buf, geometry, nq, rows
+        self.capacity = len(buf)  # read twice a tick: an attribute, not a property
         # struct writes a row of Python floats into the buffer at half the cost of numpy's
         # sequence assignment (the same IEEE doubles)
         self._pack = struct.Struct(f"={buf.shape[1]}d").pack_into
@@ -285,11 +287,6 @@ class TickBuffer:
         full = np.zeros((room, buf.shape[1])), np.zeros((room, geometry.shape[1]))
         full[0][:n], full[1][:n] = buf, geometry
         self._bind(*full, nq, n)
-
-    @property
-    def capacity(self) -> int:
-        """Room for this many ticks."""
-        return len(self._buf)
 
     def append(self, rec: TickRecord) -> None:
         """Log one tick's record: its fields into the ``LOGGED`` groups, in that order, and

@@ -144,7 +144,7 @@ def simulate(
     t_wall = time.perf_counter()
     with Progress(scenario.duration, f"run {scenario.name}", unit=SIM_TIME,
                   enabled=progress) as bar:  # fmt: skip
-        show = bar.enabled
+        show, shown, every = bar.enabled, 0.0, 1e-3 * scenario.duration
         try:
             for _ in range(loop.ticks):
                 if log.rows == log.capacity:  # (only when streaming)
@@ -159,8 +159,9 @@ def simulate(
                     break
                 if on_tick is not None:
                     on_tick(loop, rec)
-                if show:
+                if show and t >= shown:  # in steps of 0.1 %: an update costs ~1 us
                     bar.update(t)
+                    shown = t + every
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user (Ctrl-C)"
         except Exception:

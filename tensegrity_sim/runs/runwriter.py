@@ -136,7 +136,7 @@ class RunWriter:
         """Append rows: ``data`` shape (k, len(columns)), ``states`` shape (k, 1 + nq)."""
         if not len(data):
             return
-        np.savetxt(self._csv, data, fmt="%.12g", delimiter=",")
+        _write_csv(self._csv, data)
         self._raw.write(np.ascontiguousarray(states, dtype=float).tobytes())
         self._n_state = states.shape[1]
         # a diverged run's numbers may overflow: they become null in the summary (``_finite``),
@@ -218,6 +218,19 @@ class RunWriter:
             f.close()
         for p in (self._csv_path, self._raw_path):
             p.unlink(missing_ok=True)
+
+
+_CSV_BLOCK = 512  # rows formatted by one % (a few hundred kB of text)
+
+
+def _write_csv(f: IO, data: np.ndarray) -> None:
+    """Rows of ``data`` as ``np.savetxt(f, data, fmt="%.12g", delimiter=",")`` writes them,
+    byte for byte, at three quarters of its cost: one ``%`` formats a block of rows (savetxt
+    formats row by row, from numpy scalars)."""
+    row = ",".join(["%.12g"] * data.shape[1]) + "\n"
+    for i in range(0, len(data), _CSV_BLOCK):
+        block = data[i : i + _CSV_BLOCK]
+        f.write((row * len(block)) % tuple(block.ravel().tolist()))
 
 
 def _finite(obj: Any, key: str = "") -> tuple[Any, list[str]]:

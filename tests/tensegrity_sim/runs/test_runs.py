@@ -188,6 +188,23 @@ def test_a_run_written_in_chunks_equals_one_written_whole(short, tmp_path, monke
     assert not list((tmp_path / "chunked").glob(".*"))  # no temporary left
 
 
+def test_the_csv_writer_writes_savetxts_bytes(tmp_path, monkeypatch):
+    """timeseries.csv's rows are np.savetxt's (%.12g) byte for byte, blocks or not, on
+    awkward values: signed zeros, NaN, infinities, subnormals, integers, rounding ties."""
+    rng = np.random.default_rng(3)
+    data = rng.normal(size=(1100, 7)) * 10.0 ** rng.integers(-320, 300, size=(1100, 7))
+    awkward = [-0.0, 0.0, np.nan, np.inf, -np.inf, 5e-324, 2.5, 1e16, 0.1, 123456789012.5, 7e22]
+    data[: len(awkward), 0] = awkward
+    data[:, 1] = rng.integers(-5, 5, size=len(data))  # integral values: "%.12g" % 3.0 = "3"
+    for block in (1, 97, 512, 5000):
+        monkeypatch.setattr(runwriter, "_CSV_BLOCK", block)
+        with open(tmp_path / "ours.csv", "w") as f:
+            runwriter._write_csv(f, data)
+        with open(tmp_path / "numpy.csv", "w") as f:
+            np.savetxt(f, data, fmt="%.12g", delimiter=",")
+        assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "numpy.csv").read_bytes()
+
+
 def test_combine_metrics_needs_a_rule_for_every_metric(short):
     """Every metric of a run declares its rule (in the run's order); a metric without one is
     an error, not a silent wrong number."""
