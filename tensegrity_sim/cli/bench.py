@@ -154,9 +154,11 @@ def _tick(scenario) -> int:
     t = profile_tick(scenario)
     print(f"tick {scenario.name}: {t.substeps} physics steps of "
           f"{scenario.sim.timestep * 1e3:g} ms ({scenario.physics.integrator}) per tick; CPU "
-          f"time per call, each part alone (MuJoCo {mujoco.__version__})")  # fmt: skip
+          f"time per call, each part alone and between the physics steps of replayed ticks "
+          f"(MuJoCo {mujoco.__version__})")  # fmt: skip
     for name, us in t.parts.items():
-        print(f"  {name:52s} {us:7.2f} us")
+        situ = f"  {t.in_situ[name]:7.2f} us in situ" if name in t.in_situ else ""
+        print(f"  {name:52s} {us:7.2f} us{situ}")
     print(f"  whole tick {t.tick:.1f} us = bare physics {t.physics:.1f} us + {t.overhead:.1f} us "
           "(the parts above but mj_step1, the tick's own code, and the physics slowed by "
           "the Python between its steps)")  # fmt: skip
