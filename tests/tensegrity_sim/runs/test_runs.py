@@ -114,13 +114,12 @@ def test_one_slack_rule_for_numbers_and_arrays():
 def test_non_finite_metrics_make_a_failed_run_with_its_summary(tmp_path, capsys):
     """robot.K = 1e308: the spring energy overflows; the run's folder is still written, status
     failed, the reason, the metrics that were not finite (written as null; the summary writer
-    used to raise); exit code 1. Under the legacy physics (implicitfast, the springs explicit)
-    the physics also fails at once with a MuJoCo warning; the discrete integrator, implicit in
-    the springs, integrates even this stiffness, and the overflow alone fails the run."""
-    for physics, reason in (
-        ("legacy", r"MuJoCo warning at t = \d+\.\d{4} s: mjWARN_[A-Z]+"),
-        ("standard", r"non-finite metrics \(.*mean_spring_energy_J"),
-    ):
+    used to raise); exit code 1. Whether MuJoCo warns first or integrates even this stiffness
+    is its detail (legacy: a warning; discrete: integrated by MuJoCo 4.1, a warning at 3.13), so
+    either reason is the product's; the overflow alone is tested below, without MuJoCo."""
+    reason = (r"MuJoCo warning at t = \d+\.\d{4} s: mjWARN_[A-Z]+"
+              r"|non-finite metrics \(.*mean_spring_energy_J")  # fmt: skip
+    for physics in ("legacy", "standard"):
         out = tmp_path / physics
         code = cli.main(["run", str(PAPER), "--set", "robot.K=1e308", "--set",
                          "sim.duration=0.05", "--physics", physics, "--quiet", "--out",

@@ -31,6 +31,12 @@ def _metrics(T, t, min_pull, t_start=None):
                                    min_pull=min_pull)  # fmt: skip
 
 
+def _trapezoid(f: np.ndarray, t: np.ndarray) -> float:
+    # the rule written out (np.trapezoid is numpy >= 2 only; the floor is 1.26)
+    f, t = np.asarray(f, dtype=float), np.asarray(t, dtype=float)
+    return float(np.sum(np.diff(t) * (f[1:] + f[:-1]) / 2))
+
+
 def test_pull_metrics_per_cable_and_their_combination_over_chunks():
     """Least pulls, time below T_min (trapezoid of the indicator), margins after 1 s, per
     cable; the metrics of two chunks combine into the whole run's (COMBINE's rules)."""
@@ -38,7 +44,7 @@ def test_pull_metrics_per_cable_and_their_combination_over_chunks():
     T = np.column_stack([3.0 + np.sin(4 * t), np.full(len(t), 5.0)])
     whole = _metrics(T, t, 2.5)
     below = (T[:, 0] < 2.5).astype(float)
-    assert whole["cable_time_below_min_pull_s"]["c1"] == pytest.approx(np.trapezoid(below, t))
+    assert whole["cable_time_below_min_pull_s"]["c1"] == pytest.approx(_trapezoid(below, t))
     assert whole["cable_time_below_min_pull_s"]["c2"] == 0.0
     assert whole["cable_min_pull_N"] == {"c1": pytest.approx(2.0, abs=1e-5), "c2": 5.0}
     late = t >= 1.0
@@ -61,7 +67,7 @@ def test_with_t_min_0_the_time_below_is_the_slack_time():
     T = np.column_stack([np.where(t > 1.5, 0.0, 3.0), np.full(len(t), 4.0)])
     m = _metrics(T, t, 0.0)
     slack = (t > 1.5).astype(float)
-    assert m["cable_time_below_min_pull_s"]["c1"] == pytest.approx(np.trapezoid(slack, t))
+    assert m["cable_time_below_min_pull_s"]["c1"] == pytest.approx(_trapezoid(slack, t))
     assert m["cable_time_below_min_pull_s"]["c2"] == 0.0
 
 
