@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 
 from tensegrity_sim import cli
-from tensegrity_sim.analyses import physics_study
 from tensegrity_sim.cli import validate as validate_cli
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -204,23 +203,6 @@ CASES = [
     ("render-out-suffix", ["render", PAPER, "--out", "video.avi"], [".mp4", ".gif"]),
 ]
 # fmt: on
-
-
-@pytest.fixture
-def no_simulation(monkeypatch):
-    """Fail the test if anything starts simulating."""
-
-    def reached(*_a, **_k):
-        raise AssertionError("simulated although the input is bad")
-
-    monkeypatch.setattr("tensegrity_sim.runs.loop.simulate", reached)
-    monkeypatch.setattr("tensegrity_sim.runs.batch.run_points", reached)
-    monkeypatch.setattr("tensegrity_sim.analyses.validate.validate", reached)
-    monkeypatch.setattr("tensegrity_sim.analyses.validate_dynamics.validate_dynamics", reached)
-    monkeypatch.setattr("tensegrity_sim.analyses.validate_gravity.validate_gravity", reached)
-    monkeypatch.setattr("tensegrity_sim.analyses.compliance.compliance_map", reached)
-    for name in physics_study.CASES:
-        monkeypatch.setitem(physics_study.CASES, name, reached)
 
 
 SLOW_CASES = {"min-pull-infeasible-loaded"}  # the loaded T_min check of a whole path: ~30 s

@@ -17,17 +17,6 @@ SETUP = ROOT / "scenarios" / "fig3_setup.toml"
 ROBOTS = ROOT / "scenarios" / "robots"
 
 
-@pytest.fixture
-def no_simulation(monkeypatch):
-    """Fail the test if anything is simulated."""
-
-    def refuse(*a, **k):
-        raise AssertionError("simulated")
-
-    monkeypatch.setattr("tensegrity_sim.runs.loop.simulate", refuse)
-    monkeypatch.setattr("tensegrity_sim.plant.plant.Plant.advance", refuse)
-
-
 def _robot(tmp_path: Path, name: str, data: dict) -> Path:
     f = tmp_path / f"{name}.toml"
     f.write_text(tomlio.dumps(data))
