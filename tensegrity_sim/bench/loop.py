@@ -79,7 +79,9 @@ def bench_closed_loop(scenario: Scenario, repeat: int = 3) -> BenchResult:
     ``repeat`` times; medians.
     """
     loop = closed_loop(scenario)
-    legacy = closed_loop(scenario.with_overrides(physics.named("legacy")))
+    # the robot kept as given: bench_stacks hands a two-stage Stack that a re-parse makes Params
+    legacy_scenario = scenario.with_overrides(physics.named("legacy"))
+    legacy = closed_loop(dataclasses.replace(legacy_scenario, params=scenario.params))
     steps = loop.ticks * loop.substeps
     sim_time = steps * loop.plant.timestep
     legacy_steps = round(sim_time / legacy.plant.timestep)
