@@ -204,7 +204,7 @@ def _stacks(scenario, repeat: int) -> int:
     rows = bench_stacks(scenario, repeat)
     first = next(iter(rows.values()))
     print(f"bench --stacks {scenario.name}: {first.sim_time:.2f} s simulated at "
-          f"{scenario.sim.control_rate:g} Hz, {first.physics_steps} physics steps (best of "
+          f"{scenario.sim.control_rate:g} Hz, {first.physics_steps} physics steps (medians of "
           f"{repeat}, MuJoCo {mujoco.__version__})")  # fmt: skip
     print("  robot               bare us/step  closed loop [s]  bare [s]  ratio  loop us/tick")
     ticks = first.physics_steps * scenario.sim.control_rate * scenario.sim.timestep
