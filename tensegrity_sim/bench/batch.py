@@ -142,7 +142,9 @@ def _with_law(scenario: Scenario, cl: ClosedLoop, state: np.ndarray, sims: int, 
             mujoco.mj_step1(m, d)
     (b1, b2), (c1, c2) = cl.plant.ids.bar_qpos, cl.plant.ids.cable_tendon
     laws = [build_controller(scenario) for _ in range(sims)]
-    reference, L, lp = scenario.path.reference, scenario.params.L, scenario.params.lp
+    path = scenario.path
+    reference = path.target if path.blend else path.reference  # what the laws track
+    L, lp = scenario.params.L, scenario.params.lp
     t0 = time.perf_counter()
     for k in range(ticks):
         ref = reference(k * dt)

@@ -93,7 +93,7 @@ def profile_tick(scenario: Scenario, number: int = 20_000, ticks: int = 3000,
     plant, log = loop.plant, loop.log
     loop.reset(q0)
     obs = loop.observe()
-    r, ref = obs.reading, obs.ref
+    r, ref = obs.reading, obs.target
     rec = loop.step(law.velocity_list(r.q, obs.feedback, ref.x, ref.xdot))
     m, d = plant.model, plant.data
     L, lp = scenario.params.L, scenario.params.lp

@@ -13,17 +13,16 @@ end-effector point O_m for a tool at distance R0 from the RCM:
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from controllers.errors import ConfigError
-from controllers.laws.settings import Setting, setting
 from controllers.model import checks
-from tensegrity_sim.config.section import Section
+from tensegrity_sim.config.reference import EXCITATIONS, Excitation
 
 __all__ = [
     "CONVENTIONS",
@@ -34,11 +33,11 @@ __all__ = [
     "Waypoint",
     "pose_from_rcm",
     "rcm_from_pose",
+    "segment_durations",
     "tool_axis",
 ]
 
 CONVENTIONS = ("paper", "normal")
-EXCITATIONS = ("step", "chirp")
 _SIGN = {"paper": -1.0, "normal": 1.0}  # x-offset of O_m from the RCM is sign * R0 sin(phi)
 _bisect_right, _sin, _cos = bisect.bisect_right, math.sin, math.cos
 _new = tuple.__new__  # Reference without the NamedTuple's Python-level __new__ (every tick)
@@ -115,79 +114,14 @@ def _sign(convention: str) -> float:
         ) from None
 
 
-@dataclass(frozen=True)
-class Excitation(Section):
-    """The scenario's ``[reference]``: the path (``kind = "path"``, the default) or a test
-    reference about the first waypoint instead of it, a step or a chirp.
-
-    The offset (dR0, dphi) = (R0_amplitude, phi_amplitude) * w(tau), tau = t - start [s]
-    (from the path's start time): a step, w = 1 for tau >= 0; a chirp,
-    w = sin(2 pi (f0 tau + (f1 - f0) tau^2 / (2 duration))), a sine whose frequency sweeps
-    linearly from f0 to f1 over ``duration``, 0 outside [0, duration]. With ``kind = "path"``
-    no other key is allowed, and the section is written back only for a step or a chirp.
-
-    Attributes:
-        kind: ``"path"``, ``"step"`` or ``"chirp"``.
-        R0_amplitude: Amplitude on R0 [m].
-        phi_amplitude: Amplitude on phi [rad].
-        start: Delay of the step / the chirp's start after the path's start time [s].
-        duration: Length of the reference after ``start`` [s].
-        f0: Chirp start frequency [Hz].
-        f1: Chirp end frequency [Hz].
-    """
-
-    section: ClassVar[str] = "reference"
-    omit_default: ClassVar[bool] = True
-
-    kind: str = setting("path", Setting.choice(("path", *EXCITATIONS), doc="the reference"))
-    R0_amplitude: float = setting(
-        0.0, Setting.number(lo=-0.05, hi=0.05, unit="m", doc="amplitude on R0")
-    )
-    phi_amplitude: float = setting(
-        0.0, Setting.number(lo=-0.5, hi=0.5, unit="rad", doc="amplitude on phi")
-    )
-    start: float = setting(
-        0.5, Setting.number(lo=0.0, hi=600.0, unit="s", doc="delay after the path's start")
-    )
-    duration: float = setting(
-        3.0, Setting.number(lo=0.0, hi=600.0, lo_open=True, unit="s", doc="its length")
-    )
-    f0: float = setting(
-        0.1, Setting.number(lo=0.0, hi=50.0, lo_open=True, unit="Hz", doc="chirp's start")
-    )
-    f1: float = setting(
-        5.0, Setting.number(lo=0.0, hi=50.0, lo_open=True, unit="Hz", doc="chirp's end")
-    )
-
-    @classmethod
-    def keys(cls, mapping: Mapping[str, Any] | None = None) -> tuple[str, ...]:
-        """``kind`` alone for the path; every key for a step or a chirp."""
-        return ("kind",) if (mapping or {}).get("kind", "path") == "path" else super().keys()
-
-    def check(self, sections: Mapping[str, Section], where: str) -> None:
-        """A step or a chirp moves R0 or phi."""
-        if self.kind != "path" and not (self.R0_amplitude or self.phi_amplitude):
-            raise checks.fail("reference.R0_amplitude", 0.0,
-                              "an amplitude != 0 on R0 or phi (phi_amplitude)", where)  # fmt: skip
-
-    def offset(self, tau: float) -> tuple[float, float, float, float]:
-        """(dR0 [m], dphi [rad], their rates [m/s], [rad/s]) at tau [s] after the start."""
-        if tau < 0.0:
-            return 0.0, 0.0, 0.0, 0.0
-        if self.kind == "step":
-            return self.R0_amplitude, self.phi_amplitude, 0.0, 0.0
-        if tau > self.duration:
-            return 0.0, 0.0, 0.0, 0.0
-        k = (self.f1 - self.f0) / self.duration
-        arg = 2.0 * math.pi * (self.f0 * tau + 0.5 * k * tau * tau)
-        w, dw = math.sin(arg), math.cos(arg) * 2.0 * math.pi * (self.f0 + k * tau)
-        return (self.R0_amplitude * w, self.phi_amplitude * w,
-                self.R0_amplitude * dw, self.phi_amplitude * dw)  # fmt: skip
-
-    def extremes(self) -> tuple[tuple[float, float], ...]:
-        """The offsets (dR0, dphi) the reference reaches at its extremes [m, rad]."""
-        a, b = self.R0_amplitude, self.phi_amplitude
-        return ((a, b),) if self.kind == "step" else ((a, b), (-a, -b))
+def segment_durations(waypoints: tuple[Waypoint, ...], speed: float) -> list[float]:
+    """Time to travel each segment at ``speed`` [s]: an arc's length R0 |dphi|, a radial
+    segment's |dR0| (a segment that changes both is refused by ``RcmPath``)."""
+    out = []
+    for a, b in itertools.pairwise(waypoints):
+        radial = math.isclose(a.phi, b.phi)
+        out.append((abs(b.R0 - a.R0) if radial else a.R0 * abs(b.phi - a.phi)) / speed)
+    return out
 
 
 @dataclass(frozen=True)
@@ -202,6 +136,8 @@ class RcmPath:
         start_time: Time the reference starts moving; before it, x* = first waypoint [s].
         excitation: A step or chirp about the first waypoint replacing the path, or None
             (``kind = "path"`` is None too).
+        blend: Corner blend of the reference the controllers track, ``target`` [s] (0: the
+            path itself; taken from ``excitation.blend`` when that is given).
     """
 
     waypoints: tuple[Waypoint, ...]
@@ -210,11 +146,16 @@ class RcmPath:
     convention: str = "paper"
     start_time: float = 0.0
     excitation: Excitation | None = None
+    blend: float = 0.0
 
     def __post_init__(self) -> None:
         _sign(self.convention)
-        if self.excitation is not None and self.excitation.kind == "path":
-            object.__setattr__(self, "excitation", None)
+        if self.excitation is not None:
+            if self.excitation.blend:
+                object.__setattr__(self, "blend", self.excitation.blend)
+            if self.excitation.kind == "path":
+                object.__setattr__(self, "excitation", None)
+        checks.nonnegative(self.blend, "reference.blend", unit="s")
         if len(self.waypoints) < 2:
             raise ConfigError("path.waypoint: at least two waypoints are needed")
         checks.positive(self.speed, "path.speed", unit="m/s")
@@ -231,8 +172,13 @@ class RcmPath:
                     f"path: waypoints {a.name!r} -> {b.name!r} change both R0 and phi; a "
                     "segment is an arc (same R0) or radial (same phi): insert a waypoint"
                 )
-            length = abs(b.R0 - a.R0) if same_phi else a.R0 * abs(b.phi - a.phi)
-            times.append(times[-1] + length / self.speed)
+        durations = segment_durations(self.waypoints, self.speed)
+        if self.blend > min(durations):  # it would cut a segment away
+            raise checks.fail("reference.blend", self.blend,
+                              f"0 <= blend <= {min(durations):.6g} s (the path's shortest "
+                              f"segment at path.speed = {self.speed:g} m/s)")  # fmt: skip
+        for d in durations:
+            times.append(times[-1] + d)
         object.__setattr__(self, "_times", tuple(times))
         # per segment, the quantities polar() recomputes each call (same values, so the
         # reference is bit for bit polar()'s): start time, duration, start (R0, phi), their
@@ -245,6 +191,12 @@ class RcmPath:
             segs.append((times[i], dt, a.R0, dr, a.phi, dp, dr * rate, dp * rate))
         object.__setattr__(self, "_segments", tuple(segs))
         object.__setattr__(self, "_sgn", _SIGN[self.convention])
+        # the integrals of R0*, phi* from the start to each waypoint (the blend's moving average)
+        acc, cum = (0.0, 0.0), [(0.0, 0.0)]
+        for _, dt, r0, dr, p0, dp, _, _ in segs:
+            acc = (acc[0] + dt * (r0 + 0.5 * dr), acc[1] + dt * (p0 + 0.5 * dp))
+            cum.append(acc)
+        object.__setattr__(self, "_integrals", tuple(cum))
 
     @property
     def segment_times(self) -> tuple[float, ...]:
@@ -301,6 +253,46 @@ class RcmPath:
             f = (t - t0) / dt
             R0 = r0 + f * dr
             phi = p0 + f * dp
+        return self._pose(R0, phi, dR, dphi)
+
+    def _integral(self, t: float) -> tuple[float, float]:
+        """(integral of R0* [m s], of phi* [rad s]) from the start time to t [s] (negative
+        before it, where the path is held at the first waypoint; held at the last after it)."""
+        ts, cum, w = self._times, self._integrals, self.waypoints  # type: ignore[attr-defined]
+        if t <= ts[0]:
+            return (t - ts[0]) * w[0].R0, (t - ts[0]) * w[0].phi
+        if t >= ts[-1]:
+            return cum[-1][0] + (t - ts[-1]) * w[-1].R0, cum[-1][1] + (t - ts[-1]) * w[-1].phi
+        i = _bisect_right(ts, t) - 1
+        t0, dt, r0, dr, p0, dp, _, _ = self._segments[i]  # type: ignore[attr-defined]
+        u = t - t0
+        f = 0.5 * u / dt  # the trapezoid from the segment's start to t
+        return cum[i][0] + u * (r0 + f * dr), cum[i][1] + u * (p0 + f * dp)
+
+    def target(self, t: float) -> Reference:
+        """The reference the controllers track at t [s]: the path with its corners blended.
+
+        The centred moving average over w = ``blend`` of the path's polar reference, exact on
+        its piecewise-linear R0*(t), phi*(t) (``_integral``), and its rate:
+
+            R0_w(t) = (1/w) int_{t - w/2}^{t + w/2} R0*(s) ds,
+            dR0_w/dt = (R0*(t + w/2) - R0*(t - w/2)) / w,
+
+        phi_w likewise, then mapped to x*, xdot* as ``reference`` does. It equals the path
+        wherever no corner is within w/2 of t; at a corner it cuts inside by at most
+        |dv| w / 8, dv the corner's change of (dR0/dt, dphi/dt). With ``blend = 0``: the path.
+        """
+        w = self.blend
+        if w == 0.0:
+            return self.reference(t)
+        a, b = t - 0.5 * w, t + 0.5 * w
+        (ra, pa), (rb, pb) = self._integral(a), self._integral(b)
+        Ra, Pa = self.polar(a)[:2]
+        Rb, Pb = self.polar(b)[:2]
+        return self._pose((rb - ra) / w, (pb - pa) / w, (Rb - Ra) / w, (Pb - Pa) / w)
+
+    def _pose(self, R0: float, phi: float, dR: float, dphi: float) -> Reference:
+        """(R0 [m], phi [rad], their rates) -> the Reference x*, xdot* of the convention."""
         sgn = self._sgn  # type: ignore[attr-defined]
         s, c = _sin(phi), _cos(phi)
         rcm = self.rcm

@@ -50,7 +50,7 @@ ENV_ID = "tensegrity_sim/RcmTracking-v0"
 OBSERVATION = (
     *("rho_b1", "rho_b2", "rho_c1", "rho_c2"),  # measured actuator lengths [m]
     *("x_fb", "y_fb", "phi_fb"),  # the pose fed back [m, m, rad]
-    *("x_ref", "y_ref", "phi_ref"),  # the reference x*(t)
+    *("x_ref", "y_ref", "phi_ref"),  # the reference x*(t) to track (reference.blend: blended)
     *("xdot_ref", "ydot_ref", "phidot_ref"),  # its rate [m/s, m/s, rad/s]
     "progress",  # along the path, 0 at the start, 1 at its end [-]
 )
@@ -260,7 +260,7 @@ class RcmTracking:
         return StepResult(self._vector(obs), -cost, False, truncated, info)
 
     def _vector(self, obs) -> np.ndarray:
-        r, ref = obs.reading, obs.ref
+        r, ref = obs.reading, obs.target  # the reference to track (the blended path, if set)
         s = (r.t - self._start) * self._speed_len
         progress = 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
         return np.array([*r.q, *obs.feedback, *ref.x, *ref.xdot, progress])

@@ -86,7 +86,9 @@ class StackLoop(ClosedLoop):
             r = self.plant.read()
             track = self._fb_pose  # the tracker, or the stack's joint feedback
             fb = self._tracker.measure(r.pose) if track else forward_list(r.q, self._stack)
-            obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
+            ref = self._reference(r.t)
+            tgt = ref if self._target is None else self._target(r.t)
+            obs = self._obs = _new(Observation, (r, fb, ref, tgt))
         return obs
 
     def step(self, qdot: Sequence[float]) -> TickRecord:

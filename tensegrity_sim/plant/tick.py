@@ -61,12 +61,16 @@ class Observation(NamedTuple):
         feedback: The pose fed back, x ([m], [m], [rad]): ``joint`` feedback is
             forward(measured q), ``pose`` feedback the true pose plus the seeded noise,
             ``feedback.latency`` old (``tensegrity_sim.plant.tracker.Tracker``).
-        ref: The path's reference at t (x*, xdot*, R0*, phi*).
+        ref: The path's reference at t (x*, xdot*, R0*, phi*): what the run is measured
+            against (logged).
+        target: What the controller tracks: ``ref`` itself, or with ``reference.blend`` > 0
+            the corner-blended path (``RcmPath.target``).
     """
 
     reading: Reading
     feedback: tuple[float, float, float]
     ref: Reference
+    target: Reference
 
 
 class TickRecord(NamedTuple):
@@ -120,8 +124,8 @@ class ClosedLoop:
     """
 
     __slots__ = ("_L", "_box", "_cmd", "_delay", "_fb_pose", "_hi", "_lo", "_lp", "_obs",
-                 "_ramp", "_reference", "_rng", "_sig_a", "_sig_p", "_tracker", "_vmax", "dt",
-                 "log", "plant", "substeps", "ticks")  # fmt: skip
+                 "_ramp", "_reference", "_rng", "_sig_a", "_sig_p", "_target", "_tracker",
+                 "_vmax", "dt", "log", "plant", "substeps", "ticks")  # fmt: skip
 
     def __init__(self, scenario: Scenario, *, log: bool = False,
                  log_rows: int | None = None) -> None:  # fmt: skip
@@ -137,6 +141,8 @@ class ClosedLoop:
         self.dt = self.substeps * self.plant.timestep
         self.ticks = math.floor(scenario.duration / self.dt + 1e-9) + 1
         self._reference = scenario.path.reference
+        # the blended reference the controller tracks, or None: the path's own
+        self._target = scenario.path.target if scenario.path.blend else None
         # the joint feedback's closed form (a stack's loop, stack_tick, has its own)
         self._L, self._lp = (p.L, p.lp) if isinstance(p, Params) else (0.0, 0.0)
         self._lo, self._hi = tuple(p.q_min), tuple(p.q_max)
@@ -189,7 +195,9 @@ class ClosedLoop:
                 fb = self._tracker.measure(r.pose)
             else:
                 fb = forward_terms(*r.q, self._L, self._lp, math)
-            obs = self._obs = _new(Observation, (r, fb, self._reference(r.t)))
+            ref = self._reference(r.t)
+            tgt = ref if self._target is None else self._target(r.t)
+            obs = self._obs = _new(Observation, (r, fb, ref, tgt))
         return obs
 
     def step(self, qdot: Sequence[float]) -> TickRecord:

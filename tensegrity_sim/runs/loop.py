@@ -153,10 +153,10 @@ def simulate(
                 if log.rows == log.capacity:  # (only when streaming)
                     flush()
                 obs = observe()
-                r, ref = obs.reading, obs.ref
+                r, tgt = obs.reading, obs.target
                 t = r.t
                 set_time(t)
-                rec = step(velocity(r.q, obs.feedback, ref.x, ref.xdot))
+                rec = step(velocity(r.q, obs.feedback, tgt.x, tgt.xdot))
                 if rec.error is not None:
                     status, error = "failed", rec.error
                     break

@@ -142,6 +142,13 @@ CASES = [
      ["drive.bar_force_limit = 0", "> 0 N"]),
     ("drive-velocity-negative", ["run", PAPER, "--set", "drive.velocity_limit=-0.01"],
      ["drive.velocity_limit = -0.01", "> 0 m/s"]),
+    ("blend-negative", ["run", PAPER, "--set", "reference.blend=-0.1"],
+     ["reference.blend = -0.1", "[0, 10] s"]),
+    ("blend-beyond-segment", ["run", PAPER, "--set", "reference.blend=8"],
+     ["reference.blend = 8.0", "0 <= blend <= 7 s", "shortest segment"]),
+    ("blend-with-step", ["run", PAPER, "--set", "reference.kind='step'", "--set",
+     "reference.R0_amplitude=0.005", "--set", "reference.blend=0.1"],
+     ["reference.blend = 0.1", "kind = 'step'", "kind = 'path'"]),
     ("waypoints-coincide", ["run", PAPER, "--set", "path.waypoint=[{R0=0.235,phi=0},"
      "{R0=0.235,phi=0}]"], ["paper_fig3.toml", "coincide"]),
     # --- options out of range or malformed
