@@ -93,6 +93,16 @@ def test_controller_policy_reproduces_run_short(k: float) -> None:
     _assert_same_run(scenario, _run_dm(scenario))
 
 
+def test_controller_policy_tracks_the_blended_reference_as_run_does() -> None:
+    """With reference.blend the observed reference is the blended one: a run's numbers still."""
+    fast = Path(SCENARIO).parent / "tension_fast.toml"
+    # 20 mm/s over corner B (7.2 s): the rates stay inside the default action bound
+    scenario = load_scenario(fast, {"sim.duration": 7.6, "path.speed": 0.02,
+                                    "reference.blend": 0.2})  # fmt: skip
+    assert scenario.path.target(7.19) != scenario.path.reference(7.19)
+    _assert_same_run(scenario, _run_gym(scenario))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("k", [0.0, 1e6], ids=["eq13", "eq14"])
 def test_controller_policy_reproduces_run_paper_path(k: float) -> None:
