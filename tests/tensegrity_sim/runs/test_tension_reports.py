@@ -147,3 +147,18 @@ def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
     assert active > 1000  # the barrier was active on the arc (measured: 2155 of 6251 ticks)
     assert worst_model >= 4.0 - 1e-3
     assert worst >= 4.0 - 0.05
+
+
+def test_the_fast_paths_goal_variant_meets_the_goal():
+    """tension_fast's shape_lag_blend_ramp meets the 50 mm/s goal: <= 0.1 mm, <= 0.05 deg, no
+    saturation, every cable >= T_min = 1 N after the first second (docs/tension-study.md)."""
+    from tensegrity_sim.runs.loop import simulate
+
+    base = load_scenario(ROOT / "scenarios" / "tension_fast.toml")
+    (variant,) = [v for v in base.variants if v.name == "shape_lag_blend_ramp"]
+    s = load_scenario(ROOT / "scenarios" / "tension_fast.toml", dict(variant.set))
+    assert s.path.speed == 0.05 and s.sim.control_rate == 250 and s.tension.min_pull == 1.0
+    m = metrics.log_metrics(s, simulate(s, progress=False))
+    assert m["mean_radius_error_mm"] <= 0.1 and m["mean_angle_error_deg"] <= 0.05
+    assert m["saturation_any_fraction"] == 0.0
+    assert m["min_cable_tension_after_1s_N"] >= 1.0
