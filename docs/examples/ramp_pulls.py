@@ -1,11 +1,15 @@
-"""The least cable pull after 1 s as the plant reports it, and with a trial correction.
+"""The cable pulls the plant reports, against a converged reference, under ramp and hold drives.
 
 docs/integration.md, "Pulls under ramp drives": the paper's path with ``tension_qp`` at
-T_min = 4 N on ramp drives (25 s), and Eq. 14 at k = 0 on hold drives (the whole path), each
-under the legacy and standard physics and a converged RK4. The correction tried is the servo
-force one step on along the actuator's motion, F + biasprm[1] h v (= F - kp h v).
+T_min = 4 N on ramp drives (25 s), and Eq. 14 at k = 0 on hold drives (the whole path), under
+the legacy, standard and precise physics and RK4 at 0.125 ms (the reference). Each run is
+done twice, with either report of the plant (``Plant.report_applied``): the servo force of
+the state at the tick's start (``actuator_force``) and the force the tick's first step
+applied (``tensegrity_sim.plant.readings.applied_forces``, exact only under ``discrete``).
+It prints the least pull after 1 s and the largest tick-wise gap to the reference [N], as
+the run logs them (``tension_c1/c2``).
 
-Run from the repository root: ``python docs/examples/ramp_pulls.py`` (about a minute).
+Run from the repository root: ``python docs/examples/ramp_pulls.py`` (about ten minutes).
 """
 
 from __future__ import annotations
@@ -14,45 +18,43 @@ import numpy as np
 
 from tensegrity_sim.config import physics
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.plant.tick import ClosedLoop
-from tensegrity_sim.preparation.registry import prepare
-from tensegrity_sim.runs.loop import build_controller, initial_configuration
+from tensegrity_sim.plant import readings
+from tensegrity_sim.plant.runlog import COLUMNS
+from tensegrity_sim.runs.loop import simulate
 
 PAPER = "scenarios/paper_fig3.toml"
 RAMP = {"controller.law": "tension_qp", "tension.min_pull": 4.0, "drive.model": "ramp",
         "sim.duration": 25.0}  # fmt: skip
 HOLD = {"controller.k": 0.0}
+RK4 = {"physics.integrator": "rk4", "sim.timestep": 0.000125, "physics.closure_timeconst": 0.0005}
 
 
-def least_pulls(overrides: dict) -> tuple[float, float]:
-    """The least cable pull after 1 s [N]: as reported, and with the trial correction."""
-    s = load_scenario(PAPER, overrides)
-    loop, plan = ClosedLoop(s), prepare(s)
-    loop.reset(initial_configuration(s, plan))
-    law = build_controller(s, plan)
-    m, d = loop.plant.model, loop.plant.data
-    cables = list(loop.plant.ids.actuator[2:4])
-    reported = corrected = np.inf
-    for _ in range(loop.ticks):
-        obs = loop.observe()
-        law.set_time(obs.reading.t)
-        loop.step(law.velocity_list(obs.reading.q, obs.feedback, obs.ref.x, obs.ref.xdot))
-        if obs.reading.t >= 1.0:
-            f = d.actuator_force[cables]
-            fc = f + m.actuator_biasprm[cables, 1] * m.opt.timestep * d.actuator_velocity[cables]
-            reported, corrected = min(reported, -f.max()), min(corrected, -fc.max())
-    return float(reported), float(corrected)
+def pulls(overrides: dict, applied: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Tick times [s] and the logged cable pulls [N], shape (ticks, 2), with either report."""
+    chosen = readings.reports_applied
+    readings.reports_applied = lambda m, drive: applied  # what Plant.report_applied holds
+    try:
+        data = simulate(load_scenario(PAPER, overrides), progress=False).data
+    finally:
+        readings.reports_applied = chosen
+    cables = [COLUMNS.index("tension_c1"), COLUMNS.index("tension_c2")]
+    return data[:, COLUMNS.index("t")], data[:, cables]
 
 
 def main() -> None:
-    rk4 = {"physics.integrator": "rk4", "sim.timestep": 0.000125,
-           "physics.closure_timeconst": 0.0005}  # fmt: skip
-    print("drives  physics   least pull after 1 s [N]: reported, corrected")
+    print("drives  physics   report         least pull after 1 s [N]  max |T - T_ref| [N]")
     for drives, over in (("ramp", RAMP), ("hold", HOLD)):
-        for name, ph in (("legacy", physics.named("legacy")),
-                         ("standard", physics.named("standard")), ("rk4", rk4)):  # fmt: skip
-            reported, corrected = least_pulls({**ph, **over})
-            print(f"{drives:6}  {name:8}  {reported:.5f}  {corrected:.5f}")
+        t, ref = pulls({**RK4, **over}, applied=False)
+        late = t >= 1.0
+        print(f"{drives:6}  rk4       reference      {ref[late].min():.5f}")
+        for name, ph in (("legacy", physics.named("legacy")), ("standard", {}),
+                         ("precise", physics.named("precise"))):  # fmt: skip
+            # applied_forces is the discrete step's: legacy (implicitfast) has the state's only
+            for applied in (False,) if name == "legacy" else (False, True):
+                _, p = pulls({**ph, **over}, applied)
+                report = "applied" if applied else "start of step"
+                gap = np.abs(p[late] - ref[late]).max()
+                print(f"{drives:6}  {name:8}  {report:13}  {p[late].min():.5f}  {gap:.5f}")
 
 
 if __name__ == "__main__":

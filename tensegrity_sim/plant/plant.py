@@ -20,6 +20,7 @@ from controllers.model.equilibrium import equilibrium_loaded
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
+from tensegrity_sim.plant import readings
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.plant.placement import joints_at, joints_at_z
 from tensegrity_sim.plant.readings import PlantIds, PlantTensions, Reading
@@ -69,6 +70,7 @@ class Plant:
         self.check_every_step = check_every_step
         self._rk4 = self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self._index()
+        self.report_applied = readings.reports_applied(self.model, o.drive)  # see advance
         self._bind_views()
         self._warn_base: list[int] = []
         self._mid_step = False  # read() ran mj_step1 on the current state
@@ -248,8 +250,8 @@ class Plant:
             check: Check afterwards (``check``); None: when ``check_every_step``.
 
         Returns:
-            The actuator forces [N] of the state at t under the command (what the servos
-            exert over the first step), nu floats, order b1, b2, c1, c2.
+            The actuator forces [N] of the state at t under the command (ramp drives under
+            ``discrete``: what the first step applied, ``readings.applied_forces``), nu floats.
 
         Raises:
             ConfigError: if n < 1.
@@ -264,7 +266,7 @@ class Plant:
         self._mid_step = False
         # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): n mj_step there
         (mujoco.mj_fwdActuation if self._rk4 else mujoco.mj_step2)(m, d)
-        force = self._m_force.tolist()
+        force = readings.applied_forces(m, d) if self.report_applied else self._m_force.tolist()
         if n > 1 or self._rk4:
             mujoco.mj_step(m, d, n if self._rk4 else n - 1)
         if self.check_every_step if check is None else check:

@@ -1,5 +1,5 @@
 """What the plant reads, and where in MuJoCo's arrays: ``Reading``, ``PlantTensions``,
-``PlantIds``.
+``PlantIds``, and the servo forces a ``discrete`` step applied (``applied_forces``).
 
 ``PlantIds`` looks the generated model's joints, tendons, sites, bodies and actuators up by
 name once; the log columns (spring lengths, axial forces) are computed from the arrays it
@@ -13,7 +13,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-__all__ = ["PlantIds", "PlantTensions", "Reading"]
+__all__ = ["PlantIds", "PlantTensions", "Reading", "applied_forces", "reports_applied"]
 
 _ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
 _HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
@@ -119,3 +119,51 @@ class PlantIds(NamedTuple):
         f = np.asarray(actuator_force)
         a = self.actuator
         return -np.stack([f[..., a[2]], f[..., a[3]], f[..., a[0]], f[..., a[1]]], axis=-1)
+
+
+def reports_applied(m: mujoco.MjModel, drive: str) -> bool:
+    """True where ``actuator_force`` is not the force the step applies and the plant must
+    report ``applied_forces`` instead: the ``discrete`` integrator with ``ramp`` drives.
+
+    Under ``hold`` the start-of-step force is the pull at the tick's instant (the converged
+    reference's, to 0.03 N); the step applies the end-of-step one, the other end of the held
+    set-point's force ramp (docs/integration.md, "Pulls under ramp drives"). Other
+    integrators apply the start-of-step position feedback. ``Plant.report_applied`` holds
+    the answer (set it to study the other report).
+    """
+    discrete = getattr(mujoco.mjtIntegrator, "mjINT_DISCRETE", None)  # MuJoCo >= 4.0
+    return drive == "ramp" and discrete is not None and m.opt.integrator == discrete
+
+
+def applied_forces(m: mujoco.MjModel, d: mujoco.MjData) -> list[float]:
+    """The actuator forces [N] the ``discrete`` integrator applied over the step just taken
+    (call right after ``mj_step2``), nu floats, for the plant's fixed-gain affine-bias servos.
+
+    MuJoCo's discrete step (MuJoCo 4.1.0, doc/computation/index.rst, eq. ``eq_discrete_update``
+    and "Discrete-time"; the integrator came in 3.13.0, after the fetched source snapshot
+    a7255075) solves (M + hD + h^2 K) a = f(q, v) - h K v + J^T f_c with K = -df/dq and
+    D = -df/dv, the actuator gains among them, so the force that moved the bodies is the servo
+    force at the end of the step, to first order:
+
+        F_applied = F + b1 h Ldot+ + b2 (Ldot+ - Ldot),
+
+    F = ``actuator_force``, computed by mj_step2's mj_fwdActuation from the state at the
+    step's start (src/engine/engine_forward.c at a7255075, lines 800-855: gain times act, or
+    the next act with actearly, plus b0 + b1 length + b2 velocity), b1 = -kp and b2 = -kv
+    (``biasprm``), Ldot = ``actuator_velocity`` (the start's: the integration does not redo
+    it), Ldot+ = moment qvel (the end's). A force clamped by its forcerange adds no
+    derivative (``mjd_actuator_vel``, src/engine/engine_derivative.c lines 2374-2388: "skip
+    if force is clamped by forcerange"): there F is applied. Measured with MuJoCo 4.1.0
+    (tests/tensegrity_sim/plant/test_applied_forces.py): the step's m (v+ - v)/h on one
+    body to 1e-12 N, with and without integrator activation dynamics and actearly, clamped
+    or not; within the range the applied force may leave it (a pull-only cable may push).
+    """
+    f = d.actuator_force.copy()
+    mom, ci, v = d.actuator_moment, d.moment_colind, d.qvel  # the sparse moment rows, qvel+
+    rows = zip(d.moment_rowadr, d.moment_rownnz, strict=True)
+    v_end = np.array([mom[a : a + n] @ v[ci[a : a + n]] for a, n in rows])
+    lo, hi = m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1]
+    free = (m.actuator_forcelimited == 0) | ((f > lo) & (f < hi))
+    b1, b2 = m.actuator_biasprm[:, 1], m.actuator_biasprm[:, 2]
+    h = m.opt.timestep
+    return np.where(free, f + b1 * h * v_end + b2 * (v_end - d.actuator_velocity), f).tolist()

@@ -118,8 +118,8 @@ def test_barrier_holds_in_the_plant_up_to_the_servo_lag():
     damping on the cables' rates, which the static model does not hold; with hold drives the
     gap is 1.32 N, kp rho_dot dt; docs/tension-study.md). On the legacy physics, whose pulls
     under ramp drives are the converged reference's (RK4 at 0.125 ms: 3.979 N, legacy 3.979 N);
-    the standard physics' discrete integrator reports them about kp rho_dot h lower (3.603 N, the
-    state within 1 um of the reference's: docs/integration.md, "Pulls under ramp drives")."""
+    the standard physics reports its discrete steps' applied force, 3.997 N (its start-of-step
+    servo force was 3.603 N: docs/integration.md, "Pulls under ramp drives")."""
     over = {**physics.named("legacy"), "controller.law": "tension_qp", "tension.min_pull": 4.0,
             "drive.model": "ramp", "sim.duration": 25.0}  # fmt: skip
     s = load_scenario(PAPER, over)
