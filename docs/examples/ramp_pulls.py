@@ -5,7 +5,7 @@ T_min = 4 N on ramp drives (25 s), and Eq. 14 at k = 0 on hold drives (the whole
 the legacy, standard and precise physics and RK4 at 0.125 ms (the reference). Each run is
 done twice, with either report of the plant (``Plant.report_applied``): the servo force of
 the state at the tick's start (``actuator_force``) and the force the tick's first step
-applied (``tensegrity_sim.plant.readings.applied_forces``, exact only under ``discrete``).
+applied (``tensegrity_sim.plant.readings.AppliedForces``, exact only under ``discrete``).
 It prints the least pull after 1 s and the largest tick-wise gap to the reference [N], as
 the run logs them (``tension_c1/c2``).
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from tensegrity_sim.config import physics
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.plant import readings
+from tensegrity_sim.plant.readings import AppliedForces
 from tensegrity_sim.plant.runlog import COLUMNS
 from tensegrity_sim.runs.loop import simulate
 
@@ -31,12 +31,12 @@ RK4 = {"physics.integrator": "rk4", "sim.timestep": 0.000125, "physics.closure_t
 
 def pulls(overrides: dict, applied: bool) -> tuple[np.ndarray, np.ndarray]:
     """Tick times [s] and the logged cable pulls [N], shape (ticks, 2), with either report."""
-    chosen = readings.reports_applied
-    readings.reports_applied = lambda m, drive: applied  # what Plant.report_applied holds
+    chosen = AppliedForces.wanted
+    AppliedForces.wanted = staticmethod(lambda m, drive: applied)  # Plant.report_applied
     try:
         data = simulate(load_scenario(PAPER, overrides), progress=False).data
     finally:
-        readings.reports_applied = chosen
+        AppliedForces.wanted = chosen
     cables = [COLUMNS.index("tension_c1"), COLUMNS.index("tension_c2")]
     return data[:, COLUMNS.index("t")], data[:, cables]
 
@@ -49,7 +49,7 @@ def main() -> None:
         print(f"{drives:6}  rk4       reference      {ref[late].min():.5f}")
         for name, ph in (("legacy", physics.named("legacy")), ("standard", {}),
                          ("precise", physics.named("precise"))):  # fmt: skip
-            # applied_forces is the discrete step's: legacy (implicitfast) has the state's only
+            # AppliedForces is the discrete step's: legacy (implicitfast) has the state's only
             for applied in (False,) if name == "legacy" else (False, True):
                 _, p = pulls({**ph, **over}, applied)
                 report = "applied" if applied else "start of step"

@@ -20,10 +20,9 @@ from controllers.model.equilibrium import equilibrium_loaded
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
-from tensegrity_sim.plant import readings
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.plant.placement import joints_at, joints_at_z
-from tensegrity_sim.plant.readings import PlantIds, PlantTensions, Reading
+from tensegrity_sim.plant.readings import AppliedForces, PlantIds, PlantTensions, Reading
 
 __all__ = ["Plant", "PlantIds", "PlantTensions", "Reading"]
 
@@ -70,7 +69,7 @@ class Plant:
         self.check_every_step = check_every_step
         self._rk4 = self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self._index()
-        self.report_applied = readings.reports_applied(self.model, o.drive)  # see advance
+        self.report_applied = AppliedForces.wanted(self.model, o.drive)  # see advance
         self._bind_views()
         self._warn_base: list[int] = []
         self._mid_step = False  # read() ran mj_step1 on the current state
@@ -143,6 +142,7 @@ class Plant:
         self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
         self._rec_end = self._rec_split + len(self._b_ten)
         self._warnings = d.warning.number  # a strided view: read with tolist()
+        self._applied = AppliedForces(self.model, d)
 
     def __getstate__(self) -> dict[str, object]:
         """For copy and pickle: all but the memoryviews (MjModel and MjData copy themselves)."""
@@ -251,7 +251,7 @@ class Plant:
 
         Returns:
             The actuator forces [N] of the state at t under the command (ramp drives under
-            ``discrete``: what the first step applied, ``readings.applied_forces``), nu floats.
+            ``discrete``: what the first step applied, ``readings.AppliedForces``), nu floats.
 
         Raises:
             ConfigError: if n < 1.
@@ -266,7 +266,7 @@ class Plant:
         self._mid_step = False
         # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): n mj_step there
         (mujoco.mj_fwdActuation if self._rk4 else mujoco.mj_step2)(m, d)
-        force = readings.applied_forces(m, d) if self.report_applied else self._m_force.tolist()
+        force = self._applied() if self.report_applied else self._m_force.tolist()
         if n > 1 or self._rk4:
             mujoco.mj_step(m, d, n if self._rk4 else n - 1)
         if self.check_every_step if check is None else check:

@@ -1,5 +1,5 @@
 """What the plant reads, and where in MuJoCo's arrays: ``Reading``, ``PlantTensions``,
-``PlantIds``, and the servo forces a ``discrete`` step applied (``applied_forces``).
+``PlantIds``, and the servo forces a ``discrete`` step applied (``AppliedForces``).
 
 ``PlantIds`` looks the generated model's joints, tendons, sites, bodies and actuators up by
 name once; the log columns (spring lengths, axial forces) are computed from the arrays it
@@ -8,12 +8,13 @@ indexes. ``tensegrity_sim.plant.plant.Plant`` returns the two readings.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-__all__ = ["PlantIds", "PlantTensions", "Reading", "applied_forces", "reports_applied"]
+__all__ = ["AppliedForces", "PlantIds", "PlantTensions", "Reading"]
 
 _ACTUATORS = ("act_b1", "act_b2", "act_c1", "act_c2")
 _HALF_SPRINGS = ("b_bottom", "b_top", "c_bottom", "c_top")
@@ -121,23 +122,9 @@ class PlantIds(NamedTuple):
         return -np.stack([f[..., a[2]], f[..., a[3]], f[..., a[0]], f[..., a[1]]], axis=-1)
 
 
-def reports_applied(m: mujoco.MjModel, drive: str) -> bool:
-    """True where ``actuator_force`` is not the force the step applies and the plant must
-    report ``applied_forces`` instead: the ``discrete`` integrator with ``ramp`` drives.
-
-    Under ``hold`` the start-of-step force is the pull at the tick's instant (the converged
-    reference's, to 0.03 N); the step applies the end-of-step one, the other end of the held
-    set-point's force ramp (docs/integration.md, "Pulls under ramp drives"). Other
-    integrators apply the start-of-step position feedback. ``Plant.report_applied`` holds
-    the answer (set it to study the other report).
-    """
-    discrete = getattr(mujoco.mjtIntegrator, "mjINT_DISCRETE", None)  # MuJoCo >= 4.0
-    return drive == "ramp" and discrete is not None and m.opt.integrator == discrete
-
-
-def applied_forces(m: mujoco.MjModel, d: mujoco.MjData) -> list[float]:
+class AppliedForces:
     """The actuator forces [N] the ``discrete`` integrator applied over the step just taken
-    (call right after ``mj_step2``), nu floats, for the plant's fixed-gain affine-bias servos.
+    (call it right after ``mj_step2``), for the plant's fixed-gain affine-bias servos.
 
     MuJoCo's discrete step (MuJoCo 4.1.0, doc/computation/index.rst, eq. ``eq_discrete_update``
     and "Discrete-time"; the integrator came in 3.13.0, after the fetched source snapshot
@@ -157,13 +144,53 @@ def applied_forces(m: mujoco.MjModel, d: mujoco.MjData) -> list[float]:
     (tests/tensegrity_sim/plant/test_applied_forces.py): the step's m (v+ - v)/h on one
     body to 1e-12 N, with and without integrator activation dynamics and actearly, clamped
     or not; within the range the applied force may leave it (a pull-only cable may push).
+
+    Args:
+        m: The model.
+        d: Its data, whose buffers the views are bound to (bind anew after a copy).
     """
-    f = d.actuator_force.copy()
-    mom, ci, v = d.actuator_moment, d.moment_colind, d.qvel  # the sparse moment rows, qvel+
-    rows = zip(d.moment_rowadr, d.moment_rownnz, strict=True)
-    v_end = np.array([mom[a : a + n] @ v[ci[a : a + n]] for a, n in rows])
-    lo, hi = m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1]
-    free = (m.actuator_forcelimited == 0) | ((f > lo) & (f < hi))
-    b1, b2 = m.actuator_biasprm[:, 1], m.actuator_biasprm[:, 2]
-    h = m.opt.timestep
-    return np.where(free, f + b1 * h * v_end + b2 * (v_end - d.actuator_velocity), f).tolist()
+
+    __slots__ = ("_prm", "_views")
+
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        h = m.opt.timestep
+        lim, rng, prm = m.actuator_forcelimited, m.actuator_forcerange, m.actuator_biasprm
+        # per actuator: b1 h, b2 and the open range where MuJoCo keeps the derivatives
+        self._prm = [(float(prm[i, 1] * h), float(prm[i, 2]),
+                      float(rng[i, 0]) if lim[i] else -math.inf,
+                      float(rng[i, 1]) if lim[i] else math.inf) for i in range(m.nu)]  # fmt: skip
+        # flat views bound once (a tick reads ~20 scalars; an MjData attribute costs ~1 us)
+        self._views = tuple(memoryview(a).cast("B").cast(a.dtype.char) for a in (
+            d.actuator_force, d.actuator_velocity, d.actuator_moment, d.moment_colind,
+            d.moment_rowadr, d.moment_rownnz, d.qvel))  # fmt: skip
+
+    @staticmethod
+    def wanted(m: mujoco.MjModel, drive: str) -> bool:
+        """True where ``actuator_force`` is not the force the step applies and the plant must
+        report these instead: the ``discrete`` integrator with ``ramp`` drives.
+
+        Under ``hold`` the start-of-step force is the pull at the tick's instant (the converged
+        reference's, to 0.03 N); after the set-point's jump the step applies its backward-Euler
+        end-of-step force, the pull of no instant (1.25 N off; docs/integration.md, "Pulls
+        under ramp drives"). Other integrators apply the start-of-step position feedback.
+        ``Plant.report_applied`` holds the answer (set it to study the other report).
+        """
+        discrete = getattr(mujoco.mjtIntegrator, "mjINT_DISCRETE", None)  # MuJoCo >= 3.13
+        return drive == "ramp" and discrete is not None and m.opt.integrator == discrete
+
+    def __getstate__(self) -> list[tuple[float, float, float, float]]:
+        return self._prm  # the views are bound anew to the copy's data (Plant._bind_views)
+
+    def __setstate__(self, prm: list[tuple[float, float, float, float]]) -> None:
+        self._prm, self._views = prm, ()
+
+    def __call__(self) -> list[float]:
+        """The forces applied over the step just taken [N], nu floats."""
+        f, vel, mom, col, adr, nnz, qvel = self._views
+        out = f.tolist()
+        for i, (b1h, b2, lo, hi) in enumerate(self._prm):
+            if lo < out[i] < hi:
+                a = adr[i]
+                v_end = sum(mom[j] * qvel[col[j]] for j in range(a, a + nnz[i]))
+                out[i] += b1h * v_end + b2 * (v_end - vel[i])
+        return out

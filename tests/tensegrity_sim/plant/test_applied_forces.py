@@ -1,5 +1,5 @@
 """The servo forces a ``discrete`` step applies, and the plant reporting them under ramp
-drives (``readings.applied_forces``; docs/integration.md, "Pulls under ramp drives")."""
+drives (``readings.AppliedForces``; docs/integration.md, "Pulls under ramp drives")."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from tensegrity_sim.config.scenario import load_scenario
-from tensegrity_sim.plant import readings
-from tensegrity_sim.plant.readings import applied_forces, reports_applied
+from tensegrity_sim.plant.readings import AppliedForces
 from tensegrity_sim.plant.runlog import COLUMNS
 from tensegrity_sim.plant.tick import ClosedLoop
 from tensegrity_sim.runs.loop import simulate
@@ -39,7 +38,7 @@ _SERVOS = {
 @pytest.mark.parametrize("offset", [-40e-6, -3e-6, 10e-6])  # set-point - length [m]
 @pytest.mark.parametrize("v0", [-0.004, 0.004])  # tendon rate [m/s]
 def test_applied_forces_is_what_the_discrete_step_applied(servo, offset, v0):
-    """On one body moved by a pull-only tendon servo, applied_forces equals m (v+ - v)/h,
+    """On one body moved by a pull-only tendon servo, AppliedForces gives m (v+ - v)/h,
     the only force, with and without activation dynamics, pulling, clamped (slack) or
     pushing past the clamp."""
     m = mujoco.MjModel.from_xml_string(
@@ -54,7 +53,7 @@ def test_applied_forces_is_what_the_discrete_step_applied(servo, offset, v0):
         d.ctrl[0] = d.actuator_length[0] + offset
     mujoco.mj_step2(m, d)
     applied = m.body_mass[1] * (d.qvel[0] - v0) / m.opt.timestep  # the tendon runs along x
-    assert applied_forces(m, d)[0] == pytest.approx(applied, abs=1e-12)
+    assert AppliedForces(m, d)()[0] == pytest.approx(applied, abs=1e-12)
     if d.actuator_force[0] < 0:  # pulling: the step's force is not the state's
         assert abs(applied - d.actuator_force[0]) > 0.05
 
@@ -63,7 +62,7 @@ def _pulls(over: dict, monkeypatch, applied: bool | None = None) -> tuple[np.nda
     """Tick times [s] and the logged cable pulls [N], shape (ticks, 2) (``simulate``); with
     ``applied`` set, that report whatever the physics and drives."""
     if applied is not None:
-        monkeypatch.setattr(readings, "reports_applied", lambda m, drive: applied)
+        monkeypatch.setattr(AppliedForces, "wanted", staticmethod(lambda m, drive: applied))
     data = simulate(load_scenario(PAPER, over), progress=False).data
     monkeypatch.undo()
     return data[:, COLUMNS.index("t")], data[:, [COLUMNS.index(c) for c in CABLES]]
@@ -80,7 +79,7 @@ def test_ramp_pulls_under_standard_are_the_converged_references(monkeypatch):
     """Ramp drives, standard physics (discrete, 1 ms): every reported pull after 1 s is RK4 at
     0.125 ms's within 5e-4 N (measured 1.7e-4 N, seed-free run); the start-of-step servo force
     (the report before) is off by kp rho_dot h, more than 0.01 N."""
-    assert reports_applied(ClosedLoop(load_scenario(PAPER, RAMP)).plant.model, "ramp")
+    assert ClosedLoop(load_scenario(PAPER, RAMP)).plant.report_applied
     t, ref = _pulls({**REFERENCE, **RAMP}, monkeypatch)
     late = t >= 1.0
     _, pulls = _pulls(RAMP, monkeypatch)
@@ -93,7 +92,7 @@ def test_hold_pulls_under_standard_stay_the_servo_force_of_the_state(monkeypatch
     """Hold drives, standard physics: the report is the start-of-step servo force, within
     0.02 N of RK4 at 0.125 ms (measured 0.0146 N); the discrete step's applied force (the
     end-of-step one, the other end of the held set-point's force ramp) is further off."""
-    assert not reports_applied(ClosedLoop(load_scenario(PAPER, HOLD)).plant.model, "hold")
+    assert not ClosedLoop(load_scenario(PAPER, HOLD)).plant.report_applied
     t, ref = _pulls({**REFERENCE, **HOLD}, monkeypatch)
     late = t >= 1.0
     _, pulls = _pulls(HOLD, monkeypatch)
