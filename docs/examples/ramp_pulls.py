@@ -9,7 +9,7 @@ applied (``tensegrity_sim.plant.readings.AppliedForces``, exact only under ``dis
 It prints the least pull after 1 s and the largest tick-wise gap to the reference [N], as
 the run logs them (``tension_c1/c2``).
 
-Run from the repository root: ``python docs/examples/ramp_pulls.py`` (about ten minutes).
+Run from the repository root: ``python docs/examples/ramp_pulls.py`` (about three minutes).
 """
 
 from __future__ import annotations
