@@ -22,7 +22,7 @@ from controllers.model.loads import Load
 from controllers.model.params import Params
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.plant.placement import joints_at, joints_at_z
-from tensegrity_sim.plant.readings import PlantIds, PlantTensions, Reading
+from tensegrity_sim.plant.readings import AppliedForces, PlantIds, PlantTensions, Reading
 
 __all__ = ["Plant", "PlantIds", "PlantTensions", "Reading"]
 
@@ -69,6 +69,7 @@ class Plant:
         self.check_every_step = check_every_step
         self._rk4 = self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self._index()
+        self.report_applied = AppliedForces.wanted(self.model, o.drive)  # see advance
         self._bind_views()
         self._warn_base: list[int] = []
         self._mid_step = False  # read() ran mj_step1 on the current state
@@ -141,6 +142,7 @@ class Plant:
         self._rec_split = len(self._b_qpos)  # record()'s row in bytes: qpos, then ten_length
         self._rec_end = self._rec_split + len(self._b_ten)
         self._warnings = d.warning.number  # a strided view: read with tolist()
+        self._applied = AppliedForces(self.model, d)
 
     def __getstate__(self) -> dict[str, object]:
         """For copy and pickle: all but the memoryviews (MjModel and MjData copy themselves)."""
@@ -248,8 +250,8 @@ class Plant:
             check: Check afterwards (``check``); None: when ``check_every_step``.
 
         Returns:
-            The actuator forces [N] of the state at t under the command (what the servos
-            exert over the first step), nu floats, order b1, b2, c1, c2.
+            The actuator forces [N] of the state at t under the command (ramp drives under
+            ``discrete``: what the first step applied, ``readings.AppliedForces``), nu floats.
 
         Raises:
             ConfigError: if n < 1.
@@ -264,7 +266,7 @@ class Plant:
         self._mid_step = False
         # mj_step2 integrates with Euler under RK4 (MuJoCo's docs): n mj_step there
         (mujoco.mj_fwdActuation if self._rk4 else mujoco.mj_step2)(m, d)
-        force = self._m_force.tolist()
+        force = self._applied() if self.report_applied else self._m_force.tolist()
         if n > 1 or self._rk4:
             mujoco.mj_step(m, d, n if self._rk4 else n - 1)
         if self.check_every_step if check is None else check:
