@@ -51,6 +51,7 @@ __all__ = [
     "mass_matrix",
     "match_modes",
     "potential",
+    "rest_coordinates",
     "spring_table",
     "stiffness_matrix",
 ]
@@ -127,15 +128,23 @@ def equilibrium(q: np.ndarray, params: Robot, gains: ServoGains | None = None):
                 else kinematics.admissibility(q, params))  # fmt: skip
     if problems:
         raise InadmissibleError("dynamics.equilibrium(q): " + "; ".join(problems))
+    z0 = rest_coordinates(q, params)
     if not stack:
-        qu1, qu2 = statics.analytic_unconstrained(q, params)
-        z0 = np.concatenate([q, qu1, qu2, np.zeros(4)])
         return z0, q + statics.potential_energy_gradient(q, params) / g.kp
+    return z0, q + stack_statics.potential_energy_gradient(q, params) / g.kp_of(params)
+
+
+def rest_coordinates(q: np.ndarray, params: Robot) -> np.ndarray:
+    """The coordinates z0 [m], shape (n_z,), of the gravity-free equilibrium of q (Eqs. 1-2:
+    each cross's free sides s or a, every rail shift zero); q is not checked."""
+    q = np.asarray(q, dtype=float)
+    if not isinstance(params, Stack):
+        qu1, qu2 = statics.analytic_unconstrained(q, params)
+        return np.concatenate([q, qu1, qu2, np.zeros(4)])
     sides = stack_statics.sides(q, params)
     free = [v for st, a in zip(params.stages, sides, strict=True)
             for v in ([a] if st.is_cables else [a, a, a])]  # fmt: skip
-    z0 = np.concatenate([q, free, np.zeros(2 * params.n_stages)])
-    return z0, q + stack_statics.potential_energy_gradient(q, params) / g.kp_of(params)
+    return np.concatenate([q, free, np.zeros(2 * params.n_stages)])
 
 
 def mass_matrix(z: np.ndarray, params: Robot, mass: MassModel | None = None) -> np.ndarray:

@@ -18,6 +18,7 @@ from controllers.model.stack_names import stage_names
 __all__ = [
     "actuator_names",
     "admissibility",
+    "cable_actuators",
     "forward",
     "is_admissible",
     "jacobian",
@@ -38,6 +39,11 @@ def n_actuators(robot: Robot) -> int:
 def actuator_names(robot: Robot) -> tuple[str, ...]:
     """The actuators' names (``b1, b2, c1, c2``; a stack's ``stage<k>_bar_<i>`` ...)."""
     return tuple(a for nm in stage_names(robot) for a in nm.actuators)
+
+
+def cable_actuators(robot: Robot) -> tuple[int, ...]:
+    """Positions in q of the cable actuators (the paper's: 2, 3)."""
+    return robot.cable_actuators if isinstance(robot, Stack) else (2, 3)
 
 
 def spring_names(robot: Robot) -> tuple[str, ...]:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 from controllers.model.stack import Robot, Stack
 
-__all__ = ["StageNames", "stage_names"]
+__all__ = ["StageNames", "spring_tendon_names", "stage_names"]
 
 
 class StageNames(NamedTuple):
@@ -94,3 +94,22 @@ def stage_names(robot: Robot) -> tuple[StageNames, ...]:
     if isinstance(robot, Stack):
         return _indexed(robot)
     return _PAPER  # the paper's robot: two stages, bars under cables
+
+
+def spring_tendon_names(robot: Robot) -> tuple[str, ...]:
+    """The spring tendons' names in the order of ``stack_coordinates.tendon_table``: every
+    stage's four half springs (``<prefix>_bottom_left``, ``_bottom_right``, ``_top_left``,
+    ``_top_right``), then the bar stages' side springs (``<prefix>_left``, ``_right``); for
+    the paper's robot ``coordinates.TENDONS``' names."""
+    names = stage_names(robot)
+    halves = tuple(f"{nm.springs}_{side}_{end}" for nm in names
+                   for side in ("bottom", "top") for end in ("left", "right"))  # fmt: skip
+    bars = [nm for nm, cables in zip(names, _cable_stages(robot), strict=True) if not cables]
+    return halves + tuple(f"{nm.springs}_{end}" for nm in bars for end in ("left", "right"))
+
+
+def _cable_stages(robot: Robot) -> tuple[bool, ...]:
+    """Per stage whether it is cable-actuated (the paper's: bars, then cables)."""
+    if isinstance(robot, Stack):
+        return tuple(s.is_cables for s in robot.stages)
+    return (False, True)
