@@ -12,6 +12,11 @@ tick by ``controllers.laws.loaded.LoadedTracker`` (warm starts, chord steps on a
 every ``HESSIAN_EVERY`` ticks). Where the loaded model has no equilibrium at the measured
 lengths (a slack cable: outside the model) a tick falls back to Eqs. 5-12, counted in
 ``report()``.
+
+For any stack of crosses the law is ``StackGravityAwareController`` (the ``stack_variant``):
+Eq. 14 of ``redundancy.StackGradientProjectionController`` (any null-space dimension 2N - 3)
+with the stack's loaded pose and 3 x 2N loaded Jacobian; a fallback tick uses the stack's
+gravity-free model.
 """
 
 from __future__ import annotations
@@ -20,14 +25,25 @@ from dataclasses import dataclass
 
 from controllers.laws.base import Floats
 from controllers.laws.loaded import HESSIAN_EVERY, LoadedTracker
-from controllers.laws.redundancy import GradientProjectionController, GradientProjectionSettings
+from controllers.laws.redundancy import (
+    GradientProjectionController,
+    GradientProjectionSettings,
+    _OnAStack,
+)
 from controllers.laws.registry import register_law
 from controllers.model.equilibrium import jacobian_from
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
+from controllers.model.stack import Stack
 
-__all__ = ["HESSIAN_EVERY", "GravityAwareController", "GravityAwareSettings", "register"]
+__all__ = [
+    "HESSIAN_EVERY",
+    "GravityAwareController",
+    "GravityAwareSettings",
+    "StackGravityAwareController",
+    "register",
+]
 
 
 class GravityAwareController(GradientProjectionController):
@@ -80,6 +96,40 @@ class GravityAwareController(GradientProjectionController):
     def report(self) -> dict[str, int]:
         """Ticks run, and ticks on which the loaded model had no equilibrium (Eqs. 5-12 used)."""
         return {"ticks": self._tracker.ticks, "model_fallback_ticks": self._tracker.fallback}
+
+
+class StackGravityAwareController(_OnAStack, GravityAwareController):
+    """Eq. 14 on a stack's loaded model (module docstring); arguments as
+    ``GravityAwareController``'s, for a ``Stack``."""
+
+    __slots__ = ("_rows",)
+
+    def __init__(self, params: Stack, settings: GravityAwareSettings | None = None,
+                 load: Load | None = None, mass: MassModel | None = None,
+                 model_pose: bool = True) -> None:  # fmt: skip
+        GravityAwareController.__init__(self, params, settings, load, mass, model_pose)
+        self._stack_speed_limit()
+        self._rows: list[list[float]] | None = None
+
+    def velocity_list(
+        self, q: Floats, x: Floats, x_ref: Floats, xdot_ref: Floats | None = None
+    ) -> list[float]:
+        """Eq. 14 on the stack's 2N actuators with x = forward_loaded(q) (when model_pose)
+        and J = jacobian_loaded(q) (arguments in ``Controller.velocity_list``)."""
+        eq = self._tracker.update(q)
+        if eq is None:  # no loaded equilibrium at q: the gravity-free model this tick
+            self._rows = None
+            return _OnAStack.velocity_list(self, q, x, x_ref, xdot_ref)
+        self._rows = jacobian_from(eq, self._params).tolist()
+        fb = eq.pose.tolist() if self._model_pose else x
+        return _OnAStack.velocity_list(self, q, fb, x_ref, xdot_ref)
+
+    def _stack_rows(self, q: Floats) -> list[list[float]]:
+        """This tick's loaded Jacobian rows (the free model's on a fallback tick)."""
+        return self._rows if self._rows is not None else super()._stack_rows(q)
+
+
+GravityAwareController.stack_variant = StackGravityAwareController
 
 
 @dataclass(frozen=True)

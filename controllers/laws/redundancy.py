@@ -177,7 +177,7 @@ class _OnAStack:
             raise ValueError(f"velocity_list needs q of {st.n_actuators}, x and x_ref of 3 floats")
         v0, v1, v2 = self.task_velocity(x, x_ref, xdot_ref)
         try:
-            r0, r1, r2 = jacobian_list(q, st)
+            r0, r1, r2 = self._stack_rows(q)
             a, b, c = _dot(r0, r0), _dot(r0, r1), _dot(r0, r2)
             d, e, f = _dot(r1, r1), _dot(r1, r2), _dot(r2, r2)
             lam2 = self._lam2
@@ -204,6 +204,11 @@ class _OnAStack:
                 "cross cannot close, or rank J < 3)"
             ) from None
         return qd if self._vmax is None else self.limit_speed(qd)
+
+    def _stack_rows(self, q: Floats) -> list[list[float]]:
+        """J(q)'s three rows, 2N floats each (``stack_kinematics.jacobian_list``; a law on
+        another model of the stack, e.g. the loaded one, gives its own)."""
+        return jacobian_list(q, self._params)
 
 
 def _dot(u: list[float], w: list[float]) -> float:

@@ -16,10 +16,10 @@ wrench at O_m (springs, gravity pre-stress, servo stiffness). Reported per pose:
 Poses whose loaded equilibrium is not admissible (slack cable, spring below free length,
 unstable) or not reachable are NaN and counted.
 
-A stack of crosses (gravity and loads are modelled for the paper's robot only, so a stack's
-scenario has none) is mapped at its gravity-free equilibrium: C = D K^-1 D^T with K the
-Hessian of its springs' and servos' energy (``controllers.model.dynamics.stiffness_matrix``,
-the paper's formula without the loads' pre-stress) and D = d pose/dz.
+A stack of crosses with a load is mapped as the paper's robot is (its loaded equilibrium);
+without one at its gravity-free equilibrium: C = D K^-1 D^T with K the Hessian of its
+springs' and servos' energy (``controllers.model.dynamics.stiffness_matrix``, the paper's
+formula without the loads' pre-stress) and D = d pose/dz.
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def compliance_map(
             for j, ph in enumerate(phi):
                 bar.update(i * m + j + 1)
                 x = pose_from_rcm(r0, ph, rcm, conv)
-                if isinstance(p, Stack):
+                if isinstance(p, Stack) and not loaded:
                     try:
                         C = _stack_compliance(ik.self_motion_optimum(x, p, cost), p)
                     except TensegrityError as e:

@@ -10,7 +10,8 @@ gravity-free tool axis, ``TISSUE_DEPTH`` along it from O_m (the tissue then pull
 Configurations whose loaded equilibrium is not admissible (a slack cable, a spring below its
 free length, H_zz not positive definite, no equilibrium) or whose servo forces exceed their
 ranges or whose cables pull less than ``CABLE_MARGIN`` are counted and skipped: under gravity
-the admissible set shrinks.
+the admissible set shrinks. The robot is the paper's or any stack (``make_plant``; the loaded
+equilibrium of every cross at once).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from controllers.errors import SimulationError
-from controllers.model import kinematics
+from controllers.model import robots
 from controllers.model.equilibrium import (
     LoadedEquilibrium,
     NoEquilibriumError,
@@ -31,10 +32,12 @@ from controllers.model.equilibrium import (
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load, gravity_vector
 from controllers.model.params import Params
+from controllers.model.stack import Robot
 from tensegrity_sim.analyses.validate import BOUNDS, pose_within_bounds
 from tensegrity_sim.io.progress import Progress
 from tensegrity_sim.plant.mjcf import ModelOptions
 from tensegrity_sim.plant.plant import Plant
+from tensegrity_sim.plant.stack_plant import make_plant
 
 __all__ = [
     "CABLE_MARGIN",
@@ -65,7 +68,7 @@ class GravityReport(NamedTuple):
     """Outcome of ``validate_gravity`` (per compared sample: shape (n,)).
 
     Attributes:
-        q: Compared configurations (set-points) [m], shape (n, 4).
+        q: Compared configurations (set-points) [m], shape (n, n_q).
         position_error: |O_m(sim) - O_m(forward_loaded(measured q))| [m].
         angle_error: |phi(sim) - phi(forward_loaded(measured q))| [rad].
         sag: |O_m(forward_loaded) - O_m(forward)| at the measured q [m]: what the
@@ -115,9 +118,9 @@ def settle_loaded(plant: Plant, load: Load, ramp_time: float = RAMP_TIME) -> Non
         last = now
 
 
-def tissue_anchor(q: np.ndarray, params: Params) -> tuple[float, float]:
+def tissue_anchor(q: np.ndarray, params: Robot) -> tuple[float, float]:
     """The validation's tissue anchor for q: beside the gravity-free tool axis [m]."""
-    x, y, phi = kinematics.forward(q, params)
+    x, y, phi = robots.forward(q, params)
     n = np.array([-math.sin(phi), math.cos(phi)])  # the tool: the platform normal
     t = np.array([math.cos(phi), math.sin(phi)])
     a = np.array([x, y]) + TISSUE_DEPTH * n + TISSUE_OFFSET * t
@@ -125,7 +128,7 @@ def tissue_anchor(q: np.ndarray, params: Params) -> tuple[float, float]:
 
 
 def validate_gravity(
-    params: Params | None = None,
+    params: Robot | None = None,
     samples: int = 50,
     seed: int = 0,
     payload: float = 0.0,
@@ -135,11 +138,11 @@ def validate_gravity(
 ) -> GravityReport:
     """Compare the settled plant with ``forward_loaded`` at seeded configurations.
 
-    Draws configurations (``kinematics.sample_admissible``, 1 mm margin, ``seed``) until
+    Draws configurations (``robots.sample_admissible``, 1 mm margin, ``seed``) until
     ``samples`` admissible-under-load ones are compared (at most 10 x samples drawn).
 
     Args:
-        params: Robot parameters (Table 1 by default).
+        params: The robot: ``Params`` (Table 1 by default) or a ``Stack``.
         samples: Configurations to compare.
         seed: Random seed.
         payload: Mass at O_m [kg].
@@ -151,11 +154,13 @@ def validate_gravity(
     ld = load or Load(gravity=gravity_vector())
     mass = MassModel(payload=payload)
     o = options or ModelOptions()
-    plant = Plant(p, o, mass=mass, load=ld)
-    fmax = np.array([o.bar_force_max, o.bar_force_max, o.cable_force_max, o.cable_force_max])
+    plant = make_plant(p, o, mass=mass, load=ld)
+    cables = robots.cable_actuators(p)
+    fmax = np.array([o.cable_force_max if i in cables else o.bar_force_max
+                     for i in range(robots.n_actuators(p))])  # fmt: skip
     g_model = plant.model.opt.gravity.copy()
     rng = np.random.default_rng(seed)
-    qs = kinematics.sample_admissible(p, 10 * samples, rng, margin=1e-3)
+    qs = robots.sample_admissible(p, 10 * samples, rng, margin=1e-3)
     out = {k: [] for k in _FIELDS}
     skipped, failures = [], []
     with Progress(samples, "validate --gravity", enabled=progress) as bar:
@@ -182,8 +187,8 @@ def validate_gravity(
     plant.model.opt.gravity[:] = g_model
     arr = {k: np.array(v) for k, v in out.items()}
     return GravityReport(
-        arr["q"].reshape(-1, 4), arr["pos"], arr["ang"], arr["sag"], arr["sag_ang"],
-        arr["ten"], arr["terr"], skipped, failures,
+        arr["q"].reshape(-1, robots.n_actuators(p)), arr["pos"], arr["ang"], arr["sag"],
+        arr["sag_ang"], arr["ten"], arr["terr"], skipped, failures,
     )  # fmt: skip
 
 
@@ -200,20 +205,21 @@ def _move_tissue_anchor(plant: Plant, load: Load, anchor: tuple[float, float]) -
 
 
 def _loaded_equilibrium(
-    q: np.ndarray, params: Params, load: Load, mass: MassModel, fmax: np.ndarray
+    q: np.ndarray, params: Robot, load: Load, mass: MassModel, fmax: np.ndarray
 ) -> tuple[LoadedEquilibrium | None, str]:
     """The loaded equilibrium of q if the sample is compared, else (None, why it is skipped):
     no equilibrium, inadmissible under the load, a cable near slack or a servo near its range
-    (fmax [N], shape (4,))."""
+    (fmax [N], shape (n_q,))."""
     try:
         eq = equilibrium_loaded(q, params, load, mass)
     except NoEquilibriumError as e:
         return None, str(e)
     if eq.problems:
         return None, "; ".join(eq.problems)
-    if eq.actuator_tensions[2:].min() < CABLE_MARGIN:
+    pulls = eq.actuator_tensions[list(robots.cable_actuators(params))]
+    if pulls.size and pulls.min() < CABLE_MARGIN:
         return None, (f"a cable pulls less than {CABLE_MARGIN:g} N "
-                      f"{np.round(eq.actuator_tensions[2:], 3).tolist()} N")  # fmt: skip
+                      f"{np.round(pulls, 3).tolist()} N")  # fmt: skip
     if (np.abs(eq.actuator_tensions) > 0.9 * fmax).any():
         return None, (f"servo force beyond 90 % of its range "
                       f"{np.round(eq.actuator_tensions, 1).tolist()} N")  # fmt: skip
@@ -228,16 +234,19 @@ def _compare(
     qm = plant.measured_q()
     e_m = equilibrium_loaded(qm, p, load, mass, eq.z)
     err = plant.pose() - e_m.pose
-    free = kinematics.forward(qm, p)
-    axial = plant.ids.axial_forces(plant.data.actuator_force)
-    sim_t = np.array([axial[2], axial[3], axial[0], axial[1]])
+    free = robots.forward(qm, p)
+    axial = plant.ids.axial_forces(plant.data.actuator_force)  # cables first, then bars
+    cables = robots.cable_actuators(p)
+    order = [*cables, *(i for i in range(len(qm)) if i not in cables)]
+    sim_t = np.empty(len(qm))
+    sim_t[order] = axial  # in the order of q
     return {
         "q": q,
         "pos": math.hypot(err[0], err[1]),
         "ang": abs(float(err[2])),
         "sag": math.hypot(*(e_m.pose[:2] - free[:2])),
         "sag_ang": abs(float(e_m.pose[2] - free[2])),
-        "ten": float(min(axial[0], axial[1])),
+        "ten": float(min(axial[: len(cables)], default=math.nan)),
         "terr": float(np.abs(sim_t - e_m.actuator_tensions).max()),
     }
 

@@ -160,11 +160,6 @@ def _run_gravity(args: argparse.Namespace) -> int:
     if args.out:
         raise ConfigError("validate --out: only with --dynamics")
     robot = common.load_params_arg(args.params)
-    if isinstance(robot, Stack):
-        raise ConfigError(f"validate --gravity --params {args.params}: gravity and loads are "
-                          "modelled for the paper's two-stage robot only (its loaded "
-                          f"equilibrium); this robot is a {robot.label()}: validate it without "
-                          "--gravity (statics) or with --dynamics")  # fmt: skip
     if not (math.isfinite(args.payload) and 0.0 <= args.payload <= 10.0):
         raise ConfigError(f"validate --payload {args.payload}: allowed 0 to 10 kg")
     load = Load(

@@ -328,8 +328,8 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 
 def _check_stack(scenario: Scenario) -> None:
-    """A stack must span the task (rank J = 3) and run without gravity and loads (their
-    equilibrium is modelled for the paper's robot only) and with ``hold`` drives."""
+    """A stack must span the task (rank J = 3) and run with ``hold`` drives (gravity and
+    loads act on any stack: ``controllers.model.equilibrium``)."""
     from controllers.model.stack_kinematics import task_problem
 
     where, st = scenario.source, scenario.params
@@ -338,10 +338,6 @@ def _check_stack(scenario: Scenario) -> None:
         raise ConfigError(f"{where}: robot: this stack cannot span the task (x, y, phi): "
                           f"{problem} (it can still be validated and viewed: tensegrity-sim "
                           "validate --params ROBOT.toml, tensegrity-sim model)")  # fmt: skip
-    if scenario.sim.gravity or scenario.has_load():
-        raise ConfigError(f"{where}: sim.gravity / [load]: gravity, payloads and tool loads "
-                          "are modelled for the paper's two-stage robot only (its loaded "
-                          f"equilibrium); this robot is a {st.label()}: turn them off")  # fmt: skip
     cost = getattr(scenario.controller, "cost", None)
     if cost is not None:  # a cost defined for the paper's robot only refuses the stack
         from controllers.laws.registry import make_cost
@@ -359,7 +355,7 @@ def _check_stack(scenario: Scenario) -> None:
 
 def check_scenario(scenario: Scenario) -> None:
     """Checks that need the kinematics: the path is reachable and a given q0 is admissible
-    (a stack: also that it spans the task and carries no load)."""
+    (a stack: also that it spans the task)."""
     from controllers.model import kinematics, stack_statics
     from tensegrity_sim.config.reachability import check_path_reachable
     from tensegrity_sim.config.tension import check_tension_feasible

@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 
-from controllers.model import kinematics, stack_kinematics
+from controllers.model import kinematics, stack_coordinates, stack_kinematics
 from controllers.model.coordinates import body_frames
 from controllers.model.params import Params
 from controllers.model.stack import Stack
 from controllers.model.stack_names import stage_names
 
-__all__ = ["joints_at", "joints_at_stack", "joints_at_z"]
+__all__ = ["joints_at", "joints_at_stack", "joints_at_stack_z", "joints_at_z"]
 
 
 def _angle(v) -> float:
@@ -79,10 +79,34 @@ def joints_at_stack(q: np.ndarray, stack: Stack) -> dict[str, float]:
     for k, (st, nm, g) in enumerate(parts):
         half = g.side / 2
         th1, th2 = _angle(g.B_top - g.A_bot), _angle(g.A_top - g.B_bot)
-        out |= {f"rail_{nm.a_bot}": -half, f"rail_{nm.b_bot}": half,
-                nm.hinges[0]: th1 - g.theta_bot, nm.hinges[1]: th2 - g.theta_bot,
-                nm.component_hinge: g.theta_top - th1, f"rail_{nm.b_top}": half,
-                f"rail_{nm.a_top}": -half}  # fmt: skip
-        if not st.is_cables:
-            out[nm.drives[0]], out[nm.drives[1]] = float(q[2 * k]), float(q[2 * k + 1])
+        out |= _stage_joints(st, nm, (th1 - g.theta_bot, th2 - g.theta_bot, g.theta_top - th1),
+                             (-half, half, -half, half), q[2 * k : 2 * k + 2])  # fmt: skip
+    return out
+
+
+def joints_at_stack_z(z: np.ndarray, stack: Stack) -> dict[str, float]:
+    """Joint values [m, rad] placing every body of a stack's model as the coordinates z [m],
+    shape (n_z,) of ``controllers.model.stack_coordinates`` (e.g. the loaded equilibrium):
+    ``joints_at_stack`` with each node's place on its rail and each rail's angle from z."""
+    out: dict[str, float] = {}
+    z = np.asarray(z, dtype=float)
+    parts = zip(stack.stages, stage_names(stack), stack_coordinates.points(z, stack), strict=True)
+    for k, (st, nm, p) in enumerate(parts):
+        tb, tt = _angle(p["u_bot"]), _angle(p["u_top"])
+        th1, th2 = _angle(p["B_top"] - p["A_bot"]), _angle(p["A_top"] - p["B_bot"])
+        rails = [float((p[n] - p[o]) @ p[u]) for n, o, u in (
+            ("A_bot", "O_bot", "u_bot"), ("B_bot", "O_bot", "u_bot"),
+            ("A_top", "O_top", "u_top"), ("B_top", "O_top", "u_top"))]  # fmt: skip
+        out |= _stage_joints(st, nm, (th1 - tb, th2 - tb, tt - th1), rails, z[2 * k : 2 * k + 2])
+    return out
+
+
+def _stage_joints(st, nm, angles, rails, rho) -> dict[str, float]:
+    """One stage's joints: its bars' hinges and the component's hinge [rad] (``angles``), the
+    nodes' places on their rails [m] (A_bot, B_bot, A_top, B_top), a bar stage's lengths."""
+    out = {nm.hinges[0]: angles[0], nm.hinges[1]: angles[1], nm.component_hinge: angles[2],
+           f"rail_{nm.a_bot}": rails[0], f"rail_{nm.b_bot}": rails[1],
+           f"rail_{nm.a_top}": rails[2], f"rail_{nm.b_top}": rails[3]}  # fmt: skip
+    if not st.is_cables:
+        out[nm.drives[0]], out[nm.drives[1]] = float(rho[0]), float(rho[1])
     return out

@@ -4,10 +4,11 @@
 A ``StackPlant`` is a ``tensegrity_sim.plant.plant.Plant`` whose model is generated from a
 ``Stack`` (``tensegrity_sim.plant.mjcf``, indexed names of ``controllers.model.stack_names``)
 and whose readings have 2N actuators: the control tick (``read``, ``command``, ``advance``),
-the state, the warnings and the checks are the paper plant's. It is assembled at rest in the
-gravity-free equilibrium of q (``controllers.model.stack_kinematics.nodes``, servos preloaded
-with ``stack_statics.tensions``); gravity and loads are modelled for the paper's robot only
-(its loaded equilibrium), so a stack with them is refused.
+the state, the warnings, the checks and the loads (gravity, a payload at O_m, a tool force
+and torque, the tissue) are the paper plant's. It is assembled at rest in the gravity-free
+equilibrium of q (``controllers.model.stack_kinematics.nodes``, servos preloaded with
+``stack_statics.tensions``) or, with a load, in the loaded one
+(``controllers.model.equilibrium``, servos preloaded with its pulls).
 """
 
 from __future__ import annotations
@@ -19,33 +20,18 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from controllers.errors import ConfigError, InadmissibleError
+from controllers.errors import InadmissibleError
 from controllers.model import stack_statics
+from controllers.model.equilibrium import equilibrium_loaded
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.stack import Robot, Stack
 from controllers.model.stack_names import stage_names
 from tensegrity_sim.plant.mjcf import ModelOptions
-from tensegrity_sim.plant.placement import joints_at_stack
+from tensegrity_sim.plant.placement import joints_at_stack, joints_at_stack_z
 from tensegrity_sim.plant.plant import Plant, PlantTensions, Reading, _new
 
-__all__ = ["StackIds", "StackPlant", "make_plant", "refuse_loads"]
-
-
-def refuse_loads(robot: Robot, gravity: bool, mass: MassModel | None, load: Load | None,
-                 where: str = "") -> None:  # fmt: skip
-    """Raise ConfigError for a stack with gravity, a payload or a tool load: the loaded
-    equilibrium is modelled for the paper's robot only."""
-    if not isinstance(robot, Stack):
-        return
-    loaded = (load is not None and not load.is_none()) or (mass is not None and mass.payload > 0)
-    if gravity or loaded:
-        head = f"{where}: " if where else ""
-        raise ConfigError(
-            f"{head}sim.gravity / [load]: gravity, payloads and tool loads are modelled for the "
-            f"paper's two-stage robot only (its loaded equilibrium); this robot is a "
-            f"{robot.label()}: turn gravity and the loads off"
-        )
+__all__ = ["StackIds", "StackPlant", "make_plant"]
 
 
 class StackIds(NamedTuple):
@@ -114,15 +100,12 @@ class StackPlant(Plant):
 
     Args:
         params: The stack.
-        options, gravity, check_every_step, mass, load: As ``Plant``'s (gravity and loads
-            refused: ``refuse_loads``).
+        options, gravity, check_every_step, mass, load: As ``Plant``'s.
     """
 
     def __init__(self, params: Stack, options: ModelOptions | None = None, *,
                  gravity: bool | None = None, check_every_step: bool = True,
                  mass: MassModel | None = None, load: Load | None = None) -> None:  # fmt: skip
-        g = (options or ModelOptions()).gravity if gravity is None else gravity
-        refuse_loads(params, g, mass, load)
         super().__init__(params, options, gravity=gravity, check_every_step=check_every_step,
                          mass=mass, load=load)  # fmt: skip
 
@@ -141,6 +124,10 @@ class StackPlant(Plant):
         problems = stack_statics.admissibility(q, self.params)
         if problems:
             raise InadmissibleError("reset(q): " + "; ".join(problems))
+        if loaded and self._is_loaded():  # the servos carry the loaded pulls
+            eq = equilibrium_loaded(q, self.params, self.load or Load(), self.mass)
+            kp = self.model.actuator_gainprm[list(self.ids.actuator), 0]
+            return joints_at_stack_z(eq.z, self.params), q - eq.actuator_tensions / kp
         return joints_at_stack(q, self.params), self.preloaded_command(q)
 
     def preloaded_command(self, q: np.ndarray) -> np.ndarray:

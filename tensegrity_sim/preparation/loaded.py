@@ -7,7 +7,8 @@
   optimum of the initial cost on the *loaded* self-motion manifold {q : forward_loaded(q) =
   x*(A)}: from the gravity-free optimum, alternate a projection onto that manifold
   (minimum-norm Gauss-Newton) and a secant step along its tangent (the null vector of
-  ``jacobian_loaded``) until the cost's derivative along it vanishes. Every law starts there
+  ``jacobian_loaded``; a stack with a null space of dimension > 1: the cost's steepest descent
+  within it) until the cost's derivative along it vanishes. Every law starts there
   (a gravity-aware Eq. 14 started elsewhere would first rush along the manifold at the rate
   its k sets), so the gravity-free model's cost shows as what its feedback then does.
 """
@@ -61,7 +62,7 @@ def prepare_gravity_aware(scenario: Scenario) -> LoadPreparation:
 def loaded_initial_q(
     scenario: Scenario, q0: np.ndarray, cost: Cost, max_iter: int = 40
 ) -> np.ndarray:
-    """The cost's optimum on the loaded self-motion manifold of the first waypoint [m], (4,).
+    """The cost's optimum on the loaded self-motion manifold of the first waypoint [m], (n_q,).
 
     Args:
         scenario: A loaded scenario.
@@ -77,8 +78,9 @@ def loaded_initial_q(
     p, ld, m = scenario.params, scenario.load(), scenario.mass_model()
     q = project_to_pose_loaded(q0, x0, p, ld, m)
     for _ in range(max_iter):
-        n = np.linalg.svd(jacobian_loaded(q, p, ld, m))[2][-1]  # the manifold's tangent
+        N = np.linalg.svd(jacobian_loaded(q, p, ld, m))[2][3:]  # the manifold's tangent space
         g = cost.gradient(q)
+        n = N[0] if len(N) == 1 else _steepest(N, g)
         s = float(n @ g)
         if abs(s) <= 1e-10 * max(float(np.linalg.norm(g)), 1.0):
             break
@@ -87,6 +89,13 @@ def loaded_initial_q(
         t = -s / curv if curv > 0 else -np.sign(s) * 1e-3
         q = project_to_pose_loaded(q + float(np.clip(t, -0.01, 0.01)) * n, x0, p, ld, m)
     return q
+
+
+def _steepest(N: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The unit direction of g's projection onto the rows' span (N orthonormal rows)."""
+    v = N.T @ (N @ g)
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > 0.0 else N[0]
 
 
 register_preparation("gravity_aware", prepare_gravity_aware)

@@ -125,9 +125,11 @@ def test_ik_reaches_admissibly_and_refuses_the_unreachable(stack):
 
 
 def test_laws_of_the_one_dimensional_null_space_refuse_stacks():
-    """sns, global_plan, shape_lag and gravity_aware name the laws a stack can run."""
+    """sns, global_plan and shape_lag name the laws a stack can run (gravity_aware, a
+    plug-in, is one of them once registered)."""
     st = STACKS["tapered3"]
-    assert registry.stack_laws() == ("gradient_projection", "pinv", "tension_qp")
+    laws = set(registry.stack_laws()) - {"gravity_aware"}
+    assert laws == {"gradient_projection", "pinv", "tension_qp"}
     for law in ("sns", "global_plan", "shape_lag"):
         with pytest.raises(ConfigError, match="'gradient_projection', 'pinv'"):
             registry.make_controller(law, st)

@@ -114,7 +114,7 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
     (["controller.law=sns"], ["controller.law = 'sns'", "'gradient_projection', 'pinv'",
                               "null space of dimension 3"]),
     (["controller.law=global_plan"], ["controller.law = 'global_plan'", "paper's two-stage"]),
-    (["sim.gravity=true"], ["sim.gravity", "paper's two-stage robot only"]),
+    (["sim.gravity=true", "load.payload=-1"], ["load.payload = -1 is out of range"]),
     (["drive.model=ramp"], ["drive.model = 'ramp'", "'hold'"]),
     (["controller.cost=pull_balance"], ["pull_balance", "'distance_to_limits'"]),
     (["robot.stage.9.K=1.0"], ["robot.stage.9.K", "'9' is not one of the 3 tables"]),
@@ -123,7 +123,7 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
     (["initial.rule=given", "initial.q=[0.2,0.2,0.05,0.05]"], ["initial.q", "6 lengths"]),
 ])  # fmt: skip
 def test_bad_stack_scenario_keys_are_one_line(sets, words, tmp_path, capsys, no_simulation):
-    """--set on a stack's scenario: the law, gravity, stage keys, q0: one line, exit 2."""
+    """--set on a stack's scenario: the law, a load, stage keys, q0: one line, exit 2."""
     s = _scenario(tmp_path, ROBOTS / "bars_cables_cables.toml")
     argv = ["run", s, "--out", tmp_path / "o"]
     for x in sets:

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 from support import stacks
 
-from controllers.errors import ConfigError, InadmissibleError
+from controllers.errors import InadmissibleError
 from controllers.model import stack_kinematics as sk
 from controllers.model import stack_statics as ss
-from controllers.model.loads import Load
+from controllers.model.equilibrium import equilibrium_loaded
+from controllers.model.inertia import MassModel
+from controllers.model.loads import Load, gravity_vector
 from controllers.model.params import Params
 from controllers.model.stack import Stack
 from tensegrity_sim.plant.mjcf import reference_q, robot_xml
@@ -96,13 +98,21 @@ def test_reset_refuses_inadmissible_q():
         make_plant(st).reset(q)
 
 
-def test_gravity_and_loads_are_refused_for_stacks():
-    """The loaded equilibrium is the paper robot's only: a stack with gravity is refused."""
-    st = STACKS["tapered3"]
-    with pytest.raises(ConfigError, match="paper's two-stage robot only"):
-        make_plant(st, gravity=True)
-    with pytest.raises(ConfigError, match="paper's two-stage robot only"):
-        make_plant(st, load=Load(force=(1.0, 0.0)))
+def test_a_loaded_stack_starts_at_rest_in_its_loaded_equilibrium():
+    """Gravity, a payload and a tool force and torque on a stack: reset places it at the
+    loaded equilibrium (1e-9 m, rad) with the servos carrying its pulls, so it stays there
+    (drift over 2 s below 5 um; measured 1.7 um, the servos' and closures' compliance)."""
+    st = STACKS["bars_cables_cables"]
+    ld = Load(gravity=gravity_vector(), force=(0.1, -0.2), torque=0.01)
+    mass = MassModel(payload=0.05)
+    q = reference_q(st) + np.tile([0.004, -0.004], st.n_stages)
+    eq = equilibrium_loaded(q, st, ld, mass)
+    assert not eq.problems
+    plant = make_plant(st, load=ld, mass=mass)
+    plant.reset(q)
+    assert np.abs(plant.pose() - eq.pose).max() < 1e-9
+    plant.step(round(2.0 / plant.timestep))
+    assert np.abs(plant.pose() - eq.pose).max() < 5e-6
 
 
 def test_branch_flip_is_detected():
