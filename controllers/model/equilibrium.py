@@ -138,7 +138,14 @@ def equilibrium_loaded(
         NoEquilibriumError: no convergence, or the minimum found is not strict (H_zz not
             positive definite): no stable equilibrium near Eqs. 1-2.
     """
-    q = np.asarray(q, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a trial step may leave the domain
+        return _equilibrium(np.asarray(q, dtype=float), params, load, mass, z_guess, max_iter,
+                            hessian)  # fmt: skip
+
+
+def _equilibrium(q, params, load, mass, z_guess, max_iter, hessian) -> LoadedEquilibrium:
+    """``equilibrium_loaded``'s work (NaN of a step outside the geometry's domain: no
+    convergence, never a result)."""
     nq, P = len(q), passive(params)
     if z_guess is None:
         problems = robots.admissibility(q, params)
