@@ -40,6 +40,28 @@ def draw_admissible(params: Params, n: int, seed: int = SEED) -> np.ndarray:
     return kinematics.sample_admissible(params, n, np.random.default_rng(seed))
 
 
+def loaded_equilibria(
+    robot, load, mass, n: int, seed: int = SEED, margin: float = 0.0, draws: int = 6
+) -> list:
+    """Up to n seeded (q, loaded equilibrium) pairs whose loaded equilibrium exists and is
+    admissible, from draws x n admissible configurations (either robot)."""
+    from controllers.model import robots
+    from controllers.model.equilibrium import NoEquilibriumError, equilibrium_loaded
+
+    out = []
+    rng = np.random.default_rng(seed)
+    for q in robots.sample_admissible(robot, draws * n, rng, margin):
+        try:
+            eq = equilibrium_loaded(q, robot, load, mass)
+        except NoEquilibriumError:
+            continue
+        if not eq.problems:
+            out.append((q, eq))
+        if len(out) == n:
+            break
+    return out
+
+
 def si_settings(law: str, **keys):
     """The settings of a registered law from SI values (``units = "si"``): the paper's gains
     (``P``) and k (for the chosen cost) in SI unless given; the other keys as in a scenario's

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support import SEED, stacks
+from support import SEED, loaded_equilibria, stacks
 
-from controllers.model import robots
 from controllers.model import stack_kinematics as sk
 from controllers.model import stack_statics as ss
 from controllers.model.equilibrium import (
@@ -29,18 +28,9 @@ PAYLOAD = MassModel(payload=0.05)
 
 
 def _equilibria(robot, load, mass, n, seed=SEED):
-    """Up to n seeded (q, equilibrium) pairs whose loaded equilibrium exists and is
-    admissible; at least one (else the test would assert nothing)."""
-    out = []
-    for q in robots.sample_admissible(robot, 8 * n, np.random.default_rng(seed), margin=2e-3):
-        try:
-            eq = equilibrium_loaded(q, robot, load, mass)
-        except NoEquilibriumError:
-            continue
-        if not eq.problems:
-            out.append((q, eq))
-        if len(out) == n:
-            break
+    """Up to n seeded (q, equilibrium) pairs with an admissible loaded equilibrium; at least
+    one (else the test would assert nothing)."""
+    out = loaded_equilibria(robot, load, mass, n, seed, margin=2e-3, draws=8)
     assert out, "no admissible loaded equilibrium among the draws"
     return out
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support import PARAM_SETS, SEED, draw_admissible
+from support import PARAM_SETS, SEED, draw_admissible, loaded_equilibria
 
 from controllers.errors import ConfigError
 from controllers.laws.gravity_aware import GravityAwareController
@@ -38,16 +38,7 @@ EVERYTHING = Load(gravity=gravity_vector(), force=(0.5, -1.0), torque=0.02, tiss
 
 def _admissible_loaded(params, load, mass, n, seed=SEED):
     """Seeded configurations whose loaded equilibrium is admissible (first n found)."""
-    out = []
-    for q in draw_admissible(params, 6 * n, seed):
-        try:
-            eq = equilibrium_loaded(q, params, load, mass)
-        except NoEquilibriumError:
-            continue
-        if not eq.problems:
-            out.append((q, eq))
-        if len(out) == n:
-            break
+    out = loaded_equilibria(params, load, mass, n, seed)
     assert len(out) == n
     return out
 
