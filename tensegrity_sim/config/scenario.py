@@ -338,6 +338,11 @@ def _check_stack(scenario: Scenario) -> None:
         raise ConfigError(f"{where}: robot: this stack cannot span the task (x, y, phi): "
                           f"{problem} (it can still be validated and viewed: tensegrity-sim "
                           "validate --params ROBOT.toml, tensegrity-sim model)")  # fmt: skip
+    if getattr(scenario.controller, "model", "free") != "free":
+        raise ConfigError(f"{where}: controller.model = {scenario.controller.model!r}: on a "
+                          f"stack law {scenario.controller.law!r} takes model = 'free' (its "
+                          "loaded and shape-lag models are the paper robot's); Eq. 14 on a "
+                          "stack's loaded model is law 'gravity_aware'")  # fmt: skip
     cost = getattr(scenario.controller, "cost", None)
     if cost is not None:  # a cost defined for the paper's robot only refuses the stack
         from controllers.laws.registry import make_cost

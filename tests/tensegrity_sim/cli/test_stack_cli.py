@@ -115,6 +115,8 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
                               "null space of dimension 3"]),
     (["controller.law=global_plan"], ["controller.law = 'global_plan'", "paper's two-stage"]),
     (["sim.gravity=true", "load.payload=-1"], ["load.payload = -1 is out of range"]),
+    (["controller.law=tension_qp", "controller.model=loaded"],
+     ["controller.model = 'loaded'", "'gravity_aware'"]),
     (["drive.model=ramp"], ["drive.model = 'ramp'", "'hold'"]),
     (["controller.cost=pull_balance"], ["pull_balance", "'distance_to_limits'"]),
     (["robot.stage.9.K=1.0"], ["robot.stage.9.K", "'9' is not one of the 3 tables"]),
