@@ -317,6 +317,10 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     data, files = resolve_extends(path)
     data = resolve_robot(data, str(path))  # before the overrides: they may change its keys
     if overrides:
+        if "robot.file" in overrides:  # a new robot first: the other robot keys then apply to it
+            first = {"robot.file": overrides["robot.file"]}
+            data = resolve_robot(apply_overrides(data, first, str(path)), str(path))
+            overrides = {k: v for k, v in overrides.items() if k != "robot.file"}
         data = apply_overrides(data, overrides, str(path))
     try:
         return scenario_from_dict(data, str(path))

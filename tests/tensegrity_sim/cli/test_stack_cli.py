@@ -155,6 +155,20 @@ def test_a_stage_key_is_set_from_the_command_line(tmp_path):
     assert load_scenario(again).hash() == load_scenario(child).hash()
 
 
+def test_a_stage_key_given_with_a_new_robot_file_reaches_that_file(tmp_path):
+    """--set robot.file=X with --set robot.stage.1.K: the key applies to X's stage 1 (it was
+    silently dropped when the file replaced the robot after the overrides), in either order."""
+    from tensegrity_sim.config.scenario import load_scenario
+
+    s = _scenario(tmp_path, ROBOTS / "bars_cables_cables.toml")
+    new = str(ROBOTS / "tapered3.toml")
+    for sets in ({"robot.file": new, "robot.stage.1.K": 300.0},
+                 {"robot.stage.1.K": 300.0, "robot.file": new}):  # fmt: skip
+        st = load_scenario(s, sets).params
+        assert st == load_scenario(s, {"robot.file": new, "robot.set": {"stage.1.K": 300.0}}).params
+        assert st.stages[0].K == 300.0 and st.label() != load_scenario(s).params.label()
+
+
 def test_the_papers_robot_file_gives_the_papers_scenario(tmp_path):
     """robot.file = robots/paper.toml is Table 1: the same scenario hash as without it."""
     from tensegrity_sim.config.scenario import load_scenario
