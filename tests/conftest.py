@@ -14,6 +14,10 @@ import numpy as np
 import pytest
 from support import ALT_A, ALT_B, PARAM_SETS, SEED, circle_intersection, draw_admissible
 
+# MuJoCo fixes its GL backend when first imported and tensegrity_sim chooses it (egl without a
+# display): imported here, before any test module's own `import mujoco`, the choice holds
+# whichever test file pytest collects first.
+import tensegrity_sim  # noqa: F401
 from controllers.model.params import Params
 
 
