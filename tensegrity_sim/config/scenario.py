@@ -329,7 +329,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 def _check_stack(scenario: Scenario) -> None:
     """A stack must span the task (rank J = 3) and run without gravity and loads (their
-    equilibrium is modelled for the paper's robot only) and with ``hold`` drives."""
+    equilibrium is modelled for the paper's robot only)."""
     from controllers.model.stack_kinematics import task_problem
 
     where, st = scenario.source, scenario.params
@@ -350,11 +350,6 @@ def _check_stack(scenario: Scenario) -> None:
             make_cost(cost, st)
         except ConfigError as e:
             raise ConfigError(f"{where}: {e}") from None
-    drive = scenario.sections["drive"].model
-    if drive != "hold":
-        raise ConfigError(f"{where}: drive.model = {drive!r}: a stack's plant holds its "
-                          "set-points between control ticks ('hold'); the 'ramp' drive is the "
-                          "paper's two-stage robot's")  # fmt: skip
 
 
 def check_scenario(scenario: Scenario) -> None:

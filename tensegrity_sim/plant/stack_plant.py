@@ -151,11 +151,16 @@ class StackPlant(Plant):
         return q - axial / self.model.actuator_gainprm[list(self.ids.actuator), 0]
 
     def command(self, q: Sequence[float], rate: Sequence[float] | None = None) -> None:
-        """Set the 2N actuator set-points [m], bottom-up (``rate``: unused, a stack's drives
-        hold their set-points)."""
-        c = self._m_ctrl
+        """Set the 2N actuator set-points [m], bottom-up, and, with ``ramp`` drives, the rate
+        [m/s] they move at from now on (None: held); ``Plant.command`` for 2N actuators (the
+        set-points in ctrl, or under ``ramp`` in act with the rate in ctrl)."""
+        c = self._m_set
         for i, v in enumerate(q):
             c[i] = v
+        if c is not self._m_ctrl:  # ramp: ctrl is the rate
+            c = self._m_ctrl
+            for i, v in enumerate(rate or (0.0,) * self._n):
+                c[i] = v
 
     def _reading(self) -> Reading:
         qpos, ten, sx, R = self._m_qpos, self._m_ten, self._m_sx, self._m_xmat

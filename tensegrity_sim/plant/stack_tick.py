@@ -102,7 +102,8 @@ class StackLoop(ClosedLoop):
                 cmd[j], sat[j] = lo, 1.0
             elif cmd[j] > hi:
                 cmd[j], sat[j] = hi, 1.0
-        return self._apply(obs, qdot, cmd, sat, all(map(math.isfinite, cmd)), None)
+        return self._apply(obs, qdot, cmd, sat, all(map(math.isfinite, cmd)),
+                           v if self._ramp else None)  # fmt: skip
 
 
 def closed_loop(scenario: Scenario, *, log: bool = False,

@@ -115,7 +115,7 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
                               "null space of dimension 3"]),
     (["controller.law=global_plan"], ["controller.law = 'global_plan'", "paper's two-stage"]),
     (["sim.gravity=true"], ["sim.gravity", "paper's two-stage robot only"]),
-    (["drive.model=ramp"], ["drive.model = 'ramp'", "'hold'"]),
+    (["drive.model=cubic"], ["drive.model = 'cubic'", "'hold', 'ramp'"]),
     (["controller.cost=pull_balance"], ["pull_balance", "'distance_to_limits'"]),
     (["robot.stage.9.K=1.0"], ["robot.stage.9.K", "'9' is not one of the 3 tables"]),
     (["robot.stage.2.K=-1.0"], ["robot.stage.2.K = -1.0 is out of range"]),
