@@ -12,6 +12,11 @@ scenario's gravity and loads when it has any (then on the loaded equilibrium, wh
   feasible at all: docs/tension-study.md);
 * ``plot_tension``: the map as a figure with the path and the T_min contour.
 
+On a stack of crosses (a (2N - 3)-dimensional self-motion) both are sampled, seeded
+(``controllers.laws.stack_feasible``, the scenario's seed): the best least pull found (a lower
+bound) and the share of the sampled admissible self-motion that holds T_min, per pose, every
+10 mm along the path.
+
 The ``workspace`` sub-command writes them beside the workspace map.
 """
 
@@ -25,7 +30,9 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from controllers.laws.stack_feasible import SAMPLES, sample_self_motion
 from controllers.model.feasible import SelfMotionModel, best_min_pulls, feasible_along
+from controllers.model.stack import Stack
 from tensegrity_sim.analyses.workspace import _nan_to_none
 from tensegrity_sim.config.path import pose_from_rcm
 
@@ -47,6 +54,21 @@ __all__ = [
 
 LOADED_N_A = 11
 """Values of a per pose on the loaded equilibrium (then golden-section refinement)."""
+STACK_STEP = 1e-2
+"""[m] of path between a stack's sampled points."""
+
+
+def _sampled(scenario: Scenario, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A stack's sampled best least pull [N] and feasible share [-] at each pose of X, shape
+    (P, 3) (``sample_self_motion``, warm-started pose to pose; seeded by the scenario)."""
+    best, share, hint = np.full(len(X), -np.inf), np.zeros(len(X)), None
+    t = scenario.tension
+    for i, x in enumerate(X):
+        r = sample_self_motion(x, scenario.params, t.min_pull, t.max_pull, seed=scenario.seed,
+                               q_hint=hint)  # fmt: skip
+        best[i], share[i] = r.best_min_pull, r.fraction_feasible
+        hint = r.q_best if np.isfinite(r.best_min_pull) else hint
+    return best, share
 
 
 def _model(scenario: Scenario, springs: bool = True) -> SelfMotionModel:
@@ -64,6 +86,8 @@ class TensionMap(NamedTuple):
         best_pull: max over the admissible self-motion of min(c1, c2) [N] (-inf: unreachable).
         min_pull: T_min [N] of the scenario.
         loaded: Whether the loaded equilibrium was used.
+        share: A stack's sampled share of the admissible self-motion holding T_min [-], same
+            shape as best_pull (None: the exact one-dimensional map).
     """
 
     R0: np.ndarray
@@ -71,6 +95,7 @@ class TensionMap(NamedTuple):
     best_pull: np.ndarray
     min_pull: float
     loaded: bool
+    share: np.ndarray | None = None
 
     @property
     def fraction_feasible(self) -> float:
@@ -82,16 +107,23 @@ def tension_map(scenario: Scenario, R0: np.ndarray, phi: np.ndarray,
                 n_a: int | None = None) -> TensionMap:  # fmt: skip
     """The best min pull on the grid R0 x phi [m, rad] with the scenario's robot, RCM,
     convention and loads (one R0 row at a time)."""
-    model = _model(scenario)
-    n = n_a or (LOADED_N_A if model.loaded else 401)
+    stack = isinstance(scenario.params, Stack)
+    model = None if stack else _model(scenario)
+    n = n_a or (LOADED_N_A if model and model.loaded else 401)
     path = scenario.path
-    rows = []
+    rows, shares = [], []
     for r in np.asarray(R0, dtype=float):
         X = np.atleast_2d(pose_from_rcm(np.full(len(phi), r), np.asarray(phi), path.rcm,
                                         path.convention))  # fmt: skip
-        rows.append(best_min_pulls(X, scenario.params, model, n, ends=not model.loaded).pull)
+        if stack:
+            best, share = _sampled(scenario, X)
+            rows.append(best)
+            shares.append(share)
+        else:
+            rows.append(best_min_pulls(X, scenario.params, model, n, ends=not model.loaded).pull)
     return TensionMap(np.asarray(R0, float), np.asarray(phi, float), np.stack(rows),
-                      scenario.tension.min_pull, model.loaded)  # fmt: skip
+                      scenario.tension.min_pull, bool(model and model.loaded),
+                      np.stack(shares) if stack else None)  # fmt: skip
 
 
 class PathTension(NamedTuple):
@@ -105,6 +137,8 @@ class PathTension(NamedTuple):
         intervals: The feasible intervals of a at T_min at each point [m].
         min_pull: T_min [N].
         loaded: Whether the loaded equilibrium was used.
+        share: A stack's sampled share of the admissible self-motion holding T_min at each
+            point [-] (None: the exact intervals; a stack's intervals are empty).
     """
 
     R0: np.ndarray
@@ -114,6 +148,7 @@ class PathTension(NamedTuple):
     intervals: tuple[tuple[tuple[float, float], ...], ...]
     min_pull: float
     loaded: bool
+    share: np.ndarray | None = None
 
     def worst(self) -> dict[str, Any]:
         """The point with the least best min pull (the largest T_min the path admits) and the
@@ -147,10 +182,11 @@ def _point(pt: PathTension, i: int) -> dict[str, Any]:
 def path_tension(scenario: Scenario, step: float | None = None,
                  springs: bool = True) -> PathTension:  # fmt: skip
     """The tension-feasible self-motion every ``step`` [m] of the scenario's path (2 mm free,
-    20 mm loaded by default); ``springs`` False: under a load, the springs' ranges set aside
-    (only the strokes and a stable equilibrium)."""
-    model = _model(scenario, springs)
-    step = step or (2e-2 if model.loaded else 2e-3)
+    20 mm loaded, 10 mm sampled on a stack by default); ``springs`` False: under a load, the
+    springs' ranges set aside (only the strokes and a stable equilibrium)."""
+    stack = isinstance(scenario.params, Stack)
+    model = None if stack else _model(scenario, springs)
+    step = step or (STACK_STEP if stack else 2e-2 if model.loaded else 2e-3)
     path, ws = scenario.path, scenario.path.waypoints
     names = [w.name or f"W{i}" for i, w in enumerate(ws)]
     R0, phi, seg = [], [], []
@@ -163,6 +199,10 @@ def path_tension(scenario: Scenario, step: float | None = None,
     R0, phi = np.array(R0), np.array(phi)
     X = np.atleast_2d(pose_from_rcm(R0, phi, path.rcm, path.convention))
     t = scenario.tension
+    if stack:
+        best, share = _sampled(scenario, X)
+        return PathTension(R0, phi, tuple(seg), best, tuple(() for _ in R0), t.min_pull,
+                           False, share)  # fmt: skip
     n = LOADED_N_A if model.loaded else None
     if model.loaded:  # intervals would cost minutes: the best pull only
         best = best_min_pulls(X, scenario.params, model, n, ends=False).pull
@@ -179,7 +219,16 @@ def tension_map_to_json(m: TensionMap) -> dict[str, Any]:
     return {"R0_mm": _nan_to_none(m.R0, 1e3), "phi_deg": _nan_to_none(np.degrees(m.phi)),
             "index": "[i][j] for (R0_mm[i], phi_deg[j])", "loaded_model": m.loaded,
             "min_pull_N": m.min_pull, "fraction_feasible": m.fraction_feasible,
-            "best_min_pull_N": _nan_to_none(m.best_pull, 1.0, 4)}  # fmt: skip
+            "best_min_pull_N": _nan_to_none(m.best_pull, 1.0, 4), **_sampling(m.share)}  # fmt: skip
+
+
+def _sampling(share: np.ndarray | None) -> dict[str, Any]:
+    """A stack's sampling fields (none for the exact one-dimensional map)."""
+    if share is None:
+        return {}
+    return {"sampled": {"draws_per_pose": SAMPLES, "module": "controllers.laws.stack_feasible",
+                        "best_min_pull": "the best found: a lower bound"},
+            "share_feasible": _nan_to_none(share, 1.0, 4)}  # fmt: skip
 
 
 def path_tension_to_json(pt: PathTension) -> dict[str, Any]:
@@ -188,7 +237,7 @@ def path_tension_to_json(pt: PathTension) -> dict[str, Any]:
             "segment": list(pt.segment), "best_min_pull_N": _nan_to_none(pt.best_pull, 1.0, 4),
             "feasible_a_mm": [[[a * 1e3, b * 1e3] for a, b in iv] for iv in pt.intervals],
             "loaded_model": pt.loaded, "min_pull_N": pt.min_pull, "worst": pt.worst(),
-            "by_segment": pt.by_segment()}  # fmt: skip
+            "by_segment": pt.by_segment(), **_sampling(pt.share)}  # fmt: skip
 
 
 def plot_tension(m: TensionMap, path_pt: PathTension | None, out: Sequence[str | Path],

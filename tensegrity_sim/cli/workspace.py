@@ -91,10 +91,6 @@ def run(args: argparse.Namespace) -> int:
         "path": clearance_to_json(pc, conv),
     }
     closest = data["path"]["closest"]
-    if not args.no_tension and isinstance(p, Stack):  # its map samples one dimension only
-        print("tension map: skipped for a stack of crosses (a 2N - 3 dimensional self-motion; "
-              "docs/design-study.md samples it)")  # fmt: skip
-        args.no_tension = True
     if not args.no_tension:
         data["tension"] = _tension(scenario, args, R0, phi, out)
     atomic_write_json(out / "workspace.json", data)
@@ -136,13 +132,16 @@ def _tension(scenario, args, R0, phi, out) -> dict:
 
     from tensegrity_sim.analyses import tension_map as tm
 
-    if args.tension_grid is not None or scenario.has_load():
+    sampled = isinstance(scenario.params, Stack)  # its self-motion is sampled: a coarser grid
+    if args.tension_grid is not None or scenario.has_load() or sampled:
         n_R0, n_phi = args.tension_grid or (9, 11)
         R0 = np.linspace(R0[0], R0[-1], n_R0)
         phi = np.linspace(phi[0], phi[-1], n_phi)
     m = tm.tension_map(scenario, R0, phi)
     pt = tm.path_tension(scenario)
     title = f"{scenario.name}: where some self-motion keeps both cables pulling"
+    if sampled:
+        title = f"{scenario.name}: the best least pull found (sampled self-motion)"
     tm.plot_tension(m, pt, [out / "tension.png", out / "tension.svg"], title)
     out = {"map": tm.tension_map_to_json(m), "path": tm.path_tension_to_json(pt)}
     if scenario.has_load():  # the load may push the springs out of range at every self-motion
@@ -154,9 +153,15 @@ def _print_tension(t: dict) -> None:
     """The tension lines of the report: the region's share, the path's worst point."""
     m, p = t["map"], t["path"]
     model = "loaded model" if m["loaded_model"] else "free model"
+    if "sampled" in m:
+        model += f", sampled: {m['sampled']['draws_per_pose']} seeded draws a pose"
     print(f"  tension ({model}, T_min = {m['min_pull_N']:g} N): some self-motion holds T_min on "
           f"{100 * m['fraction_feasible']:.1f} % of the {len(m['R0_mm'])} x {len(m['phi_deg'])} "
           "poses")  # fmt: skip
+    if "share_feasible" in p:
+        share = [v for v in p["share_feasible"] if v is not None]
+        print(f"    share of the sampled self-motion holding T_min on the path: "
+              f"{100 * min(share):.0f} % (least) to {100 * max(share):.0f} %")  # fmt: skip
     w = p["worst"]
     at = w["at"]
     print(f"    largest T_min the path admits {_pull(w['largest_feasible_min_pull_N'])} at R0 = "

@@ -11,7 +11,9 @@
   ``cable_force_limit`` [N] (200 N, the generated model's). Written only when set.
 * ``check_tension_feasible``: with ``tension.min_pull`` set, T_min must not exceed what some
   self-motion can hold at every point of the path (``controllers.model.feasible``, with the
-  scenario's loads): else a ConfigError naming the first such point, before any simulation.
+  scenario's loads; on a stack of crosses, whose self-motion has 2N - 3 dimensions, sampled:
+  ``controllers.laws.stack_feasible``): else a ConfigError naming the first such point, before
+  any simulation.
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers.laws import stack_feasible
 from controllers.laws.settings import Setting, setting
-from controllers.model import checks
+from controllers.model import checks, stack_statics
 from controllers.model.feasible import SelfMotionModel, best_min_pulls
 from controllers.model.stack import Stack
 from tensegrity_sim.config.path import pose_from_rcm
@@ -46,6 +49,7 @@ __all__ = [
 DRIVE_MODELS = ("hold", "ramp")
 _STEP_FREE = 2e-3  # [m] of path between the points checked (the reachability check's)
 _STEP_LOADED = 2e-2  # [m] loaded: each point costs loaded equilibria (milliseconds each)
+_STEP_STACK = 1e-2  # [m] a stack: a witness carried along, sampled where it fails
 
 
 @dataclass(frozen=True)
@@ -126,12 +130,15 @@ def path_best_pulls(scenario: Scenario) -> tuple[list[tuple[str, float, float]],
     model's best configuration as a witness first (its loaded pulls are a lower bound of the
     best) and the loaded search (``best_min_pulls``, 11 values of a and golden-section
     refinement) only where the witness falls below ``tension.min_pull``; the values are then
-    lower bounds where the witness held.
+    lower bounds where the witness held. A stack of crosses: every 10 mm, sampled
+    (``_stack_best``: lower bounds, NaN after the first point short of T_min).
     """
-    loaded = scenario.has_load()
-    pts = _points(scenario, _STEP_LOADED if loaded else _STEP_FREE)
+    loaded, stack = scenario.has_load(), isinstance(scenario.params, Stack)
+    pts = _points(scenario, _STEP_LOADED if loaded else _STEP_STACK if stack else _STEP_FREE)
     key = (scenario.params, tuple(p[1:] for p in pts), tuple(scenario.path.rcm),
            scenario.path.convention)  # fmt: skip
+    if stack:
+        return pts, _stack_best(*key, scenario.sections["tension"].min_pull, scenario.seed)
     if not loaded:
         return pts, _free_best(*key)
     return pts, _loaded_best(*key, scenario.load(), scenario.mass_model(),
@@ -169,13 +176,37 @@ def _loaded_best(params, points, rcm, convention, load, mass, need) -> np.ndarra
     return out
 
 
+@functools.lru_cache(maxsize=8)
+def _stack_best(stack, points, rcm, convention, need, seed) -> np.ndarray:
+    """A stack's sampled best least pull at each point, or a witness's: the previous point's
+    configuration projected onto this pose, where it is admissible and holds ``need`` (then
+    a lower bound); elsewhere ``stack_feasible.sample_self_motion`` (seeded). NaN after the
+    first point whose best falls short of ``need`` (the check needs no more)."""
+    X = _poses(points, rcm, convention)
+    out, q = np.full(len(X), np.nan), None
+    for i, x in enumerate(X):
+        if q is not None:  # the witness carried along the path
+            w = stack_feasible.project_many(q[None], x, stack)
+            if np.isfinite(w).all() and stack_statics.is_admissible(w[0], stack):
+                t = float(stack_feasible.least_pulls(w, stack)[0][0])
+                if t >= need:
+                    out[i], q = t, w[0]
+                    continue
+        res = stack_feasible.sample_self_motion(x, stack, need, seed=seed, q_hint=q)
+        out[i] = res.best_min_pull
+        if not res.best_min_pull >= need:
+            break
+        q = res.q_best
+    return out
+
+
 def check_tension_feasible(scenario: Scenario) -> None:
     """Raise ConfigError if ``tension.min_pull`` exceeds, at some point of the path, the best
     min pull any self-motion can hold (with the scenario's loads); nothing to check when
-    ``min_pull`` is 0, or on a stack of crosses (its self-motion has 2N - 3 dimensions, which
-    the one-dimensional sampling here does not cover: the run reports the time below T_min)."""
+    ``min_pull`` is 0. On a stack of crosses the self-motion is sampled (``_stack_best``): the
+    message says so, since a larger sample might find a configuration that holds T_min."""
     t_min = scenario.sections["tension"].min_pull
-    if not t_min or isinstance(scenario.params, Stack):
+    if not t_min:
         return
     pts, best = path_best_pulls(scenario)
     bad = np.flatnonzero(~(best >= t_min))
@@ -183,8 +214,13 @@ def check_tension_feasible(scenario: Scenario) -> None:
         return
     label, R0, phi = pts[bad[0]]
     model = "the loaded model" if scenario.has_load() else "the free model"
+    if isinstance(scenario.params, Stack):
+        model = (f"the free model, sampled: {stack_feasible.SAMPLES} seeded draws of the "
+                 f"{scenario.params.n_actuators - 3}-dimensional self-motion and a local "
+                 f"search, seed {scenario.seed}; a larger sample may hold more")  # fmt: skip
+    found = " found" if isinstance(scenario.params, Stack) else ""
     held = f"{best[bad[0]]:.3g} N" if np.isfinite(best[bad[0]]) else "no admissible self-motion"
     allowed = (f"at most what some self-motion can hold at every point of the path ({model}); "
                f"the first point short of it: {label} at R0 = {R0 * 1e3:.2f} mm, phi = "
-               f"{math.degrees(phi):.2f} deg, best {held}")  # fmt: skip
+               f"{math.degrees(phi):.2f} deg, best{found} {held}")  # fmt: skip
     raise checks.fail("tension.min_pull", t_min, allowed, scenario.source)

@@ -116,6 +116,10 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
     (["controller.law=global_plan"], ["controller.law = 'global_plan'", "paper's two-stage"]),
     (["sim.gravity=true"], ["sim.gravity", "paper's two-stage robot only"]),
     (["drive.model=cubic"], ["drive.model = 'cubic'", "'hold', 'ramp'"]),
+    (["drive.model=ramp", "drive.velocity_limit=0"], ["drive.velocity_limit = 0"]),
+    (["tension.min_pull=6"], ["tension.min_pull = 6", "sampled: 256 seeded draws of the "
+                              "3-dimensional self-motion", "seed 0", "path waypoint 'A'",
+                              "best found 5.1 N"]),
     (["controller.cost=pull_balance"], ["pull_balance", "'distance_to_limits'"]),
     (["robot.stage.9.K=1.0"], ["robot.stage.9.K", "'9' is not one of the 3 tables"]),
     (["robot.stage.2.K=-1.0"], ["robot.stage.2.K = -1.0 is out of range"]),
@@ -123,7 +127,8 @@ def test_a_path_outside_the_stacks_workspace_is_refused(tmp_path, capsys, no_sim
     (["initial.rule=given", "initial.q=[0.2,0.2,0.05,0.05]"], ["initial.q", "6 lengths"]),
 ])  # fmt: skip
 def test_bad_stack_scenario_keys_are_one_line(sets, words, tmp_path, capsys, no_simulation):
-    """--set on a stack's scenario: the law, gravity, stage keys, q0: one line, exit 2."""
+    """--set on a stack's scenario: the law, gravity, drives, stage keys, q0, a T_min no
+    sampled self-motion holds: one line, exit 2."""
     s = _scenario(tmp_path, ROBOTS / "bars_cables_cables.toml")
     argv = ["run", s, "--out", tmp_path / "o"]
     for x in sets:
@@ -159,3 +164,19 @@ def test_the_papers_robot_file_gives_the_papers_scenario(tmp_path):
 
     s = _scenario(tmp_path, ROBOTS / "paper.toml")
     assert load_scenario(s).hash() == load_scenario(SETUP).hash()
+
+
+def test_a_t_min_the_sampled_self_motion_holds_passes_the_check(tmp_path):
+    """tension.min_pull = 4.5 N: tapered3 holds it on the whole path (a witness carried along,
+    sampled where it fails), four_stage not at A (whose best found is below it)."""
+    from controllers.errors import ConfigError
+    from tensegrity_sim.config.scenario import check_scenario, load_scenario
+    from tensegrity_sim.config.tension import path_best_pulls
+
+    s = load_scenario(_scenario(tmp_path, ROBOTS / "tapered3.toml"), {"tension.min_pull": 4.5})
+    check_scenario(s)
+    pts, best = path_best_pulls(s)
+    assert len(pts) > 50 and (best >= 4.5).all()
+    with pytest.raises(ConfigError, match=r"path waypoint 'A'.*best found 4\.3 N"):
+        load_scenario(_scenario(tmp_path, ROBOTS / "four_stage.toml"),
+                      {"tension.min_pull": 4.5})  # fmt: skip

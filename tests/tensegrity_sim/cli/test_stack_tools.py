@@ -75,14 +75,38 @@ def test_workspace_and_compliance_maps(scenario, tmp_path):
     """workspace and compliance on a coarse grid about the RCM: maps written, A reachable."""
     w = tmp_path / "ws"
     assert cli.main(["workspace", str(scenario), "--n-R0", "2", "--n-phi", "2", "--R0-range",
-                     "220", "235", "--phi-range", "-5", "0", "--no-compare", "--out",
-                     str(w)]) == 0  # fmt: skip
+                     "220", "235", "--phi-range", "-5", "0", "--no-compare", "--no-tension",
+                     "--out", str(w)]) == 0  # fmt: skip
     m = json.loads((w / "workspace.json").read_text())["maps"][0]
     assert np.array(m["reachable"]).any()
     c = tmp_path / "c"
     assert cli.main(["compliance", str(scenario), "--n-R0", "2", "--n-phi", "2", "--out", str(c),
                      "--quiet"]) == 0  # fmt: skip
     assert (c / "compliance.json").exists()
+
+
+def test_workspace_samples_a_stacks_tension_region(tmp_path, capsys):
+    """workspace on a stack maps the sampled tension-feasible region: the best least pull
+    found and the sampled share per pose, on the map and along the path (a 20 mm path)."""
+    f = tmp_path / "short.toml"
+    robot = ROOT / "scenarios" / "robots" / "tapered3.toml"
+    f.write_text(f'extends = "{ROOT / "scenarios" / "fig3_setup.toml"}"\n[robot]\nfile = '
+                 f'"{robot}"\n[tension]\nmin_pull = 3.0\n[[path.waypoint]]\nname = "A"\n'
+                 'R0 = 0.235\nphi = 0.0\n[[path.waypoint]]\nname = "B"\nR0 = 0.215\n'
+                 'phi = 0.0\n')  # fmt: skip
+    w = tmp_path / "ws"
+    assert cli.main(["workspace", str(f), "--n-R0", "2", "--n-phi", "2", "--R0-range", "220",
+                     "235", "--phi-range", "-5", "0", "--tension-grid", "2", "2", "--no-compare",
+                     "--out", str(w)]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "sampled: 256 seeded draws a pose" in out and "share of the sampled" in out
+    t = json.loads((w / "workspace.json").read_text())["tension"]
+    best = np.array(t["map"]["best_min_pull_N"], dtype=float)
+    assert best.shape == (2, 2) and (best > 3.0).all()
+    share = np.array(t["map"]["share_feasible"], dtype=float)
+    assert ((share > 0) & (share <= 1)).all() and t["map"]["sampled"]["draws_per_pose"] == 256
+    assert len(t["path"]["best_min_pull_N"]) == len(t["path"]["share_feasible"]) == 2
+    assert (w / "tension.png").stat().st_size > 0
 
 
 def test_environments_follow_n(scenario):
