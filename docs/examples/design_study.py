@@ -6,6 +6,8 @@ outputs of the study's commands.
     python docs/examples/design_study.py compliance             # the compliance table
     python docs/examples/design_study.py runs DIR5 DIR50        # a tracking table (Eq. 14, QP)
     python docs/examples/design_study.py tension                # the tension-feasible table
+    python docs/examples/design_study.py pulls DIRHOLD DIRRAMP  # plant vs model pulls
+    python docs/examples/design_study.py regions DIR...         # the tension-feasible regions
 
 ``workspaces`` reads the ``workspace.json`` of each stack's ``tensegrity-sim workspace`` folder
 (DIR...: one per stack, in the order of ``STACKS``); ``runs`` the two ``compare`` folders of
@@ -162,42 +164,91 @@ WAYPOINTS = {"A": (0.235, 0.0), "B": (0.235, -35.0), "C": (0.2, -35.0), "D": (0.
 T_MINS = (1.0, 3.0, 5.0)  # [N] the least pulls asked of every cable
 
 
-def _manifold_cloud(x: np.ndarray, stack, n: int, seed: int) -> np.ndarray:
-    """Admissible configurations on forward(q) = x: n seeded draws from the admissible joint
-    box, each projected onto the pose (Newton), those that converge admissibly; shape (m, 2N).
-    The cloud covers the (2N - 3)-dimensional self-motion but is not uniform on it."""
-    from controllers.laws import stack_ik
-    from controllers.model import stack_statics as ss
-
-    draws = ss.sample_admissible(stack, n, np.random.default_rng(seed))
-    got = [stack_ik.project(q, x, stack) for q in draws]
-    return np.array([q for q in got if q is not None and ss.is_admissible(q, stack)])
-
-
-def tension(n: int = 400, seed: int = 0) -> None:
-    """The tension-feasible share of each stack's self-motion at the path's corners
-    (gravity-free equilibrium pulls, ``controllers.model.stack_statics.tensions``)."""
-    from controllers.model import stack_statics as ss
+def tension(n: int = 256, seeds: tuple[int, ...] = (0, 1, 2, 3, 4)) -> None:
+    """The sampled tension-feasible self-motion at the path's corners, per stack
+    (``controllers.laws.stack_feasible``, gravity-free pulls): the admissible draws of seed
+    0, the share of them holding T_MINS, and the best least pull found over ``seeds`` (least /
+    largest across the seeds; the paper's robot also exactly, ``controllers.model.feasible``)."""
+    from controllers.laws.stack_feasible import sample_self_motion
+    from controllers.model.feasible import best_min_pulls
     from controllers.model.params import Params
     from controllers.model.stack import Stack
 
-    print("| stack | dim of the self-motion | corner | configurations found | share with every "
-          "cable pulling ≥ " + " / ".join(f"{t:g}" for t in T_MINS) + " N | best least pull "
-          "[N] |")  # fmt: skip
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| stack | d | corner | admissible of " + str(n) + " draws | share holding "
+          + " / ".join(f"{t:g}" for t in T_MINS) + " N | best least pull found, seeds "
+          f"{seeds[0]}–{seeds[-1]} [N] | exact [N] |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for name in STACKS:
         robot = _robot(name)
         stack = Stack.from_params(robot) if isinstance(robot, Params) else robot
         for corner, (R0, phi) in WAYPOINTS.items():
             x = pose_from_rcm_paper(R0, np.radians(phi))
-            cloud = _manifold_cloud(x, stack, n, seed)
-            cables = [i for i, s in enumerate(stack.stages) if s.is_cables]
-            cols = [c for k in cables for c in (2 * k, 2 * k + 1)]
-            least = ss.tensions(cloud, stack).actuators[:, cols].min(axis=1) if len(cloud) else []
-            share = " / ".join(f"{100 * np.mean(np.asarray(least) >= t):.0f} %" for t in T_MINS)
-            best = f"{np.max(least):.2f}" if len(cloud) else "—"
-            print(f"| {name} | {2 * stack.n_stages - 3} | {corner} | {len(cloud)} | {share} | "
-                  f"{best} |")  # fmt: skip
+            share = [sample_self_motion(x, stack, t, n=n, rounds=0) for t in T_MINS]
+            best = [sample_self_motion(x, stack, 0.0, n=n, seed=s).best_min_pull for s in seeds]
+            exact = (f"{best_min_pulls(x[None], robot).pull[0]:.3f}"
+                     if isinstance(robot, Params) else "—")  # fmt: skip
+            print(f"| {name} | {share[0].dimension} | {corner} | {share[0].admissible} | "
+                  + " / ".join(f"{100 * r.fraction_feasible:.0f} %" for r in share)
+                  + f" | {min(best):.3f} / {max(best):.3f} | {exact} |")  # fmt: skip
+
+
+def regions(dirs: list[str]) -> None:
+    """The tension-feasible region about the RCM per stack, from each stack's ``tensegrity-sim
+    workspace`` folder (DIR...: in the order of ``STACKS``): the grid's share where some
+    (sampled) self-motion holds T_min, the largest T_min the path admits and where, and the
+    least sampled share of the self-motion holding T_min on the path (stacks only)."""
+    print("| stack | map | grid poses holding T_min | largest T_min the path admits [N], at "
+          "(R0 [mm], φ [deg]) | least share of the sampled self-motion holding T_min on the "
+          "path |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- |")
+    for name, d in zip(STACKS, dirs, strict=True):
+        t = json.loads((Path(d) / "workspace.json").read_text())["tension"]
+        m, w = t["map"], t["path"]["worst"]
+        kind = "sampled" if "sampled" in m else "exact"
+        share = t["path"].get("share_feasible")
+        least = "—" if share is None else f"{100 * min(v for v in share if v is not None):.0f} %"
+        at = w["at"]
+        print(f"| {name} | {kind}, {len(m['R0_mm'])} × {len(m['phi_deg'])}, T_min = "
+              f"{m['min_pull_N']:g} N | {100 * m['fraction_feasible']:.1f} % | "
+              f"{w['largest_feasible_min_pull_N']:.2f} at ({at['R0_mm']:.0f}, "
+              f"{at['phi_deg']:+.1f}) | {least} |")  # fmt: skip
+
+
+def pulls(dir_hold: str, dir_ramp: str) -> None:
+    """The plant's least pulls against the law's model (the gravity-free pulls at the measured
+    lengths) under ``hold`` and ``ramp`` drives, from two ``compare`` folders of
+    scenarios/design_stacks_qp.toml, after the first second."""
+    from controllers.model import stack_statics as ss
+    from controllers.model.dynamics import ServoGains
+    from controllers.model.params import Params
+    from controllers.model.stack import Stack
+
+    print("| stack | drive | plant's least pull [N] | model's least pull [N] | plant − model "
+          "[N], least / largest | kp ρ̇ Δt, largest [N] | the gap against −kp ρ̇ Δt: "
+          "correlation, slope |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name in STACKS:
+        robot = _robot(name)
+        stack = Stack.from_params(robot) if isinstance(robot, Params) else robot
+        acts = ("b1", "b2", "c1", "c2") if isinstance(robot, Params) else stack.actuator_names
+        cab = list(stack.cable_actuators)
+        for d, drive in ((dir_hold, "hold"), (dir_ramp, "ramp")):
+            with (Path(d) / name / "timeseries.csv").open() as f:
+                head = f.readline().strip().split(",")
+                data = np.loadtxt(f, delimiter=",", ndmin=2)
+            col = {h: i for i, h in enumerate(head)}
+            t = data[:, col["t"]]
+            q = data[:, [col[f"rho_{a}"] for a in acts]]
+            plant = data[:, [col[f"tension_{acts[i]}"] for i in cab]]
+            rate = data[:, [col[f"qdot_{acts[i]}"] for i in cab]]
+            model = ss.tensions(q, stack).actuators[:, cab]
+            late = t >= 1.0
+            gap, step = (plant - model)[late], -ServoGains.kp_cable * rate[late] * (t[1] - t[0])
+            r = np.corrcoef(gap.ravel(), step.ravel())[0, 1]
+            slope = float(gap.ravel() @ step.ravel() / (step.ravel() @ step.ravel()))
+            print(f"| {name} | {drive} | {plant[late].min():.3f} | {model[late].min():.3f} | "
+                  f"{gap.min():+.3f} / {gap.max():+.3f} | {np.abs(step).max():.3f} | "
+                  f"{r:.3f}, {slope:.2f} |")  # fmt: skip
 
 
 def pose_from_rcm_paper(R0: float, phi: float) -> np.ndarray:
@@ -210,4 +261,5 @@ def pose_from_rcm_paper(R0: float, phi: float) -> np.ndarray:
 if __name__ == "__main__":
     cmd, *rest = sys.argv[1:] or ["stills"]
     {"stills": lambda: stills(), "workspaces": lambda: workspaces(rest),
-     "compliance": compliance, "runs": lambda: runs(*rest), "tension": tension}[cmd]()  # fmt: skip
+     "compliance": compliance, "runs": lambda: runs(*rest), "tension": tension,
+     "pulls": lambda: pulls(*rest), "regions": lambda: regions(rest)}[cmd]()  # fmt: skip

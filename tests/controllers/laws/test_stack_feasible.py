@@ -23,7 +23,7 @@ ROBOTS = Path(__file__).resolve().parents[3] / "scenarios" / "robots"
 RCM = (0.0, 0.5)
 # the paper path's corners A to E and a point between (R0 [m], phi [deg])
 POSES = [(0.235, 0.0), (0.235, -35.0), (0.2, -35.0), (0.2, 35.0), (0.235, 35.0), (0.22, 10.0)]
-GAP = 0.01  # [N]: the sampled best within this of the exact one (measured: at most 3.7e-3 N)
+GAP = 1e-3  # [N]: the sampled best within this of the exact one (measured: at most 3.2e-4 N)
 
 
 def _x(R0: float, phi_deg: float) -> np.ndarray:
