@@ -332,8 +332,8 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 
 def _check_stack(scenario: Scenario) -> None:
-    """A stack must span the task (rank J = 3) and run with ``hold`` drives (gravity and
-    loads act on any stack: ``controllers.model.equilibrium``)."""
+    """A stack must span the task (rank J = 3); gravity and loads act on any stack
+    (``controllers.model.equilibrium``), and so do both drive models."""
     from controllers.model.stack_kinematics import task_problem
 
     where, st = scenario.source, scenario.params
@@ -355,11 +355,6 @@ def _check_stack(scenario: Scenario) -> None:
             make_cost(cost, st)
         except ConfigError as e:
             raise ConfigError(f"{where}: {e}") from None
-    drive = scenario.sections["drive"].model
-    if drive != "hold":
-        raise ConfigError(f"{where}: drive.model = {drive!r}: a stack's plant holds its "
-                          "set-points between control ticks ('hold'); the 'ramp' drive is the "
-                          "paper's two-stage robot's")  # fmt: skip
 
 
 def check_scenario(scenario: Scenario) -> None:
