@@ -207,7 +207,7 @@ WORK = (
     "tensegrity_sim.analyses.validate_gravity.validate_gravity",
     "tensegrity_sim.analyses.compliance.compliance_map",
     "tensegrity_sim.bench.loop.bench_closed_loop",
-    "tensegrity_sim.bench.loop.bench_throughput",
+    "tensegrity_sim.bench.sweep.bench_throughput",
     "tensegrity_sim.analyses.workspace.workspace_map",
     "tensegrity_sim.plant.mjcf.write_models",
     "tensegrity_sim.analyses.study.study",

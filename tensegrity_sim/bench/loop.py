@@ -1,4 +1,5 @@
-"""Benchmarks: the closed loop against bare physics for the same simulated time."""
+"""Benchmarks: the closed loop against bare physics for the same simulated time (a sweep's
+throughput: ``bench.sweep``)."""
 
 from __future__ import annotations
 
@@ -19,11 +20,9 @@ __all__ = [
     "FAMILY_SCALES",
     "BenchResult",
     "LawBench",
-    "ThroughputResult",
     "bench_closed_loop",
     "bench_law",
     "bench_stacks",
-    "bench_throughput",
     "stack_family",
 ]
 
@@ -169,60 +168,3 @@ def bench_law(scenario: Scenario, law: str, repeat: int = 5) -> LawBench:
         other_t.append(log.wall_time)
         report = log.controller_report
     return LawBench(scenario.controller.law, law, base_t, other_t, report)
-
-
-class ThroughputResult(NamedTuple):
-    """A sweep's wall time against its ideal (M / N single runs).
-
-    Attributes:
-        points: Sweep points M.
-        jobs: Worker processes N.
-        single_run: Wall time of one point run alone in a fresh process, as a user's
-            ``tensegrity-sim run`` (interpreter start, imports, simulate, write) [s].
-        single_run_warm: The same point run in this already warm process (no start-up) [s].
-        sweep: Wall time of the M-point sweep on N workers (their start-up included) [s].
-    """
-
-    points: int
-    jobs: int
-    single_run: float
-    single_run_warm: float
-    sweep: float
-
-    @property
-    def ratio(self) -> float:
-        """sweep / ((M / N) x single run); the target is <= 1.2."""
-        return self.sweep / (self.points / self.jobs * self.single_run)
-
-    @property
-    def ratio_warm(self) -> float:
-        """The same against the warm single run (stricter: the sweep pays start-up, it not)."""
-        return self.sweep / (self.points / self.jobs * self.single_run_warm)
-
-
-def bench_throughput(scenario: Scenario, out_dir: str, points: int, jobs: int) -> ThroughputResult:
-    """Time one point alone, then a sweep of ``points`` k values on ``jobs`` local workers."""
-    import shutil
-    from pathlib import Path
-
-    from tensegrity_sim.runs.batch import grid_points, run_points
-    from tensegrity_sim.runs.workers import local_executor, run_point
-
-    out = Path(out_dir)
-    shutil.rmtree(out, ignore_errors=True)
-    single = grid_points(scenario, {"controller.k": [scenario.controller.k]})
-    t0 = time.perf_counter()
-    with local_executor(1) as ex:  # a fresh spawned process, like a command-line run
-        ex.submit(run_point, *single[0].worker_args(out / "single_cold")).result()
-    t_single = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    run_points(single, out / "single_warm", jobs=1)
-    t_warm = time.perf_counter() - t0
-    ks = [scenario.controller.k * (1 + i * 1e-3) for i in range(points)]  # distinct points
-    grid = grid_points(scenario, {"controller.k": ks})
-    t0 = time.perf_counter()
-    r = run_points(grid, out / "sweep", jobs=jobs)
-    t_sweep = time.perf_counter() - t0
-    if not r.complete:
-        raise RuntimeError(f"throughput sweep incomplete: {r.errors or r.missing}")
-    return ThroughputResult(points, jobs, t_single, t_warm, t_sweep)

@@ -25,10 +25,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--throughput",
         action="store_true",
-        help="instead: a sweep of --points points on --jobs workers vs one run",
+        help="instead: the sweep command (--points runs of --duration s on --jobs workers) "
+        "against today's physics alone (--jobs processes stepping the legacy plant as many "
+        "simulated seconds), alternating --repeat rounds, wall and CPU",
     )
     p.add_argument("--points", type=common.int_option(1, 10_000),
-                   help="sweep points M, 1 to 10000 (default 2 x jobs)")  # fmt: skip
+                   help="sweep points M, 1 to 10000 (default 200)")  # fmt: skip
+    p.add_argument("--duration", type=common.float_option(0.01, 3600.0), default=10.0,
+                   help="--throughput: simulated time of each run [s] (default 10)")  # fmt: skip
     flag = {"action": "store_true"}
     options = (
         ("--stacks", flag, "instead: the closed loop and bare physics of the scenario with "
@@ -62,10 +66,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Time the scenario and print the ratios against their targets; returns 0."""
-    import os
-    import tempfile
-
-    from tensegrity_sim.bench.loop import bench_closed_loop, bench_throughput
+    from tensegrity_sim.bench.loop import bench_closed_loop
 
     if args.render:
         return _render(args.render)
@@ -83,22 +84,45 @@ def run(args: argparse.Namespace) -> int:
     if args.stacks:
         return _stacks(scenario, args.repeat)
     if args.throughput:
-        jobs = args.jobs or os.cpu_count() or 1
-        points = args.points or 2 * jobs
-        with tempfile.TemporaryDirectory(prefix="tensegrity-bench-") as tmp:
-            t = bench_throughput(scenario, tmp, points, jobs)
-        print(f"throughput {scenario.name}: sweep of {t.points} points on {t.jobs} workers")
-        print(f"  one point alone     {t.single_run:8.2f} s (fresh process: start-up, "
-              "imports, simulate, write)")  # fmt: skip
-        print(f"  one point, warm     {t.single_run_warm:8.2f} s (in this process: no start-up)")
-        print(f"  sweep               {t.sweep:8.2f} s (ideal (M/N) x single = "
-              f"{t.points / t.jobs * t.single_run:.2f} s)")  # fmt: skip
-        print(f"  ratio = {t.ratio:.3f}  (target <= 1.2); against the warm run {t.ratio_warm:.3f}")
-        return 0
+        return _throughput(args, scenario)
     r = bench_closed_loop(scenario, repeat=args.repeat)
     _print_loop(scenario, r, args.repeat)
     if args.goals:
         _goals(scenario)
+    return 0
+
+
+def _throughput(args: argparse.Namespace, scenario) -> int:
+    import os
+    import tempfile
+
+    import mujoco
+
+    from tensegrity_sim.bench.sweep import bench_throughput
+
+    jobs = args.jobs or os.cpu_count() or 1
+    options = [a for s in args.set or () for a in ("--set", s)]
+    options += ["--physics", args.physics] if args.physics else []
+    with tempfile.TemporaryDirectory(prefix="tensegrity-bench-") as tmp:
+        t = bench_throughput(scenario, str(common.scenario_path(args.scenario)), options, tmp,
+                             points=args.points or 200, jobs=jobs, duration=args.duration,
+                             repeat=args.repeat)  # fmt: skip
+    print(f"throughput: sweep of {t.points} runs of {t.duration:g} s on {t.jobs} workers "
+          f"against today's physics alone ({t.jobs} processes, {t.points} x {t.legacy_steps} "
+          f"steps of the legacy plant); {len(t.rounds)} alternating rounds, MuJoCo "
+          f"{mujoco.__version__}")  # fmt: skip
+    print("  round  sweep wall  sweep CPU  physics wall  physics CPU  ratio wall  ratio CPU  load")
+    for i, r in enumerate(t.rounds, 1):
+        print(f"  {i:5d} {r.sweep_wall:10.2f} s {r.sweep_cpu:8.2f} s {r.physics_wall:11.2f} s "
+              f"{r.physics_cpu:10.2f} s {r.sweep_wall / r.physics_wall:10.3f} "
+              f"{r.sweep_cpu / r.physics_cpu:10.3f}  {r.load[0]:.1f}-{r.load[1]:.1f}")  # fmt: skip
+    print(
+        f"  medians: sweep {t.median('sweep_wall'):.2f} s (CPU {t.median('sweep_cpu'):.2f} s), "
+        f"physics {t.median('physics_wall'):.2f} s (CPU {t.median('physics_cpu'):.2f} s)"
+    )
+    print(
+        f"  ratio sweep / physics alone = {t.ratio:.3f} wall, {t.ratio_cpu:.3f} CPU  (goal <= 1.5)"
+    )
     return 0
 
 

@@ -20,6 +20,7 @@ from controllers.model.equilibrium import equilibrium_loaded
 from controllers.model.inertia import MassModel
 from controllers.model.loads import Load
 from controllers.model.params import Params
+from tensegrity_sim.plant.compiled import compiled_model
 from tensegrity_sim.plant.mjcf import ModelOptions, reference_q, robot_xml
 from tensegrity_sim.plant.placement import joints_at, joints_at_z
 from tensegrity_sim.plant.readings import PlantIds, PlantTensions, Reading
@@ -64,7 +65,7 @@ class Plant:
         self.mass = mass
         self.load = load
         self.xml = robot_xml(self.params, o, mass, load)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.model = compiled_model(self.xml)  # compiled once per process and plant
         self.data = mujoco.MjData(self.model)
         self.check_every_step = check_every_step
         self._rk4 = self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4

@@ -9,6 +9,8 @@ A tick is ``tick.ClosedLoop``'s (observe, step); the loop logs each tick's recor
 
 from __future__ import annotations
 
+import functools
+import json
 import time
 from collections.abc import Callable
 
@@ -16,6 +18,7 @@ import numpy as np
 
 from controllers.laws import costs, ik, registry
 from controllers.laws.base import Controller
+from controllers.model.stack import Robot
 from tensegrity_sim.config.path import pose_from_rcm
 from tensegrity_sim.config.scenario import Scenario
 from tensegrity_sim.io.progress import SIM_TIME, Progress
@@ -89,12 +92,25 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
     q0 = plan.initial_q() if plan is not None else None
     if q0 is not None:
         return np.asarray(q0, dtype=float)
-    w = scenario.path.waypoints[0]
-    x0 = pose_from_rcm(w.R0, w.phi, scenario.path.rcm, scenario.path.convention)
-    cost = build_cost(scenario, scenario.initial.cost)
-    q0 = ik.self_motion_optimum(x0, scenario.params, cost)
+    w, path, name = scenario.path.waypoints[0], scenario.path, scenario.initial.cost
+    settings = json.dumps(scenario.cost_settings(name).to_dict(), sort_keys=True)
+    q0 = np.array(_optimal_start(scenario.params, w.R0, w.phi, path.rcm, path.convention, name,
+                                 settings))  # fmt: skip
+    if not scenario.has_load():
+        return q0
     # under a load the plant must rest at x0: the optimum on the loaded self-motion manifold
-    return loaded_initial_q(scenario, q0, cost) if scenario.has_load() else q0
+    return loaded_initial_q(scenario, q0, build_cost(scenario, name))
+
+
+@functools.lru_cache(maxsize=64)
+def _optimal_start(robot: Robot, R0: float, phi: float, rcm: tuple[float, float],
+                   convention: str, cost: str, settings: str) -> tuple[float, ...]:  # fmt: skip
+    """The h-optimal q at the pose (R0 [m], phi [rad]) about the RCM, kept per process: a
+    batch's points that change only the law's gains start where the first one did (the
+    arguments are all it depends on; ``settings``: the cost's settings as sorted JSON)."""
+    x0 = pose_from_rcm(R0, phi, rcm, convention)
+    h = registry.make_cost(cost, robot, **json.loads(settings))
+    return tuple(ik.self_motion_optimum(x0, robot, h).tolist())
 
 
 TickObserver = Callable[[ClosedLoop, TickRecord], None]

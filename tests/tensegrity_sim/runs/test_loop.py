@@ -44,6 +44,34 @@ def test_initial_configuration_is_the_h_a_optimum_at_A():
     assert kinematics.is_admissible(q0, s.params)
 
 
+@pytest.mark.parametrize(
+    "over",
+    [{"controller.p1": 2.0}, {"rcm.point": [0.0, 0.51]}, {"robot.lp": 0.025},
+     {"path.waypoint": [{"name": "A", "R0": 0.22, "phi": 0.1},
+                        {"name": "B", "R0": 0.22, "phi": -0.1}]}],
+    ids=["cost-setting", "rcm", "robot", "first-waypoint"],
+)  # fmt: skip
+def test_the_kept_q0_is_the_optimum_of_each_scenario(over):
+    """q0 kept per process (a sweep's points share it) is what the IK gives for that very
+    scenario, and a change of a cost setting, the RCM, the robot or the first waypoint is a
+    new q0, not the kept one; a change of the law's gains keeps it."""
+    from controllers.laws import ik
+    from controllers.laws.registry import make_cost
+    from tensegrity_sim.config.path import pose_from_rcm
+
+    base = load_scenario(PAPER)
+    q_base = initial_configuration(base)
+    assert np.array_equal(initial_configuration(base.with_overrides({"controller.k": 5.0})),
+                          q_base)  # fmt: skip
+    s = base.with_overrides(over)
+    w = s.path.waypoints[0]
+    x0 = pose_from_rcm(w.R0, w.phi, s.path.rcm, s.path.convention)
+    h = make_cost(s.initial.cost, s.params, **s.cost_settings(s.initial.cost).to_dict())
+    q = initial_configuration(s)
+    assert np.array_equal(q, ik.self_motion_optimum(x0, s.params, h))
+    assert not np.array_equal(q, q_base)
+
+
 def test_run_writes_the_documented_files(tmp_path):
     """run writes timeseries.csv (header, SI columns), states.npy, summary.json, scenario.toml."""
     out = tmp_path / "run"
