@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -286,9 +287,25 @@ def run_batch(
 
     rows, need = check_budget([p.scenario for p in points], out)
     print(f"{kind} {base.name}: {what} -> {out} ({how}; {rows} rows, up to {size_text(need)})")
-    result = run_points(points, out, jobs=args.jobs, on_event=batch_events(args.quiet),
-                        **backend)  # fmt: skip
+    events = _figures_early(batch_events(args.quiet), len(points), args.jobs or os.cpu_count() or 1)
+    result = run_points(points, out, jobs=args.jobs, on_event=events, **backend)
     return result, write_batch_index(out, kind, base, points, result)
+
+
+def _figures_early(on_event: Callable[[str, str, dict | None], None], points: int,
+                   jobs: int) -> Callable[[str, str, dict | None], None]:  # fmt: skip
+    """``on_event`` that also imports the figures' modules (matplotlib: ~0.5 s of CPU) when a
+    point finishes with fewer points left than workers: a core is then free, and the figures
+    follow the batch (docs/benchmarks.md, "Where a sweep's time goes")."""
+    left = [points]
+
+    def event(kind: str, name: str, s: dict | None) -> None:
+        on_event(kind, name, s)
+        left[0] -= 1
+        if kind != "skip" and 0 < left[0] < jobs:
+            import tensegrity_sim.runs.plots  # noqa: F401
+
+    return event
 
 
 def batch_exit(result: BatchResult) -> int:
