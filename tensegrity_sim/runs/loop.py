@@ -94,8 +94,9 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
         return np.asarray(q0, dtype=float)
     w, path, name = scenario.path.waypoints[0], scenario.path, scenario.initial.cost
     settings = json.dumps(scenario.cost_settings(name).to_dict(), sort_keys=True)
+    kind = registry.cost_entry(name).cost  # (a plug-in may register another under the name)
     q0 = np.array(_optimal_start(scenario.params, w.R0, w.phi, path.rcm, path.convention, name,
-                                 settings))  # fmt: skip
+                                 kind, settings))  # fmt: skip
     if not scenario.has_load():
         return q0
     # under a load the plant must rest at x0: the optimum on the loaded self-motion manifold
@@ -104,10 +105,12 @@ def initial_configuration(scenario: Scenario, plan: Preparation | None = None) -
 
 @functools.lru_cache(maxsize=64)
 def _optimal_start(robot: Robot, R0: float, phi: float, rcm: tuple[float, float],
-                   convention: str, cost: str, settings: str) -> tuple[float, ...]:  # fmt: skip
+                   convention: str, cost: str, kind: type,
+                   settings: str) -> tuple[float, ...]:  # fmt: skip
     """The h-optimal q at the pose (R0 [m], phi [rad]) about the RCM, kept per process: a
     batch's points that change only the law's gains start where the first one did (the
-    arguments are all it depends on; ``settings``: the cost's settings as sorted JSON)."""
+    arguments are all it depends on: ``kind`` the class registered as ``cost``, ``settings``
+    the cost's settings as sorted JSON)."""
     x0 = pose_from_rcm(R0, phi, rcm, convention)
     h = registry.make_cost(cost, robot, **json.loads(settings))
     return tuple(ik.self_motion_optimum(x0, robot, h).tolist())
