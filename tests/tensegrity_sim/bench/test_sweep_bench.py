@@ -11,9 +11,9 @@ from tensegrity_sim.config.scenario import load_scenario
 PAPER = Path(__file__).resolve().parents[3] / "scenarios" / "paper_fig3.toml"
 
 
-def test_the_sweep_command_is_the_issues():
+def test_the_sweep_command_is_the_issues(tmp_path):
     """M values of controller.k from 0 to k_max, the runs D s long, the user's options kept."""
-    cmd = sweep_command(str(PAPER), ["--set", "seed=3"], 5, 2, 10.0, 1e6, Path("/tmp/x"))
+    cmd = sweep_command(str(PAPER), ["--set", "seed=3"], 5, 2, 10.0, 1e6, tmp_path)
     grid = cmd[cmd.index("--grid") + 1]
     assert grid == "controller.k=0.0,250000.0,500000.0,750000.0,1000000.0"
     assert cmd[cmd.index("sweep") :][:2] == ["sweep", str(PAPER)]
