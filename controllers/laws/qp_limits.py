@@ -106,10 +106,13 @@ class ActuatorLimit:
     def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
         """Whether qdot [m/s] is within the bounds (the fast path: no lists built)."""
         c = self._gain / st.dt
-        for lo, hi, q, v in zip(self._lo, self._hi, st.q, qdot, strict=True):
-            if not c * (lo - q) - _TOL <= v <= c * (hi - q) + _TOL:
-                return False
-        return True
+        (l0, l1, l2, l3), (h0, h1, h2, h3) = self._lo, self._hi
+        q0, q1, q2, q3 = st.q
+        v0, v1, v2, v3 = qdot  # unrolled: every tick of the law passes here
+        return (c * (l0 - q0) - _TOL <= v0 <= c * (h0 - q0) + _TOL
+                and c * (l1 - q1) - _TOL <= v1 <= c * (h1 - q1) + _TOL
+                and c * (l2 - q2) - _TOL <= v2 <= c * (h2 - q2) + _TOL
+                and c * (l3 - q3) - _TOL <= v3 <= c * (h3 - q3) + _TOL)  # fmt: skip
 
     def bounds(self, st: TickState) -> tuple[list[float], list[float]]:
         """(lo, hi) [m/s], 4 floats each."""
@@ -197,11 +200,8 @@ class SpringRangeLimit:
         ds = (rb1 * qdot[0] + rb2 * qdot[1]) / (4.0 * s)
         a = cable_cross_spring(rc1, rc2, self._L)  # Eq. 2
         da = -(rc2 * qdot[2] + rc1 * qdot[3]) / (2.0 * a)
-        for lhs, h in ((ds, c * (smax - s)), (-ds, c * (s - smin)), (da, c * (amax - a)),
-                       (-da, c * (a - amin))):  # fmt: skip
-            if lhs > h + _TOL * (1.0 + (h if h > 0.0 else -h)):
-                return False
-        return True
+        return (_ok(ds, c * (smax - s)) and _ok(-ds, c * (s - smin))
+                and _ok(da, c * (amax - a)) and _ok(-da, c * (a - amin)))  # fmt: skip
 
     def rows(self, st: TickState) -> list[Row]:
         """Four rows: s below its maximum and above its minimum, then a likewise."""
@@ -241,16 +241,14 @@ class PullLimit:
     def holds(self, st: TickState, qdot: Sequence[float]) -> bool:
         """Whether qdot [m/s] satisfies the rows (the fast path: no rows built)."""
         c = self._gain / st.dt
-        d, T = st.pull_jacobian, st.pulls
-        for i in (0, 1):
-            r = 4 * i
-            rate = d[r] * qdot[0] + d[r + 1] * qdot[1] + d[r + 2] * qdot[2] + d[r + 3] * qdot[3]
-            h = c * (T[i] - self._min)
-            if -rate > h + _TOL * (1.0 + (h if h > 0.0 else -h)):
-                return False
-            if self._max is not None and not _ok(rate, c * (self._max - T[i])):
-                return False
-        return True
+        d, (t1, t2) = st.pull_jacobian, st.pulls
+        v0, v1, v2, v3 = qdot  # unrolled: every tick of the law passes here
+        r1 = d[0] * v0 + d[1] * v1 + d[2] * v2 + d[3] * v3
+        r2 = d[4] * v0 + d[5] * v1 + d[6] * v2 + d[7] * v3
+        if not (_ok(-r1, c * (t1 - self._min)) and _ok(-r2, c * (t2 - self._min))):
+            return False
+        m = self._max
+        return m is None or (_ok(r1, c * (m - t1)) and _ok(r2, c * (m - t2)))
 
     def rows(self, st: TickState) -> list[Row]:
         """Two rows (the pulls above T_min), four with T_max."""
