@@ -22,12 +22,10 @@ import numpy as np
 
 from controllers.errors import ConfigError
 from controllers.model import checks
-from tensegrity_sim.config.reference import EXCITATIONS, Excitation
+from tensegrity_sim.config.reference import Excitation
 
 __all__ = [
     "CONVENTIONS",
-    "EXCITATIONS",
-    "Excitation",
     "RcmPath",
     "Reference",
     "Waypoint",

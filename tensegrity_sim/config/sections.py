@@ -8,7 +8,7 @@ itself against those before it: feedback's latency against sim's control rate), 
 ``read_sections`` reads them all. A new section is one class added to ``SECTIONS``; declared
 ``omit_default`` (or its keys ``setting(..., omit_default=True)``), it leaves the resolved files
 and the hashes of older scenarios unchanged. ``[reference]`` is
-``tensegrity_sim.config.path.Excitation``, ``[physics]`` ``tensegrity_sim.config.physics``; the
+``tensegrity_sim.config.reference.Excitation``, ``[physics]`` ``tensegrity_sim.config.physics``; the
 controller, the robot and the comparison are read by ``tensegrity_sim.config.scenario``.
 """
 
@@ -24,8 +24,9 @@ from controllers.errors import ConfigError
 from controllers.laws import registry
 from controllers.laws.settings import REQUIRED, Setting, Settings, setting
 from controllers.model import checks
-from tensegrity_sim.config.path import CONVENTIONS, Excitation, RcmPath, Waypoint
+from tensegrity_sim.config.path import CONVENTIONS, RcmPath, Waypoint
 from tensegrity_sim.config.physics import PhysicsSettings
+from tensegrity_sim.config.reference import Excitation
 from tensegrity_sim.config.section import Section
 from tensegrity_sim.config.tension import DriveSettings, TensionSettings
 
