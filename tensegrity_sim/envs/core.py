@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,10 @@ __all__ = [
     "load_env_scenario",
     "observation_names",
 ]
+
+# Builds the per-step NamedTuple without its Python-level __new__ (as ``plant.tick``); the
+# fields in their declared order.
+_new = tuple.__new__
 
 ENV_ID = "tensegrity_sim/RcmTracking-v0"
 """The Gymnasium id (registered when ``tensegrity_sim.envs`` is imported with gymnasium)."""
@@ -174,13 +179,17 @@ class RcmTracking:
         self.high = action_bound(scenario)
         self.steps = self.loop.ticks
         path = scenario.path
-        self._rcm = (float(path.rcm[0]), float(path.rcm[1]))
+        self._rx, self._ry = float(path.rcm[0]), float(path.rcm[1])
         self._start, self._speed_len = path.start_time, path.speed / path.length
         self._hi = self.high.tolist()
+        # one bound for every actuator (the usual case): the in-box check is min and max
+        self._h = self._hi[0] if len(set(self._hi)) == 1 else None
         act = self.loop.plant.ids.actuator
         p = scenario.params
         cables = p.cable_actuators if isinstance(p, Stack) else (2, 3)
-        self._cables = tuple(int(act[i]) for i in cables)  # their servo forces: minus the pulls
+        # the cables' servo forces (minus their pulls) out of a tick's actuator forces: a tuple,
+        # for cables come in pairs and a robot that runs has a cable cross (phi needs one)
+        self._cable_forces = operator.itemgetter(*(int(act[i]) for i in cables))
         self._n = len(act)
         self._t_min = scenario.tension.min_pull
         self._first_reset = True
@@ -228,15 +237,17 @@ class RcmTracking:
                     f"action: expected {n} actuator velocities [m/s], got shape {arr.shape}"
                 )
             a = arr.tolist()
-        # Clip to the action box (a NaN stays NaN: the tick then fails on it).
-        qdot = [h if v > h else (-h if v < -h else v) for v, h in zip(a, self._hi, strict=True)]
-        rec = self.last_record = self.loop.step(qdot)  # logs it when recording
+        # Clip to the action box (a NaN stays NaN: the tick then fails on it). The usual
+        # in-box action is checked by two C calls, not clipped element by element: between
+        # MuJoCo steps Python costs about 1.7 x its cost alone (docs/benchmarks.md).
+        h = self._h
+        if h is None or not -h <= min(a) or not max(a) <= h:
+            a = [h if v > h else (-h if v < -h else v) for v, h in zip(a, self._hi, strict=True)]
+        rec = self.last_record = self.loop.step(a)  # logs it when recording
         self._count += 1
-        f = rec.actuator_force
-        pulls = [-f[c] for c in self._cables]  # servo forces: minus the pulls
-        slack = sum(is_slack(t) for t in pulls)
+        pulls = [-f for f in self._cable_forces(rec.actuator_force)]  # servo forces: -pulls
+        slack = sum(map(is_slack, pulls))
         margin = min(pulls) - self._t_min  # the pull margin over T_min [N]
-        pull = {"pull_margin": margin, "constraint_cost": max(-margin, 0.0)}
         saturated = int(sum(rec.sat))
         w = self.weights
         cost = w.saturation * saturated + w.slack * slack
@@ -244,20 +255,23 @@ class RcmTracking:
             self._done, self._error = True, rec.error
             self._t_end = time.perf_counter()
             info = {"t": rec.obs.reading.t, "radius_error": math.nan, "angle_error": math.nan,
-                    "saturated": saturated, "slack": slack, **pull, "error": rec.error}  # fmt: skip
-            return StepResult(self._vector(rec.obs), -(cost + w.failure), True, False, info)
+                    "saturated": saturated, "slack": slack, "pull_margin": margin,
+                    "constraint_cost": max(-margin, 0.0), "error": rec.error}  # fmt: skip
+            return _new(StepResult, (self._vector(rec.obs), -(cost + w.failure), True, False,
+                                     info))  # fmt: skip
         obs = self.loop.observe()
-        x, y, phi = obs.reading.pose
-        ref = obs.ref
-        radius = abs(math.hypot(x - self._rcm[0], y - self._rcm[1]) - ref.R0)
+        r, ref = obs.reading, obs.ref
+        x, y, phi = r.pose
+        radius = abs(math.hypot(x - self._rx, y - self._ry) - ref.R0)
         angle = abs(phi - ref.phi)
         cost += w.radius * radius * 1e3 + w.angle * math.degrees(angle)
         truncated = self._count >= self.steps
         if truncated:
             self._done, self._t_end = True, time.perf_counter()
-        info = {"t": obs.reading.t, "radius_error": radius, "angle_error": angle,
-                "saturated": saturated, "slack": slack, **pull, "error": None}  # fmt: skip
-        return StepResult(self._vector(obs), -cost, False, truncated, info)
+        info = {"t": r.t, "radius_error": radius, "angle_error": angle, "saturated": saturated,
+                "slack": slack, "pull_margin": margin, "constraint_cost": max(-margin, 0.0),
+                "error": None}  # fmt: skip
+        return _new(StepResult, (self._vector(obs), -cost, False, truncated, info))
 
     def _vector(self, obs) -> np.ndarray:
         r, ref = obs.reading, obs.target  # the reference to track (the blended path, if set)

@@ -112,6 +112,7 @@ class RcmTrackingTask(control.Task):
     def __init__(self, seed: int | None = None) -> None:
         self._seed = seed
         self._first: np.ndarray | None = None
+        self._slices: tuple[tuple[str, slice], ...] = ()
 
     def initialize_episode(self, physics: TensegrityPhysics) -> None:
         """Reset the closed loop at q0 (the scenario's rule)."""
@@ -136,7 +137,9 @@ class RcmTrackingTask(control.Task):
     def get_observation(self, physics: TensegrityPhysics) -> collections.OrderedDict:
         """The state reached (or the episode's first) as ``OBSERVATION_SPEC``."""
         v = physics.result.observation if physics.result is not None else self._first
-        return collections.OrderedDict((k, v[s]) for k, s in _slices(physics.core).items())
+        if not self._slices:  # once, not every step
+            self._slices = tuple(_slices(physics.core).items())
+        return collections.OrderedDict([(k, v[s]) for k, s in self._slices])
 
     def get_reward(self, physics: TensegrityPhysics) -> float:
         """The step's reward (``envs.core``)."""

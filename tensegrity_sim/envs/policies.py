@@ -56,8 +56,8 @@ class ControllerPolicy:
             v = np.asarray(observation).tolist()
             n = len(v) - 10  # the measured lengths come first: 4, or a stack's 2N
             q, fb, ref, rate = v[0:n], v[n : n + 3], v[n + 3 : n + 6], v[n + 6 : n + 9]
-        if info is not None and "t" in info:
+        if self.time_indexed:  # (the others' set_time does nothing: not called)
+            if info is None or "t" not in info:
+                raise ConfigError("this controller is time-indexed: pass the step's info (t)")
             self._set_time(info["t"])  # as the loop does before every velocity
-        elif self.time_indexed:
-            raise ConfigError("this controller is time-indexed: pass the step's info (t)")
         return np.array(self._velocity(q, fb, ref, rate))

@@ -242,6 +242,30 @@ def test_reward_terms_and_termination_on_failure() -> None:
         task.step(np.zeros(4))
 
 
+@pytest.mark.parametrize("limit", [None, (0.01, 0.02, 0.005, 0.03)])
+def test_the_action_applied_is_the_action_clipped_to_the_box(limit) -> None:
+    """Whatever the action (inside the box, beyond it, NaN), the tick gets it clipped
+    elementwise to +-high, for one bound for all actuators and for one per actuator."""
+    over = dict(TINY, **{"sim.duration": 0.2})
+    if limit is not None:
+        over |= {"controller.law": "sns", "controller.speed_limit": limit}
+    task = envs.RcmTracking(load_scenario(SCENARIO, over))
+    high = task.high
+    assert (len(set(high.tolist())) == 1) == (limit is None)
+    rng = np.random.default_rng(5)
+    task.reset()
+    for k in range(40):
+        a = rng.uniform(-1.5, 1.5, 4) * high * (0.5 if k % 2 else 1.0)  # half inside the box
+        if k == 39:
+            a[1] = np.nan  # the tick fails on it, unclipped
+        r = task.step(a)
+        want = np.where(np.isnan(a), a, np.clip(a, -high, high))
+        np.testing.assert_array_equal(np.asarray(task.last_record.qdot), want)
+        if r.terminated or r.truncated:
+            break
+    assert k == 39 and r.terminated, "the NaN action ends the episode"
+
+
 def test_bad_inputs_fail_clearly() -> None:
     """Wrong action shapes, negative weights, unknown render modes raise ConfigError."""
     task = envs.RcmTracking(load_scenario(SCENARIO, TINY))

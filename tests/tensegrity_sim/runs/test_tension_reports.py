@@ -104,7 +104,8 @@ def test_the_environment_reports_the_pull_margin_as_a_constraint_cost():
     for _ in range(5):
         r = env.step(np.zeros(4))
         f = r.info
-        pulls = [-env.last_record.actuator_force[i] for i in env._cables]
+        act = env.loop.plant.ids.actuator  # the servo forces of c1, c2: minus the pulls
+        pulls = [-env.last_record.actuator_force[act[i]] for i in (2, 3)]
         assert f["pull_margin"] == pytest.approx(min(pulls) - 2.0)
         assert f["constraint_cost"] == max(0.0, -f["pull_margin"])
 
