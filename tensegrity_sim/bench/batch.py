@@ -14,7 +14,10 @@ preloaded rest, so that every simulation differs):
 * ``loop_law``: the loop with the same law (what one worker of a sweep does today, without
   the log).
 
-The batch's states are checked bit-equal to the loop's.
+A sweep already keeps every core busy with one such loop per worker process, so the batch helps
+a sweep only where ``batch_law`` beats ``threads`` x ``loop_law`` (``BatchBench.pool_gain``).
+The four are timed in turn, ``repeat`` rounds, medians (a shared machine's load drifts); the
+batch's states are checked bit-equal to the loop's in every round.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 class BatchBench(NamedTuple):
-    """Wall times [s] of N simulations stepped ``ticks`` control ticks.
+    """Wall times [s] of N simulations stepped ``ticks`` control ticks (medians of the rounds).
 
     Attributes:
         sims: Simulations N.
@@ -50,7 +53,7 @@ class BatchBench(NamedTuple):
         batch_law: The batch with the scenario's law per simulation in Python.
         loop_law: The loop with the law.
         identical: The batch's final states equal the loop's bit for bit, with and without
-            the law.
+            the law, in every round.
     """
 
     sims: int
@@ -67,10 +70,18 @@ class BatchBench(NamedTuple):
         """Physics steps per second summed over the simulations."""
         return self.sims * self.ticks * self.substeps / wall
 
+    @property
+    def pool_gain(self) -> float:
+        """The batch with the law against a pool of ``threads`` processes each running the loop
+        with the law on its own core (a sweep's workers, at best: no start-up, free cores):
+        > 1 where the batch would speed a sweep up."""
+        return self.loop_law / (self.threads * self.batch_law)
 
-def bench_batch(scenario: Scenario, sims: int, ticks: int = 500,
-                threads: int | None = None) -> BatchBench:  # fmt: skip
-    """Time the three ways (module docstring) on the scenario's plant at its q0."""
+
+def bench_batch(scenario: Scenario, sims: int, ticks: int = 500, threads: int | None = None,
+                repeat: int = 1) -> BatchBench:  # fmt: skip
+    """Time the four ways (module docstring) on the scenario's plant at its q0, ``repeat``
+    rounds in turn, medians."""
     cl = ClosedLoop(scenario)
     cl.reset(initial_configuration(scenario))
     m, n = cl.plant.model, cl.substeps
@@ -78,8 +89,25 @@ def bench_batch(scenario: Scenario, sims: int, ticks: int = 500,
     rng = np.random.default_rng(scenario.seed)
     u = np.asarray(cl.plant.commanded()) + rng.uniform(-1e-4, 1e-4, (sims, m.nu))
     threads = threads or os.cpu_count() or 1
+    walls: list[list[float]] = [[], [], [], []]
+    identical = True
+    for _ in range(repeat):
+        t_loop, final = _loop(m, state, u, ticks, n)
+        t_batch, s_batch = _batched(m, state, u, ticks, n, threads)
+        t_law, s_law = _with_law(scenario, cl, state, sims, ticks, threads)
+        t_loop_law, s_loop = _with_law(scenario, cl, state, sims, ticks, 0)
+        identical &= bool(np.array_equal(s_batch, final) and np.array_equal(s_law, s_loop))
+        for w, t in zip(walls, (t_loop, t_batch, t_law, t_loop_law), strict=True):
+            w.append(t)
+    med = [float(np.median(w)) for w in walls]
+    return BatchBench(sims, ticks, n, threads, *med, identical)
 
-    datas = [mujoco.MjData(m) for _ in range(sims)]
+
+def _loop(m: mujoco.MjModel, state: np.ndarray, u: np.ndarray, ticks: int,
+          n: int) -> tuple[float, np.ndarray]:  # fmt: skip
+    """N MjData from ``state`` under the commands ``u`` (one row each), stepped one after
+    another: (wall time [s], the final states)."""
+    datas = [mujoco.MjData(m) for _ in range(len(u))]
     for d in datas:
         mujoco.mj_setState(m, d, state, SPEC)
     t0 = time.perf_counter()
@@ -87,20 +115,19 @@ def bench_batch(scenario: Scenario, sims: int, ticks: int = 500,
         for i, d in enumerate(datas):
             d.ctrl[:] = u[i]
             mujoco.mj_step(m, d, n)
-    t_loop = time.perf_counter() - t0
-    final = np.array([_state(m, d) for d in datas])
+    return time.perf_counter() - t0, np.array([_state(m, d) for d in datas])
 
-    batch, ctrl = _batch(m, state, sims, threads)
+
+def _batched(m: mujoco.MjModel, state: np.ndarray, u: np.ndarray, ticks: int, n: int,
+             threads: int) -> tuple[float, np.ndarray]:  # fmt: skip
+    """The same by one ``mujoco.batch.Batch`` on ``threads`` threads."""
+    batch, ctrl = _batch(m, state, len(u), threads)
     t0 = time.perf_counter()
     for _ in range(ticks):
         ctrl[:] = u
         batch.step(nstep=n)
-    t_batch = time.perf_counter() - t0
-    same = np.array_equal([_state(m, batch.get_data(i)) for i in range(sims)], final)
-    t_law, s_batch = _with_law(scenario, cl, state, sims, ticks, threads)
-    t_loop_law, s_loop = _with_law(scenario, cl, state, sims, ticks, 0)
-    identical = bool(same and np.array_equal(s_batch, s_loop))
-    return BatchBench(sims, ticks, n, threads, t_loop, t_batch, t_law, t_loop_law, identical)
+    wall = time.perf_counter() - t0
+    return wall, np.array([_state(m, batch.get_data(i)) for i in range(len(u))])
 
 
 def _state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:

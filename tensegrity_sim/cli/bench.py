@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.law:
         return _law(scenario, args.law, args.repeat)
     if args.batch:
-        return _batch(scenario, args.batch, args.jobs)
+        return _batch(scenario, args.batch, args.jobs, args.repeat)
     if args.tick:
         return _tick(scenario)
     if args.env:
@@ -196,7 +196,7 @@ def _tick(scenario) -> int:
     return 0
 
 
-def _batch(scenario, sims: int, threads: int | None) -> int:
+def _batch(scenario, sims: int, threads: int | None, repeat: int) -> int:
     import importlib.util
 
     import mujoco
@@ -207,16 +207,20 @@ def _batch(scenario, sims: int, threads: int | None) -> int:
         raise common.UsageError(f"bench --batch: needs mujoco.batch (MuJoCo >= 3.17); "
                                 f"MuJoCo {mujoco.__version__} is installed")  # fmt: skip
 
-    b = bench_batch(scenario, sims, threads=threads)
+    b = bench_batch(scenario, sims, threads=threads, repeat=repeat)
     print(f"batch {scenario.name}: {sims} simulations x {b.ticks} ticks of {b.substeps} "
-          f"physics steps; physics steps per second (summed), mujoco.batch on {b.threads} "
-          "threads")  # fmt: skip
+          f"physics steps; physics steps per second (summed; medians of {repeat} alternating "
+          f"rounds), mujoco.batch on {b.threads} threads, MuJoCo {mujoco.__version__}")  # fmt: skip
     for label, wall in (("loop over MjData", b.loop), ("mujoco.batch", b.batch),
                         ("loop, with the law", b.loop_law),
                         ("mujoco.batch, with the law", b.batch_law)):  # fmt: skip
         print(f"  {label:28s} {b.steps_per_s(wall):10.0f}  ({wall:.3f} s)")
-    print(f"  batch / loop x{b.loop / b.batch:.2f}; with the law x{b.loop_law / b.batch_law:.2f};"
-          f" states bit-identical: {'yes' if b.identical else 'NO'}")  # fmt: skip
+    print(
+        f"  batch / loop x{b.loop / b.batch:.2f}; with the law x{b.loop_law / b.batch_law:.2f};"
+        f" states bit-identical: {'yes' if b.identical else 'NO'}"
+    )
+    print(f"  with the law, against {b.threads} processes each looping on its own core (a "
+          f"sweep's workers, at best): x{b.pool_gain:.2f}")  # fmt: skip
     return 0
 
 
