@@ -46,7 +46,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
          "checks, log) and what the tick adds to its physics steps"),
         ("--batch", {"type": common.int_option(1, 4096), "metavar": "N"},
          "instead: N simulations of the scenario's plant stepped by mujoco.batch (one thread "
-         "per core) against a loop over them, with and without the law"),
+         "per core) against a loop over them, with and without the law, and with the law "
+         "against one looping process per core (medians of --repeat rounds)"),
         ("--render", {"metavar": "COMPARE_DIR"},
          "instead: a compare folder's default video with one process and with one per core, "
          "against bare mujoco.Renderer frames of the same size"),
