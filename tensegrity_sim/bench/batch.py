@@ -1,7 +1,7 @@
 """``tensegrity-sim bench --batch N``: MuJoCo's batched stepping (``mujoco.batch``) against a
 loop over N plants, before adopting it (docs/benchmarks.md, "Batched physics").
 
-Three ways to step N simulations of a scenario's plant for the same ticks, each tick
+Four ways to step N simulations of a scenario's plant for the same ticks, each tick
 ``substeps`` physics steps under a command per simulation (seeded small offsets about the
 preloaded rest, so that every simulation differs):
 
@@ -15,7 +15,8 @@ preloaded rest, so that every simulation differs):
   the log).
 
 A sweep already keeps every core busy with one such loop per worker process, so the batch helps
-a sweep only where ``batch_law`` beats ``threads`` x ``loop_law`` (``BatchBench.pool_gain``).
+a sweep only where its wall time with the law is below the pool's, ``loop_law`` / ``threads``
+(``BatchBench.pool_gain`` > 1).
 The four are timed in turn, ``repeat`` rounds, medians (a shared machine's load drifts); the
 batch's states are checked bit-equal to the loop's in every round.
 """
@@ -72,10 +73,10 @@ class BatchBench(NamedTuple):
 
     @property
     def pool_gain(self) -> float:
-        """The batch with the law against a pool of ``threads`` processes each running the loop
-        with the law on its own core (a sweep's workers, at best: no start-up, free cores):
-        > 1 where the batch would speed a sweep up."""
-        return self.loop_law / (self.threads * self.batch_law)
+        """The batch with the law against a pool of ``threads`` processes (no more than there
+        are simulations) each running the loop with the law on its own core (a sweep's workers,
+        at best: no start-up, free cores): > 1 where the batch would speed a sweep up."""
+        return self.loop_law / (min(self.threads, self.sims) * self.batch_law)
 
 
 def bench_batch(scenario: Scenario, sims: int, ticks: int = 500, threads: int | None = None,

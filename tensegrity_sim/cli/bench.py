@@ -47,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         ("--batch", {"type": common.int_option(1, 4096), "metavar": "N"},
          "instead: N simulations of the scenario's plant stepped by mujoco.batch (one thread "
          "per core) against a loop over them, with and without the law, and with the law "
-         "against one looping process per core (medians of --repeat rounds)"),
+         "against one looping process per batch thread (medians of --repeat rounds)"),
         ("--render", {"metavar": "COMPARE_DIR"},
          "instead: a compare folder's default video with one process and with one per core, "
          "against bare mujoco.Renderer frames of the same size"),
@@ -220,8 +220,8 @@ def _batch(scenario, sims: int, threads: int | None, repeat: int) -> int:
         f"  batch / loop x{b.loop / b.batch:.2f}; with the law x{b.loop_law / b.batch_law:.2f};"
         f" states bit-identical: {'yes' if b.identical else 'NO'}"
     )
-    print(f"  with the law, against {b.threads} processes each looping on its own core (a "
-          f"sweep's workers, at best): x{b.pool_gain:.2f}")  # fmt: skip
+    print(f"  with the law, against {min(b.threads, sims)} processes each looping on its own "
+          f"core (a sweep's workers, at best): x{b.pool_gain:.2f}")  # fmt: skip
     return 0
 
 

@@ -137,9 +137,10 @@ class RcmTrackingTask(control.Task):
     def get_observation(self, physics: TensegrityPhysics) -> collections.OrderedDict:
         """The state reached (or the episode's first) as ``OBSERVATION_SPEC``."""
         v = physics.result.observation if physics.result is not None else self._first
-        if not self._slices:  # once, not every step
-            self._slices = tuple(_slices(physics.core).items())
-        return collections.OrderedDict([(k, v[s]) for k, s in self._slices])
+        sl = getattr(self, "_slices", ())  # (absent from a task pickled before it was cached)
+        if not sl or sl[-1][1].stop != len(v):  # once per robot, not every step
+            sl = self._slices = tuple(_slices(physics.core).items())
+        return collections.OrderedDict([(k, v[s]) for k, s in sl])
 
     def get_reward(self, physics: TensegrityPhysics) -> float:
         """The step's reward (``envs.core``)."""
