@@ -108,9 +108,7 @@ def _loop(m: mujoco.MjModel, state: np.ndarray, u: np.ndarray, ticks: int,
           n: int) -> tuple[float, np.ndarray]:  # fmt: skip
     """N MjData from ``state`` under the commands ``u`` (one row each), stepped one after
     another: (wall time [s], the final states)."""
-    datas = [mujoco.MjData(m) for _ in range(len(u))]
-    for d in datas:
-        mujoco.mj_setState(m, d, state, SPEC)
+    datas = _datas(m, state, len(u))
     t0 = time.perf_counter()
     for _ in range(ticks):
         for i, d in enumerate(datas):
@@ -129,6 +127,14 @@ def _batched(m: mujoco.MjModel, state: np.ndarray, u: np.ndarray, ticks: int, n:
         batch.step(nstep=n)
     wall = time.perf_counter() - t0
     return wall, np.array([_state(m, batch.get_data(i)) for i in range(len(u))])
+
+
+def _datas(m: mujoco.MjModel, state: np.ndarray, count: int) -> list[mujoco.MjData]:
+    """``count`` MjData of m, each set to ``state``."""
+    datas = [mujoco.MjData(m) for _ in range(count)]
+    for d in datas:
+        mujoco.mj_setState(m, d, state, SPEC)
+    return datas
 
 
 def _state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
@@ -164,9 +170,8 @@ def _with_law(scenario: Scenario, cl: ClosedLoop, state: np.ndarray, sims: int, 
         qpos, ten = batch.bind("qpos"), batch.bind("ten_length")  # (derived: before a call)
         batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
     else:
-        datas = [mujoco.MjData(m) for _ in range(sims)]
+        datas = _datas(m, state, sims)
         for d in datas:
-            mujoco.mj_setState(m, d, state, SPEC)
             mujoco.mj_step1(m, d)
     (b1, b2), (c1, c2) = cl.plant.ids.bar_qpos, cl.plant.ids.cable_tendon
     laws = [build_controller(scenario) for _ in range(sims)]
